@@ -1,0 +1,48 @@
+# ArthroPlan — see README.md. Every target installs what it needs.
+SHELL := /bin/bash
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+UI_STAMP := frontend/dist/index.html
+
+.PHONY: install run test test-fast bench lock openapi ui clean
+
+install: $(STAMP)
+
+$(STAMP): requirements.lock pyproject.toml
+	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -r requirements.lock
+	$(BIN)/python -m pip install -q --no-deps -e .
+	@touch $(STAMP)
+
+# Re-resolve the pinned dependency set after editing pyproject.toml.
+lock:
+	$(BIN)/python -m pip install -q uv
+	$(BIN)/uv pip compile pyproject.toml --extra dev --python-version 3.11 -o requirements.lock
+
+ui: $(UI_STAMP)
+
+$(UI_STAMP): $(shell find frontend/src frontend/index.html frontend/package.json -type f 2>/dev/null)
+	cd frontend && npm ci --no-audit --no-fund --loglevel=error && npm run build
+
+run: install ui
+	$(BIN)/python -m backend.devserver
+
+test: install ui
+	$(BIN)/python -m pytest -q
+
+# Quick loop while working: no browser, no PostgreSQL/Redis, no slow solves.
+test-fast: install
+	$(BIN)/python -m pytest -q -m "not browser and not postgres and not redis and not slow"
+
+bench: install
+	$(BIN)/python -m pip install -q -r bench/requirements-bench.txt
+	$(BIN)/python bench/run.py
+
+openapi: install
+	$(BIN)/python -m backend.openapi_export openapi/openapi.json
+
+clean:
+	rm -rf $(VENV) frontend/node_modules frontend/dist var

@@ -1,0 +1,122 @@
+"""Request dependencies as ``Annotated`` aliases, so a route's signature says what it needs."""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import APIKeyHeader, OAuth2PasswordBearer
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.core.security import api_key_prefix, decode_access_token, hash_api_key
+from backend.db.models import ApiKey, Role, User
+from backend.db.session import new_session
+
+oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/v1/auth/token", auto_error=False)
+api_key_scheme = APIKeyHeader(name="X-API-Key", auto_error=False)
+
+
+def get_session() -> Iterator[Session]:
+    """One transaction per request: committed only when the endpoint returns normally."""
+    session = new_session()
+    try:
+        yield session
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+    finally:
+        session.close()
+
+
+SessionDep = Annotated[Session, Depends(get_session)]
+
+
+@dataclass(frozen=True)
+class Principal:
+    """Who is calling: a signed-in user or an integration API key, always within one organisation."""
+
+    organisation_id: uuid.UUID
+    role: Role
+    user: User | None = None
+    api_key: ApiKey | None = None
+
+    @property
+    def user_id(self) -> uuid.UUID | None:
+        return self.user.id if self.user else None
+
+    @property
+    def api_key_id(self) -> uuid.UUID | None:
+        return self.api_key.id if self.api_key else None
+
+    @property
+    def label(self) -> str:
+        return self.user.email if self.user else f"api-key:{self.api_key.prefix}"  # type: ignore[union-attr]
+
+
+_UNAUTHENTICATED = HTTPException(
+    status.HTTP_401_UNAUTHORIZED,
+    detail="Not signed in: send a bearer token (POST /api/v1/auth/token) or an X-API-Key header",
+    headers={"WWW-Authenticate": "Bearer"},
+)
+
+
+def get_principal(
+    session: SessionDep,
+    request: Request,
+    token: Annotated[str | None, Depends(oauth2_scheme)],
+    api_key: Annotated[str | None, Depends(api_key_scheme)],
+) -> Principal:
+    if api_key:
+        prefix = api_key_prefix(api_key)
+        key = session.scalar(select(ApiKey).where(ApiKey.prefix == prefix)) if prefix else None
+        if key is None or key.revoked_at is not None or key.key_hash != hash_api_key(api_key):
+            raise HTTPException(status.HTTP_401_UNAUTHORIZED, detail="Invalid or revoked API key")
+        key.last_used_at = datetime.now(UTC)
+        # Integration keys act with surgeon rights inside their organisation; never admin.
+        return Principal(organisation_id=key.organisation_id, role=Role.surgeon, api_key=key)
+    if token:
+        user_id = decode_access_token(token)
+        user = session.get(User, uuid.UUID(user_id)) if user_id and _is_uuid(user_id) else None
+        if user is None or not user.is_active:
+            raise HTTPException(
+                status.HTTP_401_UNAUTHORIZED,
+                detail="Your session has expired or is invalid; please sign in again",
+                headers={"WWW-Authenticate": "Bearer"},
+            )
+        return Principal(organisation_id=user.organisation_id, role=user.role, user=user)
+    raise _UNAUTHENTICATED
+
+
+def _is_uuid(value: str) -> bool:
+    try:
+        uuid.UUID(value)
+    except ValueError:
+        return False
+    return True
+
+
+CurrentPrincipal = Annotated[Principal, Depends(get_principal)]
+
+
+def get_current_user(principal: CurrentPrincipal) -> User:
+    if principal.user is None:
+        raise HTTPException(status.HTTP_403_FORBIDDEN, detail="This endpoint needs a signed-in user")
+    return principal.user
+
+
+CurrentUser = Annotated[User, Depends(get_current_user)]
+
+
+def require_admin(principal: CurrentPrincipal) -> Principal:
+    if principal.role != Role.admin:
+        raise HTTPException(status.HTTP_403_FORBIDDEN, detail="Administrator role required")
+    return principal
+
+
+AdminPrincipal = Annotated[Principal, Depends(require_admin)]

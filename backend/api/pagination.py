@@ -1,0 +1,43 @@
+"""Cursor pagination over (created_at, id), newest first: stable under concurrent inserts."""
+
+from __future__ import annotations
+
+import base64
+import json
+import uuid
+from datetime import datetime
+from typing import Annotated, Any
+
+from fastapi import HTTPException, Query
+from sqlalchemy import Select, and_, func, or_, select
+from sqlalchemy.orm import Session
+
+Limit = Annotated[int, Query(ge=1, le=200, description="Page size")]
+Cursor = Annotated[str | None, Query(description="`next_cursor` of the previous page")]
+
+
+def encode_cursor(created_at: datetime, row_id: uuid.UUID) -> str:
+    raw = json.dumps([created_at.isoformat(), str(row_id)]).encode()
+    return base64.urlsafe_b64encode(raw).decode().rstrip("=")
+
+
+def decode_cursor(cursor: str) -> tuple[datetime, uuid.UUID]:
+    try:
+        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4))
+        created_at, row_id = json.loads(raw)
+        return datetime.fromisoformat(created_at), uuid.UUID(row_id)
+    except (ValueError, TypeError) as exc:
+        raise HTTPException(422, detail="cursor: not a cursor returned by this API") from exc
+
+
+def paginate(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None):
+    """Run ``stmt`` (already filtered) one page at a time; returns (rows, count, next_cursor)."""
+    count = session.scalar(select(func.count()).select_from(stmt.order_by(None).subquery())) or 0
+    if cursor:
+        created_at, row_id = decode_cursor(cursor)
+        stmt = stmt.where(
+            or_(model.created_at < created_at, and_(model.created_at == created_at, model.id < row_id))
+        )
+    rows = list(session.scalars(stmt.order_by(model.created_at.desc(), model.id.desc()).limit(limit + 1)))
+    next_cursor = encode_cursor(rows[limit - 1].created_at, rows[limit - 1].id) if len(rows) > limit else None
+    return rows[:limit], count, next_cursor

@@ -1,0 +1,55 @@
+"""Integration API keys for hospital systems (admins). A key is shown once, stored hashed."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import UTC, datetime
+
+from fastapi import APIRouter, HTTPException
+from sqlalchemy import select
+
+from backend.api.deps import AdminPrincipal, SessionDep
+from backend.core.security import new_api_key
+from backend.db.models import ApiKey, Organisation
+from backend.schemas.common import Page
+from backend.schemas.users import ApiKeyCreate, ApiKeyCreated, ApiKeyPublic
+
+router = APIRouter(prefix="/api-keys", tags=["api-keys"])
+
+
+@router.get("", response_model=Page[ApiKeyPublic])
+def list_api_keys(*, session: SessionDep, admin: AdminPrincipal, organisation_id: uuid.UUID | None = None):
+    """All API keys (never their secret), optionally of one organisation."""
+    stmt = select(ApiKey).order_by(ApiKey.created_at.desc())
+    if organisation_id:
+        stmt = stmt.where(ApiKey.organisation_id == organisation_id)
+    keys = list(session.scalars(stmt))
+    return Page(data=keys, count=len(keys))
+
+
+@router.post("", response_model=ApiKeyCreated, status_code=201)
+def create_api_key(*, session: SessionDep, admin: AdminPrincipal, body: ApiKeyCreate) -> ApiKeyCreated:
+    """Create a key scoped to one organisation; the response holds the only copy of the key."""
+    organisation_id = body.organisation_id or admin.organisation_id
+    if session.get(Organisation, organisation_id) is None:
+        raise HTTPException(404, detail="organisation_id: no such organisation")
+    key, prefix, key_hash = new_api_key()
+    record = ApiKey(
+        name=body.name, prefix=prefix, key_hash=key_hash, organisation_id=organisation_id,
+        created_by_id=admin.user_id,
+    )
+    session.add(record)
+    session.flush()
+    return ApiKeyCreated.model_validate({**ApiKeyPublic.model_validate(record).model_dump(), "key": key})
+
+
+@router.post("/{key_id}/revoke", response_model=ApiKeyPublic)
+def revoke_api_key(*, session: SessionDep, admin: AdminPrincipal, key_id: uuid.UUID):
+    """Revoke a key; requests with it are refused from now on."""
+    record = session.get(ApiKey, key_id)
+    if record is None:
+        raise HTTPException(404, detail="API key not found")
+    if record.revoked_at is None:
+        record.revoked_at = datetime.now(UTC)
+    session.flush()
+    return record

@@ -1,0 +1,137 @@
+"""Jobs: create (validated per kind), follow, cancel, retry, read results."""
+
+from __future__ import annotations
+
+import logging
+import uuid
+from datetime import UTC, datetime
+
+from fastapi import APIRouter, HTTPException
+from fastapi.exceptions import RequestValidationError
+from pydantic import ValidationError
+from sqlalchemy import select
+
+from backend.api.crud import get_owned
+from backend.api.deps import CurrentPrincipal, Principal, SessionDep
+from backend.api.pagination import Cursor, Limit, paginate
+from backend.db.models import Job, JobStatus, Patient
+from backend.jobs.dispatch import dispatch
+from backend.jobs.kinds import JOB_KINDS
+from backend.schemas.common import Page
+from backend.schemas.jobs import JobCreate, JobKindPublic, JobPublic, JobResult
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+log = logging.getLogger(__name__)
+
+
+@router.get("/kinds", response_model=list[JobKindPublic])
+def list_job_kinds(*, principal: CurrentPrincipal):
+    """The job kinds this server runs, with the JSON schema of their parameters."""
+    return [
+        JobKindPublic(name=k.name, queue=k.queue, description=k.description.strip(),
+                      parameters_schema=k.parameters.model_json_schema())
+        for k in JOB_KINDS.values()
+    ]
+
+
+def validate_parameters(kind_name: str, parameters: dict) -> dict:
+    """The parameters validated against the kind's schema, as JSON; 422 naming the field otherwise."""
+    kind = JOB_KINDS.get(kind_name)
+    if kind is None:
+        raise RequestValidationError([{
+            "loc": ("body", "kind"), "type": "enum", "input": kind_name,
+            "msg": f"unknown job kind {kind_name!r}; known kinds: {', '.join(sorted(JOB_KINDS))}",
+        }])
+    try:
+        return kind.parameters.model_validate(parameters).model_dump(mode="json")
+    except ValidationError as exc:
+        raise RequestValidationError([
+            {**err, "loc": ("body", "parameters", *err["loc"])} for err in exc.errors(include_url=False)
+        ]) from exc
+
+
+def submit_job(session: SessionDep, principal: Principal, kind: str, parameters: dict,
+               patient_id: uuid.UUID | None) -> Job:
+    """Store a validated job, commit it, then publish it; a broker failure marks it failed (503)."""
+    params = validate_parameters(kind, parameters)
+    if patient_id is not None:
+        get_owned(session, Patient, patient_id, principal, "Patient")
+    job = Job(
+        organisation_id=principal.organisation_id, owner_user_id=principal.user_id,
+        owner_api_key_id=principal.api_key_id, patient_id=patient_id, kind=kind, parameters=params,
+        queue=JOB_KINDS[kind].queue, status=JobStatus.queued,
+    )
+    session.add(job)
+    session.commit()  # the worker must find the row before it gets the message
+    try:
+        dispatch(job)
+    except Exception as exc:  # noqa: BLE001 - any broker error means the job cannot run
+        log.exception("could not publish job %s", job.id)
+        job.status, job.finished_at = JobStatus.failed, datetime.now(UTC)
+        job.error = "The job queue could not be reached, so the job was not started. Please retry."
+        session.commit()
+        raise HTTPException(503, detail=f"broker: the job queue is unavailable ({type(exc).__name__})") from exc
+    return job
+
+
+@router.post("", response_model=JobPublic, status_code=202)
+def create_job(*, session: SessionDep, principal: CurrentPrincipal, body: JobCreate):
+    """Queue a job; follow it with GET /jobs/{id}."""
+    return submit_job(session, principal, body.kind, body.parameters, body.patient_id)
+
+
+@router.get("", response_model=Page[JobPublic])
+def list_jobs(
+    *, session: SessionDep, principal: CurrentPrincipal, limit: Limit = 50, cursor: Cursor = None,
+    status: JobStatus | None = None, kind: str | None = None, patient_id: uuid.UUID | None = None,
+    created_after: datetime | None = None,
+):
+    """Jobs of the caller's organisation, newest first, with optional filters."""
+    stmt = select(Job).where(Job.organisation_id == principal.organisation_id)
+    if status:
+        stmt = stmt.where(Job.status == status)
+    if kind:
+        stmt = stmt.where(Job.kind == kind)
+    if patient_id:
+        stmt = stmt.where(Job.patient_id == patient_id)
+    if created_after:
+        stmt = stmt.where(Job.created_at >= created_after)
+    rows, count, next_cursor = paginate(session, stmt, Job, limit, cursor)
+    return Page(data=rows, count=count, next_cursor=next_cursor)
+
+
+@router.get("/{job_id}", response_model=JobPublic)
+def read_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID):
+    """One job: status, progress and provenance."""
+    return get_owned(session, Job, job_id, principal, "Job")
+
+
+@router.post("/{job_id}/cancel", response_model=JobPublic)
+def cancel_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID):
+    """Cancel a queued or running job; a running job stops at its next progress report."""
+    job = get_owned(session, Job, job_id, principal, "Job")
+    if job.status.terminal:
+        raise HTTPException(409, detail=f"status: the job has already {job.status.value}")
+    job.status, job.finished_at = JobStatus.cancelled, datetime.now(UTC)
+    job.progress_message = "Cancelled by " + principal.label
+    session.flush()
+    return job
+
+
+@router.post("/{job_id}/retry", response_model=JobPublic, status_code=202)
+def retry_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID):
+    """Start a new job with the same kind and parameters as a failed or cancelled one."""
+    job = get_owned(session, Job, job_id, principal, "Job")
+    if job.status not in (JobStatus.failed, JobStatus.cancelled):
+        raise HTTPException(409, detail=f"status: only failed or cancelled jobs can be retried, not {job.status.value}")
+    return submit_job(session, principal, job.kind, job.parameters, job.patient_id)
+
+
+@router.get("/{job_id}/result", response_model=JobResult)
+def read_job_result(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID):
+    """The stored result of a succeeded job (409 while it is not)."""
+    job = get_owned(session, Job, job_id, principal, "Job")
+    if job.status != JobStatus.succeeded or job.result is None:
+        reason = f": {job.error}" if job.error else ""
+        raise HTTPException(409, detail=f"status: the job is {job.status.value}, no result{reason}")
+    return JobResult(job_id=job.id, kind=job.kind, result=job.result)

@@ -1,0 +1,67 @@
+"""Patient profiles of the caller's organisation."""
+
+from __future__ import annotations
+
+import uuid
+
+from fastapi import APIRouter, Response
+from sqlalchemy import or_, select
+
+from backend.api.crud import apply_update, flush_or_conflict, get_owned
+from backend.api.deps import CurrentPrincipal, SessionDep
+from backend.api.pagination import Cursor, Limit, paginate
+from backend.db.models import Patient
+from backend.schemas.common import Page
+from backend.schemas.patients import PatientCreate, PatientPublic, PatientUpdate
+
+router = APIRouter(prefix="/patients", tags=["patients"])
+
+
+def _duplicate(external_id: str) -> str:
+    return f"external_id: a patient with MRN {external_id!r} already exists in your organisation"
+
+
+@router.get("", response_model=Page[PatientPublic])
+def list_patients(
+    *, session: SessionDep, principal: CurrentPrincipal, limit: Limit = 50, cursor: Cursor = None,
+    q: str | None = None,
+):
+    """Patients, newest first; ``q`` searches the MRN and the notes."""
+    stmt = select(Patient).where(Patient.organisation_id == principal.organisation_id)
+    if q:
+        pattern = f"%{q.strip()}%"
+        stmt = stmt.where(or_(Patient.external_id.ilike(pattern), Patient.notes.ilike(pattern)))
+    rows, count, next_cursor = paginate(session, stmt, Patient, limit, cursor)
+    return Page(data=rows, count=count, next_cursor=next_cursor)
+
+
+@router.post("", response_model=PatientPublic, status_code=201)
+def create_patient(*, session: SessionDep, principal: CurrentPrincipal, body: PatientCreate):
+    """Create a patient profile."""
+    patient = Patient(organisation_id=principal.organisation_id, **body.model_dump())
+    session.add(patient)
+    flush_or_conflict(session, _duplicate(body.external_id))
+    return patient
+
+
+@router.get("/{patient_id}", response_model=PatientPublic)
+def read_patient(*, session: SessionDep, principal: CurrentPrincipal, patient_id: uuid.UUID):
+    """One patient."""
+    return get_owned(session, Patient, patient_id, principal, "Patient")
+
+
+@router.patch("/{patient_id}", response_model=PatientPublic)
+def update_patient(*, session: SessionDep, principal: CurrentPrincipal, patient_id: uuid.UUID,
+                   body: PatientUpdate):
+    """Change some fields of a patient."""
+    patient = get_owned(session, Patient, patient_id, principal, "Patient")
+    apply_update(patient, body)
+    flush_or_conflict(session, _duplicate(patient.external_id))
+    return patient
+
+
+@router.delete("/{patient_id}", status_code=204)
+def delete_patient(*, session: SessionDep, principal: CurrentPrincipal, patient_id: uuid.UUID):
+    """Delete a patient (their jobs are kept, unlinked)."""
+    session.delete(get_owned(session, Patient, patient_id, principal, "Patient"))
+    return Response(status_code=204)

@@ -1,0 +1,74 @@
+"""Uploaded input files (motions, forces, frames CSV) for jobs of the caller's organisation."""
+
+from __future__ import annotations
+
+import hashlib
+import uuid
+from pathlib import PurePath
+from typing import Annotated
+
+from fastapi import APIRouter, File, HTTPException, Response, UploadFile
+from sqlalchemy import select
+
+from backend.api.crud import get_owned
+from backend.api.deps import CurrentPrincipal, SessionDep
+from backend.api.pagination import Cursor, Limit, paginate
+from backend.core.config import get_settings
+from backend.db.models import Upload
+from backend.schemas.common import Page
+from backend.schemas.uploads import UploadPublic
+
+router = APIRouter(prefix="/uploads", tags=["uploads"])
+
+#: accepted extensions -> whether the content must be UTF-8 text
+FORMATS = {"csv": True, "mot": True, "sto": True, "xml": True, "bvh": True, "trc": True, "c3d": False}
+
+
+@router.post("", response_model=UploadPublic, status_code=201)
+def create_upload(*, session: SessionDep, principal: CurrentPrincipal,
+                  file: Annotated[UploadFile, File(description="A .csv, .mot, .sto, .xml, .bvh, .trc or .c3d file")]):
+    """Store a file for later use by a job."""
+    filename = PurePath(file.filename or "").name
+    extension = filename.rsplit(".", 1)[-1].lower() if "." in filename else ""
+    if extension not in FORMATS:
+        raise HTTPException(415, detail=f"file: unsupported file type {extension or '(none)'!r}; "
+                                        f"expected one of {', '.join('.' + f for f in FORMATS)}")
+    limit = get_settings().max_body_bytes
+    content = file.file.read(limit + 1)
+    if len(content) > limit:
+        raise HTTPException(413, detail=f"file: larger than the {limit // (1024 * 1024)} MiB limit")
+    if not content:
+        raise HTTPException(422, detail="file: the file is empty")
+    if FORMATS[extension]:
+        try:
+            content.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise HTTPException(422, detail=f"file: a .{extension} file must be UTF-8 text "
+                                            f"(undecodable byte at offset {exc.start})") from exc
+    upload = Upload(organisation_id=principal.organisation_id, filename=filename, file_format=extension,
+                    size_bytes=len(content), sha256=hashlib.sha256(content).hexdigest(), content=content)
+    session.add(upload)
+    session.flush()
+    return upload
+
+
+@router.get("", response_model=Page[UploadPublic])
+def list_uploads(*, session: SessionDep, principal: CurrentPrincipal, limit: Limit = 50, cursor: Cursor = None):
+    """Uploaded files, newest first."""
+    stmt = select(Upload).where(Upload.organisation_id == principal.organisation_id)
+    rows, count, next_cursor = paginate(session, stmt, Upload, limit, cursor)
+    return Page(data=rows, count=count, next_cursor=next_cursor)
+
+
+@router.get("/{upload_id}", response_model=UploadPublic)
+def read_upload(*, session: SessionDep, principal: CurrentPrincipal, upload_id: uuid.UUID):
+    """An uploaded file's metadata."""
+    return get_owned(session, Upload, upload_id, principal, "Upload")
+
+
+@router.get("/{upload_id}/content", response_class=Response)
+def read_upload_content(*, session: SessionDep, principal: CurrentPrincipal, upload_id: uuid.UUID):
+    """An uploaded file's bytes."""
+    upload = get_owned(session, Upload, upload_id, principal, "Upload")
+    return Response(upload.content, media_type="application/octet-stream",
+                    headers={"Content-Disposition": f'attachment; filename="{upload.filename}"'})

@@ -1,0 +1,78 @@
+"""Settings, read from the environment (and an optional ``.env`` at the repository root).
+
+Embedded defaults need no server: a SQLite file and kombu's filesystem broker under ``var/``.
+``DATABASE_URL`` (postgresql+psycopg://…) and ``BROKER_URL`` (redis://…) switch to PostgreSQL
+and Redis with no code change.
+"""
+
+from __future__ import annotations
+
+import secrets
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+PLACEHOLDER_SECRETS = {"", "changeme", "change-me", "secret"}
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_file=REPO_ROOT / ".env", extra="ignore")
+
+    environment: Literal["development", "test", "production"] = Field(
+        "development", validation_alias="ARTHROPLAN_ENV"
+    )
+    var_dir: Path = Field(REPO_ROOT / "var", validation_alias="ARTHROPLAN_VAR_DIR")
+    database_url: str = Field("", validation_alias="DATABASE_URL")
+    broker_url: str = Field("", validation_alias="BROKER_URL")
+    secret_key: str = Field("", validation_alias="ARTHROPLAN_SECRET_KEY")
+    access_token_minutes: int = Field(8 * 60, validation_alias="ARTHROPLAN_TOKEN_MINUTES")
+    admin_email: str | None = Field(None, validation_alias="ARTHROPLAN_ADMIN_EMAIL")
+    admin_password: str | None = Field(None, validation_alias="ARTHROPLAN_ADMIN_PASSWORD")
+    #: largest accepted request body (JSON or upload), bytes
+    max_body_bytes: int = Field(20 * 1024 * 1024, validation_alias="ARTHROPLAN_MAX_BODY_BYTES")
+    #: a worker whose heartbeat is older than this is considered offline, s
+    worker_stale_after_s: float = 30.0
+    worker_heartbeat_s: float = 5.0
+    frontend_dist: Path = REPO_ROOT / "frontend" / "dist"
+
+    @model_validator(mode="after")
+    def _derive_defaults(self) -> "Settings":
+        self.var_dir = self.var_dir.resolve()
+        if not self.database_url:
+            self.database_url = f"sqlite:///{self.var_dir / 'arthroplan.db'}"
+        if not self.broker_url:
+            self.broker_url = "filesystem://"
+        if self.secret_key.lower() in PLACEHOLDER_SECRETS:
+            if self.environment == "production":
+                raise ValueError("ARTHROPLAN_SECRET_KEY must be set to a real secret in production")
+            self.secret_key = _development_secret(self.var_dir)
+        return self
+
+    @property
+    def embedded_broker(self) -> bool:
+        return self.broker_url.startswith("filesystem")
+
+    @property
+    def broker_dir(self) -> Path:
+        return self.var_dir / "broker"
+
+
+def _development_secret(var_dir: Path) -> str:
+    """A per-installation random key kept in var/, so tokens survive a restart in development."""
+    path = var_dir / "secret_key"
+    if path.exists():
+        return path.read_text().strip()
+    var_dir.mkdir(parents=True, exist_ok=True)
+    key = secrets.token_urlsafe(48)
+    path.write_text(key)
+    path.chmod(0o600)
+    return key
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,1 @@
+"""Job kinds (parameter schemas, queues) and dispatch to the Celery workers."""

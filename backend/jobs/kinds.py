@@ -1,0 +1,44 @@
+"""The registry of job kinds: each kind names its parameter schema and the queue it runs on.
+
+The API validates ``parameters`` against the kind's schema before anything is stored; the worker's
+runner for that kind (``worker.runners``) receives the validated parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydantic import BaseModel, ConfigDict, Field
+
+DEFAULT_QUEUE = "default"
+#: long predictive solves run on their own queue so that short jobs never wait behind them
+SIMULATION_QUEUE = "simulations"
+
+
+class JobParameters(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class DiagnosticParameters(JobParameters):
+    """A short numpy + CasADi/IPOPT check that proves the worker path end to end."""
+
+    matrix_size: int = Field(200, ge=2, le=2000, description="Size of the random linear system")
+    steps: int = Field(5, ge=1, le=50, description="Progress steps to report")
+    step_delay_s: float = Field(0.1, ge=0, le=5, description="Pause between steps, s")
+    fail: bool = Field(False, description="Raise an error inside the worker (tests the failure path)")
+
+
+@dataclass(frozen=True)
+class JobKind:
+    name: str
+    parameters: type[JobParameters]
+    queue: str
+    description: str
+
+
+JOB_KINDS: dict[str, JobKind] = {
+    kind.name: kind
+    for kind in (
+        JobKind("diagnostic", DiagnosticParameters, DEFAULT_QUEUE, DiagnosticParameters.__doc__ or ""),
+    )
+}

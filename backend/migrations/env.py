@@ -1,0 +1,19 @@
+"""Alembic environment: migrate the database named by the settings (DATABASE_URL)."""
+
+from alembic import context
+
+from backend.db.models import Base
+from backend.db.session import get_engine
+
+target_metadata = Base.metadata
+
+
+def run_migrations_online() -> None:
+    with get_engine().connect() as connection:
+        context.configure(connection=connection, target_metadata=target_metadata,
+                          render_as_batch=connection.dialect.name == "sqlite", compare_type=True)
+        with context.begin_transaction():
+            context.run_migrations()
+
+
+run_migrations_online()

@@ -1,0 +1,25 @@
+"""Shared schema pieces: pagination envelope and messages."""
+
+from __future__ import annotations
+
+from typing import Generic, TypeVar
+
+from pydantic import BaseModel, ConfigDict
+
+T = TypeVar("T")
+
+
+class Page(BaseModel, Generic[T]):
+    """A page of a list. ``next_cursor`` is opaque; pass it back as ``cursor`` for the next page."""
+
+    data: list[T]
+    count: int
+    next_cursor: str | None = None
+
+
+class Message(BaseModel):
+    detail: str
+
+
+class ORMModel(BaseModel):
+    model_config = ConfigDict(from_attributes=True)

@@ -1,0 +1,76 @@
+"""Patient profile schemas. Physiological ranges are validated here (one source of truth)."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import UTC, datetime
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, Field, field_validator
+
+from backend.schemas.common import ORMModel
+
+Sex = Literal["female", "male"]
+Side = Literal["left", "right"]
+HeightM = Annotated[float, Field(ge=1.0, le=2.3, description="Body height, m")]
+MassKg = Annotated[float, Field(ge=25, le=250, description="Body mass, kg")]
+TiltDeg = Annotated[float, Field(ge=-40, le=40, description="Pelvic tilt, deg, anterior positive")]
+ChairM = Annotated[float, Field(ge=0.30, le=0.70, description="Usual chair seat height, m")]
+ExternalId = Annotated[
+    str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9._\-/]+$", description="MRN")
+]
+
+
+def _check_birth_year(value: int | None) -> int | None:
+    if value is not None and not 1900 <= value <= datetime.now(UTC).year:
+        raise ValueError(f"must be between 1900 and {datetime.now(UTC).year}")
+    return value
+
+
+class PatientBase(BaseModel):
+    external_id: ExternalId
+    sex: Sex
+    birth_year: int
+    height_m: HeightM
+    mass_kg: MassKg
+    operated_side: Side
+    standing_pelvic_tilt_deg: TiltDeg = 0.0
+    sitting_pelvic_tilt_deg: TiltDeg = 0.0
+    lumbar_fusion: bool = False
+    hip_pain: bool = False
+    knee_pain: bool = False
+    chair_height_m: ChairM | None = None
+    notes: str = Field("", max_length=10_000)
+
+    _birth_year = field_validator("birth_year")(_check_birth_year)
+
+
+class PatientCreate(PatientBase):
+    pass
+
+
+class PatientUpdate(BaseModel):
+    """Partial update: only the fields sent are changed."""
+
+    external_id: ExternalId | None = None
+    sex: Sex | None = None
+    birth_year: int | None = None
+    height_m: HeightM | None = None
+    mass_kg: MassKg | None = None
+    operated_side: Side | None = None
+    standing_pelvic_tilt_deg: TiltDeg | None = None
+    sitting_pelvic_tilt_deg: TiltDeg | None = None
+    lumbar_fusion: bool | None = None
+    hip_pain: bool | None = None
+    knee_pain: bool | None = None
+    chair_height_m: ChairM | None = None
+    notes: str | None = Field(None, max_length=10_000)
+
+    _birth_year = field_validator("birth_year")(_check_birth_year)
+
+
+class PatientPublic(PatientBase, ORMModel):
+    id: uuid.UUID
+    organisation_id: uuid.UUID
+    created_at: datetime
+    updated_at: datetime

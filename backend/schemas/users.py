@@ -1,0 +1,69 @@
+"""Users, tokens and integration API keys."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+
+from pydantic import BaseModel, EmailStr, Field
+
+from backend.db.models import Role
+from backend.schemas.common import ORMModel
+
+
+class Token(BaseModel):
+    access_token: str
+    token_type: str = "bearer"
+
+
+class UserPublic(ORMModel):
+    id: uuid.UUID
+    email: str
+    full_name: str
+    role: Role
+    is_active: bool
+    organisation_id: uuid.UUID
+    organisation_name: str
+
+
+class UserCreate(BaseModel):
+    email: EmailStr
+    full_name: str = Field("", max_length=200)
+    password: str = Field(min_length=10, max_length=200)
+    role: Role = Role.surgeon
+    organisation_id: uuid.UUID | None = Field(None, description="Defaults to the admin's organisation")
+
+
+class UserUpdate(BaseModel):
+    full_name: str | None = Field(None, max_length=200)
+    password: str | None = Field(None, min_length=10, max_length=200)
+    role: Role | None = None
+    is_active: bool | None = None
+
+
+class ApiKeyCreate(BaseModel):
+    name: str = Field(min_length=1, max_length=200, description="Which hospital system uses it")
+    organisation_id: uuid.UUID | None = Field(None, description="Defaults to the admin's organisation")
+
+
+class ApiKeyPublic(ORMModel):
+    id: uuid.UUID
+    name: str
+    prefix: str
+    organisation_id: uuid.UUID
+    created_at: datetime
+    last_used_at: datetime | None
+    revoked_at: datetime | None
+
+
+class ApiKeyCreated(ApiKeyPublic):
+    key: str = Field(description="The full key. It is shown once and cannot be recovered.")
+
+
+class OrganisationPublic(ORMModel):
+    id: uuid.UUID
+    name: str
+
+
+class OrganisationCreate(BaseModel):
+    name: str = Field(min_length=1, max_length=200)

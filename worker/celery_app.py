@@ -1,0 +1,62 @@
+"""The Celery application. Start a worker with::
+
+    celery -A worker.celery_app worker -Q default,simulations --concurrency 1
+
+The broker is Redis (``BROKER_URL=redis://…``) or, by default, kombu's filesystem transport under
+``var/broker`` (no server). Results are not stored by Celery: the job row in the database is the
+source of truth, and tasks carry only the job id.
+"""
+
+from __future__ import annotations
+
+from celery import Celery
+from kombu import Exchange, Queue
+
+from backend.core.config import get_settings
+from backend.jobs.kinds import DEFAULT_QUEUE, SIMULATION_QUEUE
+
+#: hard ceiling for one job; the longest predictive solve is minutes, not hours
+JOB_TIME_LIMIT_S = 30 * 60
+
+
+def make_celery() -> Celery:
+    settings = get_settings()
+    app = Celery("arthroplan", broker=settings.broker_url, include=["worker.tasks"])
+    transport_options: dict = {}
+    if settings.embedded_broker:
+        folder = settings.broker_dir
+        for sub in ("queue", "processed"):
+            (folder / sub).mkdir(parents=True, exist_ok=True)
+        transport_options = {
+            "data_folder_in": str(folder / "queue"),
+            "data_folder_out": str(folder / "queue"),
+            "processed_folder": str(folder / "processed"),
+            "store_processed": False,
+        }
+    else:
+        # Redelivery of an unacknowledged message only after the longest job could have finished.
+        transport_options = {"visibility_timeout": 2 * JOB_TIME_LIMIT_S}
+    app.conf.update(
+        broker_transport_options=transport_options,
+        broker_connection_retry_on_startup=True,
+        task_ignore_result=True,
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        task_time_limit=JOB_TIME_LIMIT_S + 60,
+        task_soft_time_limit=JOB_TIME_LIMIT_S,
+        task_default_queue=DEFAULT_QUEUE,
+        task_queues=[Queue(name, Exchange(name, type="direct"), routing_key=name)
+                     for name in (DEFAULT_QUEUE, SIMULATION_QUEUE)],
+        task_serializer="json",
+        accept_content=["json"],
+        # The filesystem transport has no fanout exchange, so no remote control there; the
+        # database heartbeat (worker.heartbeat) tells the API which workers are alive.
+        worker_enable_remote_control=not settings.embedded_broker,
+        worker_send_task_events=False,
+        worker_hijack_root_logger=False,
+    )
+    return app
+
+
+app = make_celery()

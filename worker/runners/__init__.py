@@ -1,0 +1,21 @@
+"""Job runners: one thin function per job kind that turns validated parameters into a result by
+calling the engine. A runner reports progress through its ``JobContext`` and returns a JSON-able dict.
+
+Adding a kind: its parameter schema in ``backend.jobs.kinds`` and its runner module here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from worker.runners import diagnostic
+from worker.runners.context import JobCancelled, JobContext
+
+Runner = Callable[[dict[str, Any], JobContext], dict[str, Any]]
+
+RUNNERS: dict[str, Runner] = {
+    "diagnostic": diagnostic.run,
+}
+
+__all__ = ["RUNNERS", "JobCancelled", "JobContext", "Runner"]

@@ -1,0 +1,69 @@
+"""What a runner may do while it runs: report progress, observe cancellation, read inputs."""
+
+from __future__ import annotations
+
+import time
+import uuid
+from dataclasses import dataclass, field
+from typing import Any
+
+from sqlalchemy import select, update
+
+from backend.db.models import Job, JobStatus, Patient, Upload
+from backend.db.session import session_scope
+
+
+class JobCancelled(Exception):
+    """Raised inside a runner when its job was cancelled (a state change observed, not a kill)."""
+
+
+@dataclass
+class JobContext:
+    job_id: uuid.UUID
+    organisation_id: uuid.UUID
+    patient_id: uuid.UUID | None = None
+    #: minimum time between two progress writes, s (IPOPT may call back every few ms)
+    min_interval_s: float = 0.25
+    _last_write: float = field(default=0.0, repr=False)
+
+    def progress(self, fraction: float, message: str = "", *, force: bool = False) -> None:
+        """Record progress (0–1) and raise ``JobCancelled`` if the job was cancelled meanwhile."""
+        now = time.monotonic()
+        if not force and now - self._last_write < self.min_interval_s:
+            return
+        self._last_write = now
+        fraction = min(max(float(fraction), 0.0), 1.0)
+        with session_scope() as session:
+            updated = session.execute(
+                update(Job).where(Job.id == self.job_id, Job.status == JobStatus.running)
+                .values(progress=fraction, progress_message=message[:500])
+            ).rowcount
+        if not updated:
+            raise JobCancelled(str(self.job_id))
+
+    def cancelled(self) -> bool:
+        with session_scope() as session:
+            status = session.scalar(select(Job.status).where(Job.id == self.job_id))
+        return status != JobStatus.running
+
+    def check_cancelled(self) -> None:
+        if self.cancelled():
+            raise JobCancelled(str(self.job_id))
+
+    def read_upload(self, upload_id: str | uuid.UUID) -> tuple[str, bytes]:
+        """(filename, bytes) of an upload of this job's organisation."""
+        with session_scope() as session:
+            upload = session.get(Upload, uuid.UUID(str(upload_id)))
+            if upload is None or upload.organisation_id != self.organisation_id:
+                raise ValueError(f"upload {upload_id} not found")
+            return upload.filename, upload.content
+
+    def patient(self) -> dict[str, Any] | None:
+        """The job's patient profile as plain values (units in the keys), or None."""
+        if self.patient_id is None:
+            return None
+        with session_scope() as session:
+            patient = session.get(Patient, self.patient_id)
+            if patient is None:
+                return None
+            return {c.name: getattr(patient, c.name) for c in Patient.__table__.columns}

@@ -1,0 +1,103 @@
+"""Celery tasks. There is one: run the job whose id the message carries.
+
+The job row is claimed with a conditional UPDATE (only a ``queued`` job, or a ``running`` one whose
+worker has died, can be claimed), so a redelivered message does nothing to a job that is finished or
+alive elsewhere. Cancellation is a status change that the runner observes at its next progress report.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import traceback
+import uuid
+from datetime import UTC, datetime, timedelta
+
+from celery.exceptions import SoftTimeLimitExceeded
+from sqlalchemy import or_, update
+
+from backend.core.config import get_settings
+from backend.db.models import Job, JobStatus, WorkerHeartbeat
+from backend.db.session import session_scope
+from backend.jobs.dispatch import RUN_JOB_TASK
+from backend.jobs.kinds import JOB_KINDS
+from backend.version import code_version
+from worker import heartbeat  # noqa: F401 - registers the heartbeat signal handlers
+from worker.celery_app import app
+from worker.runners import RUNNERS, JobCancelled, JobContext
+
+log = logging.getLogger(__name__)
+
+
+def claim(job_id: uuid.UUID, hostname: str) -> Job | None:
+    """Mark the job running on this worker; None if someone else owns it or it is terminal."""
+    now = datetime.now(UTC)
+    with session_scope() as session:
+        job = session.get(Job, job_id)
+        if job is None:
+            log.warning("job %s does not exist; message dropped", job_id)
+            return None
+        claimable = [Job.status == JobStatus.queued]
+        if job.status == JobStatus.running and _owner_is_dead(session, job):
+            claimable.append(Job.status == JobStatus.running)  # redelivered after its worker died
+        claimed = session.execute(
+            update(Job).where(Job.id == job_id, or_(*claimable)).values(
+                status=JobStatus.running, started_at=now, worker_host=hostname, code_version=code_version(),
+                attempts=Job.attempts + 1, progress=0.0, progress_message="Started",
+            )
+        ).rowcount
+        if not claimed:
+            return None
+        session.flush()
+        session.refresh(job)
+        session.expunge(job)
+        return job
+
+
+def _owner_is_dead(session, job: Job) -> bool:  # noqa: ANN001
+    beat = session.get(WorkerHeartbeat, job.worker_host) if job.worker_host else None
+    stale = datetime.now(UTC) - timedelta(seconds=get_settings().worker_stale_after_s)
+    return beat is None or beat.last_seen < stale or (job.started_at is not None and beat.started_at > job.started_at)
+
+
+def finish(job_id: uuid.UUID, status: JobStatus, *, started: float, result=None, error: str | None = None,  # noqa: ANN001
+           message: str = "") -> None:
+    """Write the outcome, unless the job left ``running`` meanwhile (e.g. it was cancelled)."""
+    values = {"status": status, "finished_at": datetime.now(UTC), "duration_s": time.perf_counter() - started,
+              "result": result, "error": error}
+    if status == JobStatus.succeeded:
+        values.update(progress=1.0, progress_message=message or "Done")
+    elif message:
+        values["progress_message"] = message
+    with session_scope() as session:
+        session.execute(update(Job).where(Job.id == job_id, Job.status == JobStatus.running).values(**values))
+        session.execute(  # record how long a cancelled job ran
+            update(Job).where(Job.id == job_id, Job.status == JobStatus.cancelled, Job.duration_s.is_(None))
+            .values(duration_s=values["duration_s"])
+        )
+
+
+@app.task(name=RUN_JOB_TASK, bind=True)
+def run_job(self, job_id: str) -> str:  # noqa: ANN001
+    job = claim(uuid.UUID(job_id), self.request.hostname or "unknown")
+    if job is None:
+        return "skipped"
+    started = time.perf_counter()
+    ctx = JobContext(job_id=job.id, organisation_id=job.organisation_id, patient_id=job.patient_id)
+    try:
+        runner = RUNNERS[job.kind]
+        params = JOB_KINDS[job.kind].parameters.model_validate(job.parameters).model_dump()
+        result = runner(params, ctx)
+    except JobCancelled:
+        finish(job.id, JobStatus.cancelled, started=started, message="Cancelled")
+        return "cancelled"
+    except SoftTimeLimitExceeded:
+        finish(job.id, JobStatus.failed, started=started, error="The job took longer than the time limit and was stopped.")
+        return "failed"
+    except Exception as exc:  # noqa: BLE001 - every failure is recorded on the row, never swallowed
+        log.error("job %s (%s) failed:\n%s", job.id, job.kind, traceback.format_exc())
+        finish(job.id, JobStatus.failed, started=started, error=f"{type(exc).__name__}: {exc}")
+        return "failed"
+    finish(job.id, JobStatus.succeeded, started=started, result=result)
+    return "succeeded"
+
