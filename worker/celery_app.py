@@ -9,28 +9,30 @@ source of truth, and tasks carry only the job id.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from celery import Celery
 from kombu import Exchange, Queue
 
-from backend.core.config import get_settings
+from backend.core.config import Settings, get_settings
 from backend.jobs.kinds import DEFAULT_QUEUE, SIMULATION_QUEUE
 
 #: hard ceiling for one job; the longest predictive solve is minutes, not hours
 JOB_TIME_LIMIT_S = 30 * 60
 
 
-def make_celery() -> Celery:
-    settings = get_settings()
+def make_celery(settings: Settings) -> Celery:
     app = Celery("arthroplan", broker=settings.broker_url, include=["worker.tasks"])
     transport_options: dict = {}
     if settings.embedded_broker:
         folder = settings.broker_dir
-        for sub in ("queue", "processed"):
+        for sub in ("queue", "processed", "control"):
             (folder / sub).mkdir(parents=True, exist_ok=True)
         transport_options = {
             "data_folder_in": str(folder / "queue"),
             "data_folder_out": str(folder / "queue"),
             "processed_folder": str(folder / "processed"),
+            "control_folder": str(folder / "control"),
             "store_processed": False,
         }
     else:
@@ -59,4 +61,15 @@ def make_celery() -> Celery:
     return app
 
 
-app = make_celery()
+app = make_celery(get_settings())
+
+
+@lru_cache
+def _publisher_for(broker_url: str, var_dir: str) -> Celery:
+    return make_celery(get_settings())
+
+
+def publisher() -> Celery:
+    """The Celery app for the current settings (the API publishes with it; tests switch brokers)."""
+    settings = get_settings()
+    return _publisher_for(settings.broker_url, str(settings.var_dir))

@@ -10,7 +10,7 @@ RUN_JOB_TASK = "arthroplan.run_job"
 
 def dispatch(job: Job) -> None:
     """Publish the job's id on its queue. Raises when the broker cannot be reached."""
-    from worker.celery_app import app  # the Celery app only; no task or engine code is imported
+    from worker.celery_app import publisher  # the Celery app only; no task or engine code is imported
 
-    app.send_task(RUN_JOB_TASK, args=[str(job.id)], queue=job.queue, retry=True,
+    publisher().send_task(RUN_JOB_TASK, args=[str(job.id)], queue=job.queue, retry=True,
                   retry_policy={"max_retries": 2, "interval_start": 0.2, "interval_step": 0.5})

@@ -5,7 +5,9 @@ from __future__ import annotations
 import uuid
 from datetime import datetime
 
-from pydantic import BaseModel, EmailStr, Field
+from typing import Annotated
+
+from pydantic import BaseModel, Field
 
 from backend.db.models import Role
 from backend.schemas.common import ORMModel
@@ -26,8 +28,12 @@ class UserPublic(ORMModel):
     organisation_name: str
 
 
+#: deliberately permissive: hospital directories use internal domains such as ``.local``
+Email = Annotated[str, Field(max_length=320, pattern=r"^[^@\s]+@[^@\s]+\.[^@\s]+$")]
+
+
 class UserCreate(BaseModel):
-    email: EmailStr
+    email: Email
     full_name: str = Field("", max_length=200)
     password: str = Field(min_length=10, max_length=200)
     role: Role = Role.surgeon

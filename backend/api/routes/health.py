@@ -32,9 +32,9 @@ def check_broker() -> str:
         probe.write_text("ok")
         probe.unlink()
         return "ok"
-    from worker.celery_app import app
+    from worker.celery_app import publisher
 
-    with app.connection_for_write() as conn:
+    with publisher().connection_for_write() as conn:
         conn.ensure_connection(max_retries=1, timeout=2)
     return "ok"
 

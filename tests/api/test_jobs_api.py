@@ -1,0 +1,48 @@
+"""Job submission: validation per kind (422 naming the field), isolation, cancel rules.
+
+These tests publish to the real broker but run no worker; the worker path is in tests/integration.
+"""
+
+from __future__ import annotations
+
+import uuid
+
+URL = "/api/v1/jobs"
+
+
+def test_kinds_are_listed_with_their_schema(client, tenant):
+    kinds = {k["name"]: k for k in client.get(f"{URL}/kinds", headers=tenant.surgeon).json()}
+    assert "diagnostic" in kinds
+    assert "matrix_size" in kinds["diagnostic"]["parameters_schema"]["properties"]
+
+
+def test_unknown_kind_and_bad_parameters_are_422_and_store_nothing(client, tenant):
+    before = client.get(URL, headers=tenant.surgeon).json()["count"]
+    unknown = client.post(URL, json={"kind": "teleport", "parameters": {}}, headers=tenant.surgeon)
+    assert unknown.status_code == 422 and unknown.json()["detail"][0]["loc"] == ["body", "kind"]
+    bad = client.post(URL, json={"kind": "diagnostic", "parameters": {"steps": 0}}, headers=tenant.surgeon)
+    assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["body", "parameters", "steps"]
+    extra = client.post(URL, json={"kind": "diagnostic", "parameters": {"stepz": 3}}, headers=tenant.surgeon)
+    assert extra.status_code == 422 and extra.json()["detail"][0]["loc"] == ["body", "parameters", "stepz"]
+    nobody = client.post(URL, json={"kind": "diagnostic", "patient_id": str(uuid.uuid4())}, headers=tenant.surgeon)
+    assert nobody.status_code == 404
+    assert client.get(URL, headers=tenant.surgeon).json()["count"] == before
+
+
+def test_queued_job_can_be_cancelled_once_and_is_private(client, tenant, make_tenant):
+    job = client.post(URL, json={"kind": "diagnostic", "parameters": {}}, headers=tenant.surgeon)
+    assert job.status_code == 202, job.text
+    job_id = job.json()["id"]
+    assert job.json()["status"] == "queued" and job.json()["queue"] == "default"
+    other = make_tenant()
+    assert client.get(f"{URL}/{job_id}", headers=other.surgeon).status_code == 404
+    assert client.post(f"{URL}/{job_id}/cancel", headers=other.surgeon).status_code == 404
+    assert client.get(f"{URL}/{job_id}/result", headers=tenant.surgeon).status_code == 409
+    cancelled = client.post(f"{URL}/{job_id}/cancel", headers=tenant.surgeon)
+    assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
+    assert client.post(f"{URL}/{job_id}/cancel", headers=tenant.surgeon).status_code == 409
+    listed = client.get(URL, params={"status": "cancelled"}, headers=tenant.surgeon).json()["data"]
+    assert [j["id"] for j in listed] == [job_id]
+    retried = client.post(f"{URL}/{job_id}/retry", headers=tenant.surgeon)
+    assert retried.status_code == 202 and retried.json()["id"] != job_id
+    assert retried.json()["parameters"] == cancelled.json()["parameters"]

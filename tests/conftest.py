@@ -1,0 +1,194 @@
+"""Shared fixtures: real databases (SQLite file and the PostgreSQL server), real brokers (the
+filesystem transport and the Redis server) and real worker processes. Nothing is mocked.
+
+``ARTHROPLAN_TEST_BACKENDS`` (default ``sqlite,postgresql``) chooses the database backends.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+REPO = Path(__file__).resolve().parents[1]
+PG_ADMIN_URL = os.environ.get("ARTHROPLAN_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
+REDIS_URL = os.environ.get("ARTHROPLAN_TEST_REDIS", "redis://127.0.0.1:6379")
+BACKENDS = [b for b in os.environ.get("ARTHROPLAN_TEST_BACKENDS", "sqlite,postgresql").split(",") if b]
+
+
+@dataclass
+class Stack:
+    """One database + broker pair, with the environment that selects it."""
+
+    name: str
+    database_url: str
+    broker_url: str
+    var_dir: Path
+
+    @property
+    def env(self) -> dict[str, str]:
+        return {"DATABASE_URL": self.database_url, "BROKER_URL": self.broker_url,
+                "ARTHROPLAN_VAR_DIR": str(self.var_dir), "ARTHROPLAN_ENV": "test"}
+
+
+def activate(stack: Stack) -> None:
+    """Point this process's settings, engines and Celery publisher at ``stack``."""
+    from backend.core.config import get_settings
+
+    os.environ.update(stack.env)
+    get_settings.cache_clear()
+
+
+def _create_pg_database() -> str:
+    import psycopg
+
+    name = f"arthroplan_test_{uuid.uuid4().hex[:10]}"
+    with psycopg.connect(PG_ADMIN_URL.replace("+psycopg", ""), autocommit=True) as conn:
+        conn.execute(f'CREATE DATABASE "{name}"')
+    return PG_ADMIN_URL.rsplit("/", 1)[0] + "/" + name
+
+
+def _drop_pg_database(url: str) -> None:
+    import psycopg
+
+    from backend.db.session import _engine_for
+
+    _engine_for.cache_clear()  # close pooled connections before dropping
+    name = url.rsplit("/", 1)[1]
+    with psycopg.connect(PG_ADMIN_URL.replace("+psycopg", ""), autocommit=True) as conn:
+        conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+def make_stack(kind: str, tmp: Path, redis_db: int) -> Stack:
+    if kind == "sqlite":
+        return Stack("sqlite", f"sqlite:///{tmp / 'arthroplan.db'}", "filesystem://", tmp)
+    if kind == "postgresql":
+        return Stack("postgresql", _create_pg_database(), f"{REDIS_URL}/{redis_db}", tmp)
+    raise ValueError(kind)
+
+
+def flush_redis(url: str) -> None:
+    import redis
+
+    redis.Redis.from_url(url).flushdb()
+
+
+@pytest.fixture(scope="session", params=BACKENDS)
+def stack(request, tmp_path_factory) -> Iterator[Stack]:
+    """A migrated database and its broker, once per backend for the whole session."""
+    kind = request.param
+    if kind == "postgresql":
+        request.applymarker(pytest.mark.postgres)
+    s = make_stack(kind, tmp_path_factory.mktemp(f"stack-{kind}"), redis_db=14)
+    if s.broker_url.startswith("redis"):
+        flush_redis(s.broker_url)
+    activate(s)
+    from backend.db.migrate import upgrade_head
+
+    upgrade_head()
+    yield s
+    if kind == "postgresql":
+        flush_redis(s.broker_url)
+        _drop_pg_database(s.database_url)
+
+
+@dataclass
+class WorkerProcess:
+    proc: subprocess.Popen
+    log_path: Path
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+
+def start_worker(stack: Stack, name: str, queues: str = "default,simulations", concurrency: int = 1) -> WorkerProcess:
+    log_path = stack.var_dir / f"{name}.log"
+    env = {**os.environ, **stack.env}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "celery", "-A", "worker.celery_app", "worker", "--loglevel", "INFO",
+         "-Q", queues, "--concurrency", str(concurrency), "-n", f"{name}@%h", "--without-mingle",
+         "--without-gossip"],
+        cwd=REPO, env=env, stdout=log_path.open("w"), stderr=subprocess.STDOUT, start_new_session=True,
+    )
+    return WorkerProcess(proc, log_path)
+
+
+def stop_worker(worker: WorkerProcess) -> None:
+    if worker.proc.poll() is None:
+        worker.proc.terminate()
+        try:
+            worker.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(worker.proc.pid, 9)
+            worker.proc.wait()
+
+
+def wait_for(predicate, timeout_s: float = 60, interval_s: float = 0.2, what: str = "condition"):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(interval_s)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+# --- API clients and tenants ------------------------------------------------------------
+@pytest.fixture
+def client(stack):
+    activate(stack)
+    from backend.main import create_app
+
+    with TestClient(create_app()) as test_client:
+        yield test_client
+
+
+@dataclass
+class Tenant:
+    organisation_id: uuid.UUID
+    surgeon: dict[str, str]  # auth headers
+    admin: dict[str, str]
+    surgeon_email: str
+
+
+def _token(client: TestClient, email: str, password: str) -> dict[str, str]:
+    response = client.post("/api/v1/auth/token", data={"username": email, "password": password})
+    assert response.status_code == 200, response.text
+    return {"Authorization": f"Bearer {response.json()['access_token']}"}
+
+
+@pytest.fixture
+def make_tenant(client):
+    """Create an organisation with one surgeon and one admin, directly in the database."""
+    from backend.core.security import hash_password
+    from backend.db.models import Organisation, Role, User
+    from backend.db.session import session_scope
+
+    def factory() -> Tenant:
+        tag = uuid.uuid4().hex[:8]
+        password = "correct-horse-battery"
+        with session_scope() as session:
+            org = Organisation(name=f"Hospital {tag}")
+            session.add(org)
+            session.flush()
+            for role in (Role.surgeon, Role.admin):
+                session.add(User(email=f"{role.value}-{tag}@test.local", full_name=f"{role.value} {tag}",
+                                 password_hash=hash_password(password), role=role, organisation_id=org.id))
+            org_id = org.id
+        return Tenant(org_id, _token(client, f"surgeon-{tag}@test.local", password),
+                      _token(client, f"admin-{tag}@test.local", password), f"surgeon-{tag}@test.local")
+
+    return factory
+
+
+@pytest.fixture
+def tenant(make_tenant) -> Tenant:
+    return make_tenant()

@@ -1,0 +1,98 @@
+"""Jobs end to end through the API, the real broker and a real Celery worker process, on each
+backend (SQLite + filesystem broker; PostgreSQL + Redis)."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.conftest import start_worker, stop_worker, wait_for
+
+URL = "/api/v1/jobs"
+
+
+@pytest.fixture(scope="module")
+def worker(stack):
+    process = start_worker(stack, f"itest-{stack.name}")
+    yield process
+    stop_worker(process)
+
+
+@pytest.fixture
+def live(client, worker):
+    """A client whose health reports the worker online."""
+    try:
+        wait_for(lambda: client.get("/api/v1/health").json()["workers"] >= 1, timeout_s=90, what="worker heartbeat")
+    except AssertionError:
+        raise AssertionError("worker did not come up; its log:\n" + worker.log()[-3000:]) from None
+    return client
+
+
+def job_when(client, headers, job_id, predicate, timeout_s=60, what="job state"):
+    return wait_for(lambda: (j := client.get(f"{URL}/{job_id}", headers=headers).json()) and predicate(j) and j,
+                    timeout_s=timeout_s, what=what)
+
+
+def test_task_name_is_a_stable_protocol():
+    from backend.jobs.dispatch import RUN_JOB_TASK
+    from worker.tasks import run_job
+
+    assert RUN_JOB_TASK == "arthroplan.run_job" == run_job.name
+
+
+def test_diagnostic_job_succeeds_in_the_worker(live, tenant, worker):
+    created = live.post(URL, json={"kind": "diagnostic", "parameters": {"steps": 3}}, headers=tenant.surgeon)
+    assert created.status_code == 202
+    job = job_when(live, tenant.surgeon, created.json()["id"], lambda j: j["status"] in ("succeeded", "failed"),
+                   what="diagnostic job to finish")
+    assert job["status"] == "succeeded", (job, worker.log()[-2000:])
+    assert job["progress"] == 1.0 and job["attempts"] == 1
+    assert job["worker_host"].startswith("itest-") and job["code_version"] and job["duration_s"] > 0
+    assert job["started_at"] >= job["created_at"] and job["finished_at"] >= job["started_at"]
+    result = live.get(f"{URL}/{job['id']}/result", headers=tenant.surgeon).json()["result"]
+    assert result["ipopt_status"] == "Solve_Succeeded"
+    assert result["rosenbrock_minimum"] == pytest.approx([1.0, 1.0], abs=1e-6)
+    assert result["linear_solve_residual"] < 1e-8
+
+
+def test_failure_is_recorded_not_swallowed(live, tenant):
+    created = live.post(URL, json={"kind": "diagnostic", "parameters": {"fail": True}}, headers=tenant.surgeon)
+    job = job_when(live, tenant.surgeon, created.json()["id"], lambda j: j["status"] in ("succeeded", "failed"))
+    assert job["status"] == "failed" and "failure requested" in job["error"]
+    assert live.get(f"{URL}/{job['id']}/result", headers=tenant.surgeon).status_code == 409
+
+
+def test_cancelling_a_running_job_stops_it(live, tenant):
+    params = {"steps": 50, "step_delay_s": 0.2}
+    created = live.post(URL, json={"kind": "diagnostic", "parameters": params}, headers=tenant.surgeon)
+    job_id = created.json()["id"]
+    job_when(live, tenant.surgeon, job_id, lambda j: j["status"] == "running" and j["progress"] > 0,
+             what="job to start running")
+    assert live.post(f"{URL}/{job_id}/cancel", headers=tenant.surgeon).json()["status"] == "cancelled"
+    job = job_when(live, tenant.surgeon, job_id, lambda j: j["duration_s"] is not None, timeout_s=30,
+                   what="the worker to observe the cancellation")
+    assert job["status"] == "cancelled" and job["progress"] < 1.0 and job["duration_s"] < 8
+    # the worker is free again
+    follow = live.post(URL, json={"kind": "diagnostic", "parameters": {"steps": 1}}, headers=tenant.surgeon)
+    done = job_when(live, tenant.surgeon, follow.json()["id"], lambda j: j["status"] == "succeeded")
+    assert done["attempts"] == 1
+
+
+def test_redelivered_message_does_not_rerun_a_finished_job(live, tenant):
+    from backend.db.models import Job
+    from backend.db.session import session_scope
+    from backend.jobs.dispatch import dispatch
+
+    created = live.post(URL, json={"kind": "diagnostic", "parameters": {"steps": 1}}, headers=tenant.surgeon)
+    first = job_when(live, tenant.surgeon, created.json()["id"], lambda j: j["status"] == "succeeded")
+    with session_scope() as session:
+        dispatch(session.get(Job, __import__("uuid").UUID(first["id"])))  # the same message again
+    marker = live.post(URL, json={"kind": "diagnostic", "parameters": {"steps": 1}}, headers=tenant.surgeon)
+    job_when(live, tenant.surgeon, marker.json()["id"], lambda j: j["status"] == "succeeded")  # queue drained
+    again = live.get(f"{URL}/{first['id']}", headers=tenant.surgeon).json()
+    assert again["attempts"] == 1 and again["finished_at"] == first["finished_at"]
+
+
+def test_workers_are_listed_for_admins(live, tenant):
+    workers = live.get("/api/v1/workers", headers=tenant.admin).json()
+    mine = [w for w in workers if w["hostname"].startswith("itest-") and w["online"]]
+    assert mine and set(mine[0]["queues"]) == {"default", "simulations"}
