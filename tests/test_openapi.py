@@ -1,0 +1,23 @@
+"""The committed OpenAPI spec is the app's; operation ids are stable ``tag-name``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from backend.openapi_export import spec_text
+
+SPEC = Path(__file__).resolve().parents[1] / "openapi" / "openapi.json"
+
+
+def test_committed_spec_is_current():
+    assert SPEC.read_text() == spec_text(), "openapi/openapi.json is stale: run `make openapi` and commit it"
+
+
+def test_operation_ids_are_tag_prefixed_and_unique():
+    spec = json.loads(spec_text())
+    ids = [op["operationId"] for path in spec["paths"].values() for op in path.values()]
+    assert len(ids) == len(set(ids))
+    for path in spec["paths"].values():
+        for op in path.values():
+            assert op["operationId"].startswith(op["tags"][0] + "-")
