@@ -14,10 +14,10 @@ import uuid
 from datetime import UTC, datetime, timedelta
 
 from celery.exceptions import SoftTimeLimitExceeded
-from sqlalchemy import or_, update
+from sqlalchemy import delete, or_, update
 
 from backend.core.config import get_settings
-from backend.db.models import Job, JobStatus, WorkerHeartbeat
+from backend.db.models import Job, JobArtifact, JobStatus, WorkerHeartbeat
 from backend.db.session import session_scope
 from backend.jobs.dispatch import RUN_JOB_TASK
 from backend.jobs.kinds import JOB_KINDS
@@ -61,8 +61,9 @@ def _owner_is_dead(session, job: Job) -> bool:  # noqa: ANN001
 
 
 def finish(job_id: uuid.UUID, status: JobStatus, *, started: float, result=None, error: str | None = None,  # noqa: ANN001
-           message: str = "") -> None:
-    """Write the outcome, unless the job left ``running`` meanwhile (e.g. it was cancelled)."""
+           message: str = "", artifacts: dict[str, tuple[str, bytes]] | None = None) -> None:
+    """Write the outcome (and a succeeded job's artifacts) in one transaction, unless the job left
+    ``running`` meanwhile (e.g. it was cancelled)."""
     values = {"status": status, "finished_at": datetime.now(UTC), "duration_s": time.perf_counter() - started,
               "result": result, "error": error}
     if status == JobStatus.succeeded:
@@ -70,7 +71,12 @@ def finish(job_id: uuid.UUID, status: JobStatus, *, started: float, result=None,
     elif message:
         values["progress_message"] = message
     with session_scope() as session:
-        session.execute(update(Job).where(Job.id == job_id, Job.status == JobStatus.running).values(**values))
+        won = session.execute(update(Job).where(Job.id == job_id, Job.status == JobStatus.running)
+                              .values(**values)).rowcount
+        if won and artifacts:
+            session.execute(delete(JobArtifact).where(JobArtifact.job_id == job_id))
+            session.add_all(JobArtifact(job_id=job_id, name=name, media_type=media_type, content=content)
+                            for name, (media_type, content) in artifacts.items())
         session.execute(  # record how long a cancelled job ran
             update(Job).where(Job.id == job_id, Job.status == JobStatus.cancelled, Job.duration_s.is_(None))
             .values(duration_s=values["duration_s"])
@@ -86,7 +92,7 @@ def run_job(self, job_id: str) -> str:  # noqa: ANN001
     ctx = JobContext(job_id=job.id, organisation_id=job.organisation_id, patient_id=job.patient_id)
     try:
         runner = RUNNERS[job.kind]
-        params = JOB_KINDS[job.kind].parameters.model_validate(job.parameters).model_dump()
+        params = JOB_KINDS[job.kind].parameters.model_validate(job.parameters)
         result = runner(params, ctx)
     except JobCancelled:
         finish(job.id, JobStatus.cancelled, started=started, message="Cancelled")
@@ -98,6 +104,6 @@ def run_job(self, job_id: str) -> str:  # noqa: ANN001
         log.error("job %s (%s) failed:\n%s", job.id, job.kind, traceback.format_exc())
         finish(job.id, JobStatus.failed, started=started, error=f"{type(exc).__name__}: {exc}")
         return "failed"
-    finish(job.id, JobStatus.succeeded, started=started, result=result)
+    finish(job.id, JobStatus.succeeded, started=started, result=result, artifacts=ctx.artifacts)
     return "succeeded"
 

@@ -207,6 +207,17 @@ class Job(Base):
     updated_at: Mapped[datetime] = mapped_column(default=utcnow, onupdate=utcnow)
 
 
+class JobArtifact(Base):
+    """A file a job produced (contour maps, reports), written together with its result."""
+
+    __tablename__ = "job_artifacts"
+    job_id: Mapped[uuid.UUID] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    name: Mapped[str] = mapped_column(String(100), primary_key=True)
+    media_type: Mapped[str] = mapped_column(String(100))
+    content: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 class WorkerHeartbeat(Base):
     """One row per live worker process, refreshed every few seconds (transport-independent)."""
 

@@ -6,17 +6,23 @@ runner for that kind (``worker.runners``) receives the validated parameters.
 
 from __future__ import annotations
 
+import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+from sqlalchemy.orm import Session
+
+from backend.jobs import cup_optimisation
+from backend.jobs.parameters import JobParameters
 
 DEFAULT_QUEUE = "default"
 #: long predictive solves run on their own queue so that short jobs never wait behind them
 SIMULATION_QUEUE = "simulations"
 
-
-class JobParameters(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+#: (validated parameters, session, organisation id, patient id) -> None; raises ``MotionInputError``
+#: (with ``loc``) or ``LookupError("field: message")`` when a referenced record or file is unusable
+ReferenceCheck = Callable[[JobParameters, Session, uuid.UUID, "uuid.UUID | None"], None]
 
 
 class DiagnosticParameters(JobParameters):
@@ -34,11 +40,15 @@ class JobKind:
     parameters: type[JobParameters]
     queue: str
     description: str
+    check_references: ReferenceCheck | None = None
 
 
 JOB_KINDS: dict[str, JobKind] = {
     kind.name: kind
     for kind in (
         JobKind("diagnostic", DiagnosticParameters, DEFAULT_QUEUE, DiagnosticParameters.__doc__ or ""),
+        JobKind("cup_optimisation", cup_optimisation.CupOptimisationParameters, DEFAULT_QUEUE,
+                cup_optimisation.CupOptimisationParameters.__doc__ or "",
+                cup_optimisation.check_references),
     )
 }

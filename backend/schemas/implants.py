@@ -1,4 +1,4 @@
-"""Implant spec schemas. Hip defaults: thesis Table 3.1 (28 mm head, 12 mm neck... see below)."""
+"""Implant spec schemas. Hip defaults and physical ranges come from the engine (one source of truth)."""
 
 from __future__ import annotations
 
@@ -9,21 +9,20 @@ from typing import Annotated
 from pydantic import BaseModel, Field, model_validator
 
 from backend.schemas.common import ORMModel
+from worker.engine.hip.implant import (
+    CUP_OPENING_RANGE_DEG,
+    NECK_SHAFT_ANGLE_RANGE_DEG,
+    STEM_ANGLE_LIMIT_DEG,
+    Implant,
+)
 
-# Thesis Table 3.1 (cup opening per HIP-CONVENTIONS: full shell angle, 180° = hemisphere) with
-# stem antetorsion 15° as the issue fixes.
-HIP_DEFAULTS = {
-    "head_diameter_mm": 28.0,
-    "neck_diameter_mm": 12.0,
-    "cup_opening_deg": 180.0,
-    "neck_shaft_angle_deg": 130.0,
-    "stem_flexion_deg": 0.0,
-    "stem_adduction_deg": 0.0,
-    "stem_antetorsion_deg": 15.0,
-}
+#: thesis Table 3.1 with stem antetorsion 15° (the engine's ``Implant`` defaults)
+HIP_DEFAULTS = Implant().to_json()
+CUP_LOW, CUP_HIGH = CUP_OPENING_RANGE_DEG
+NSA_LOW, NSA_HIGH = NECK_SHAFT_ANGLE_RANGE_DEG
 
 DiameterMm = Annotated[float, Field(gt=0, le=80)]
-StemAngleDeg = Annotated[float, Field(ge=-45, le=45)]
+StemAngleDeg = Annotated[float, Field(ge=-STEM_ANGLE_LIMIT_DEG, le=STEM_ANGLE_LIMIT_DEG)]
 
 
 class HipImplantBase(BaseModel):
@@ -31,8 +30,8 @@ class HipImplantBase(BaseModel):
     manufacturer: str = Field("", max_length=200)
     head_diameter_mm: DiameterMm = HIP_DEFAULTS["head_diameter_mm"]
     neck_diameter_mm: DiameterMm = HIP_DEFAULTS["neck_diameter_mm"]
-    cup_opening_deg: float = Field(HIP_DEFAULTS["cup_opening_deg"], ge=120, le=200)
-    neck_shaft_angle_deg: float = Field(HIP_DEFAULTS["neck_shaft_angle_deg"], ge=90, le=180)
+    cup_opening_deg: float = Field(HIP_DEFAULTS["cup_opening_deg"], ge=CUP_LOW, le=CUP_HIGH)
+    neck_shaft_angle_deg: float = Field(HIP_DEFAULTS["neck_shaft_angle_deg"], gt=NSA_LOW, lt=NSA_HIGH)
     stem_flexion_deg: StemAngleDeg = HIP_DEFAULTS["stem_flexion_deg"]
     stem_adduction_deg: StemAngleDeg = HIP_DEFAULTS["stem_adduction_deg"]
     stem_antetorsion_deg: StemAngleDeg = HIP_DEFAULTS["stem_antetorsion_deg"]
@@ -53,8 +52,8 @@ class HipImplantUpdate(BaseModel):
     manufacturer: str | None = Field(None, max_length=200)
     head_diameter_mm: DiameterMm | None = None
     neck_diameter_mm: DiameterMm | None = None
-    cup_opening_deg: float | None = Field(None, ge=120, le=200)
-    neck_shaft_angle_deg: float | None = Field(None, ge=90, le=180)
+    cup_opening_deg: float | None = Field(None, ge=CUP_LOW, le=CUP_HIGH)
+    neck_shaft_angle_deg: float | None = Field(None, gt=NSA_LOW, lt=NSA_HIGH)
     stem_flexion_deg: StemAngleDeg | None = None
     stem_adduction_deg: StemAngleDeg | None = None
     stem_antetorsion_deg: StemAngleDeg | None = None

@@ -9,13 +9,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from worker.runners import diagnostic
+from backend.jobs.parameters import JobParameters
+from worker.runners import cup_optimisation, diagnostic
 from worker.runners.context import JobCancelled, JobContext
 
-Runner = Callable[[dict[str, Any], JobContext], dict[str, Any]]
+Runner = Callable[[JobParameters, JobContext], dict[str, Any]]
 
 RUNNERS: dict[str, Runner] = {
     "diagnostic": diagnostic.run,
+    "cup_optimisation": cup_optimisation.run,
 }
 
 __all__ = ["RUNNERS", "JobCancelled", "JobContext", "Runner"]

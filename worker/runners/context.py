@@ -24,7 +24,13 @@ class JobContext:
     patient_id: uuid.UUID | None = None
     #: minimum time between two progress writes, s (IPOPT may call back every few ms)
     min_interval_s: float = 0.25
+    #: files to store with a succeeded result: name -> (media type, bytes)
+    artifacts: dict[str, tuple[str, bytes]] = field(default_factory=dict)
     _last_write: float = field(default=0.0, repr=False)
+
+    def add_artifact(self, name: str, media_type: str, content: bytes) -> None:
+        """Keep a file (e.g. ``contours.png``) to be stored with the result if the job succeeds."""
+        self.artifacts[name] = (media_type, content)
 
     def progress(self, fraction: float, message: str = "", *, force: bool = False) -> None:
         """Record progress (0–1) and raise ``JobCancelled`` if the job was cancelled meanwhile."""

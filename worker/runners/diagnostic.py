@@ -5,17 +5,19 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from backend.jobs.kinds import DiagnosticParameters
+
 from worker.runners.context import JobContext
 
 
-def run(params: dict[str, Any], ctx: JobContext) -> dict[str, Any]:
+def run(params: DiagnosticParameters, ctx: JobContext) -> dict[str, Any]:
     import casadi
     import numpy as np
 
-    if params["fail"]:
+    if params.fail:
         raise RuntimeError("diagnostic failure requested (parameters.fail = true)")
-    steps = params["steps"]
-    n = params["matrix_size"]
+    steps = params.steps
+    n = params.matrix_size
     rng = np.random.default_rng(0)
     a = rng.standard_normal((n, n)) + n * np.eye(n)
     b = rng.standard_normal(n)
@@ -30,7 +32,7 @@ def run(params: dict[str, Any], ctx: JobContext) -> dict[str, Any]:
     solution = solver(x0=[-1.2, 1.0])
     stats = solver.stats()
     for step in range(steps):
-        time.sleep(params["step_delay_s"])
+        time.sleep(params.step_delay_s)
         ctx.progress((step + 2) / (steps + 1), f"step {step + 1} of {steps}", force=True)
     z_opt = [float(v) for v in np.asarray(solution["x"]).ravel()]
     converged = bool(stats["success"]) and max(abs(z_opt[0] - 1), abs(z_opt[1] - 1)) < 1e-6

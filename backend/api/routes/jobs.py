@@ -6,17 +6,20 @@ import logging
 import uuid
 from datetime import UTC, datetime
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Response
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from backend.api.crud import get_owned
 from backend.api.deps import CurrentPrincipal, Principal, SessionDep
 from backend.api.pagination import Cursor, Limit, paginate
-from backend.db.models import Job, JobStatus, Patient
+from backend.db.models import Job, JobArtifact, JobStatus, Patient
 from backend.jobs.dispatch import dispatch
 from backend.jobs.kinds import JOB_KINDS
+from backend.jobs.motions import MotionInputError
+from backend.jobs.parameters import JobParameters
 from backend.schemas.common import Page
 from backend.schemas.jobs import JobCreate, JobKindPublic, JobPublic, JobResult
 
@@ -34,8 +37,8 @@ def list_job_kinds(*, principal: CurrentPrincipal):
     ]
 
 
-def validate_parameters(kind_name: str, parameters: dict) -> dict:
-    """The parameters validated against the kind's schema, as JSON; 422 naming the field otherwise."""
+def validate_parameters(kind_name: str, parameters: dict) -> JobParameters:
+    """The parameters validated against the kind's schema; 422 naming the field otherwise."""
     kind = JOB_KINDS.get(kind_name)
     if kind is None:
         raise RequestValidationError([{
@@ -43,11 +46,29 @@ def validate_parameters(kind_name: str, parameters: dict) -> dict:
             "msg": f"unknown job kind {kind_name!r}; known kinds: {', '.join(sorted(JOB_KINDS))}",
         }])
     try:
-        return kind.parameters.model_validate(parameters).model_dump(mode="json")
+        return kind.parameters.model_validate(parameters)
     except ValidationError as exc:
         raise RequestValidationError([
             {**err, "loc": ("body", "parameters", *err["loc"])} for err in exc.errors(include_url=False)
         ]) from exc
+
+
+def check_references(kind: str, params: JobParameters, session: Session, organisation_id: uuid.UUID,
+                     patient_id: uuid.UUID | None) -> None:
+    """Referenced records and files must exist in the caller's organisation and be readable."""
+    check = JOB_KINDS[kind].check_references
+    if check is None:
+        return
+    try:
+        check(params, session, organisation_id, patient_id)
+    except MotionInputError as exc:
+        raise RequestValidationError([{"loc": ("body", "parameters", *exc.loc), "msg": str(exc),
+                                       "type": "value_error"}]) from exc
+    except (LookupError, ValueError) as exc:
+        message = str(exc).strip("'\"")
+        field, _, text = message.partition(": ")
+        loc = ("body", "parameters", field) if text and " " not in field else ("body", "parameters")
+        raise RequestValidationError([{"loc": loc, "msg": text or message, "type": "value_error"}]) from exc
 
 
 def submit_job(session: SessionDep, principal: Principal, kind: str, parameters: dict,
@@ -56,9 +77,11 @@ def submit_job(session: SessionDep, principal: Principal, kind: str, parameters:
     params = validate_parameters(kind, parameters)
     if patient_id is not None:
         get_owned(session, Patient, patient_id, principal, "Patient")
+    check_references(kind, params, session, principal.organisation_id, patient_id)
     job = Job(
         organisation_id=principal.organisation_id, owner_user_id=principal.user_id,
-        owner_api_key_id=principal.api_key_id, patient_id=patient_id, kind=kind, parameters=params,
+        owner_api_key_id=principal.api_key_id, patient_id=patient_id, kind=kind,
+        parameters=params.model_dump(mode="json"),
         queue=JOB_KINDS[kind].queue, status=JobStatus.queued,
     )
     session.add(job)
@@ -135,3 +158,16 @@ def read_job_result(*, session: SessionDep, principal: CurrentPrincipal, job_id:
         reason = f": {job.error}" if job.error else ""
         raise HTTPException(409, detail=f"status: the job is {job.status.value}, no result{reason}")
     return JobResult(job_id=job.id, kind=job.kind, result=job.result)
+
+
+@router.get("/{job_id}/artifacts/{name}", response_class=Response,
+            responses={200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
+def read_job_artifact(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID, name: str):
+    """A file the job produced, e.g. ``contours.png``/``.svg`` or ``tilt-sweep.png``/``.svg``."""
+    job = get_owned(session, Job, job_id, principal, "Job")
+    artifact = session.get(JobArtifact, (job.id, name))
+    if artifact is None:
+        names = session.scalars(select(JobArtifact.name).where(JobArtifact.job_id == job.id)).all()
+        raise HTTPException(404, detail=f"name: no artifact {name!r}; this job has {', '.join(names) or 'none'}")
+    return Response(artifact.content, media_type=artifact.media_type,
+                    headers={"Cache-Control": "private, max-age=3600"})
