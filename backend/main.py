@@ -9,8 +9,10 @@ from fastapi.responses import FileResponse, JSONResponse
 from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 
+from backend.api.idempotency import Idempotency
 from backend.api.limits import BodySizeLimit
 from backend.api.routes import (
+    admin,
     api_keys,
     auth,
     health,
@@ -18,8 +20,10 @@ from backend.api.routes import (
     jobs,
     organisations,
     patients,
+    plans,
     uploads,
     users,
+    webhooks,
     workers,
 )
 from backend.core.config import get_settings
@@ -43,9 +47,11 @@ def create_app() -> FastAPI:
         openapi_url="/api/v1/openapi.json",
     )
     api = APIRouter(prefix="/api/v1")
-    for module in (health, auth, users, organisations, api_keys, patients, implants, uploads, jobs, workers):
+    for module in (health, auth, users, organisations, api_keys, patients, implants, uploads, jobs, plans,
+                   webhooks, workers, admin):
         api.include_router(module.router)
     app.include_router(api)
+    app.add_middleware(Idempotency)  # inside the size limit: only bounded bodies are buffered
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
 
     @app.exception_handler(Exception)

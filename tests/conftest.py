@@ -111,7 +111,7 @@ class WorkerProcess:
 
 def start_worker(stack: Stack, name: str, queues: str = "default,simulations", concurrency: int = 1) -> WorkerProcess:
     log_path = stack.var_dir / f"{name}.log"
-    env = {**os.environ, **stack.env}
+    env = {**os.environ, **stack.env, "ARTHROPLAN_WEBHOOK_BACKOFF_S": "0.5"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "celery", "-A", "worker.celery_app", "worker", "--loglevel", "INFO",
          "-Q", queues, "--concurrency", str(concurrency), "-n", f"{name}@%h", "--without-mingle",

@@ -17,10 +17,13 @@ from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy import delete, or_, update
 
 from backend.core.config import get_settings
-from backend.db.models import Job, JobArtifact, JobStatus, WorkerHeartbeat
+from backend import webhooks
+from backend.db.models import Job, JobArtifact, JobStatus, WebhookDelivery, WorkerHeartbeat
 from backend.db.session import session_scope
 from backend.jobs.dispatch import RUN_JOB_TASK
+from backend.webhooks import DELIVER_TASK
 from backend.jobs.kinds import JOB_KINDS
+from backend.jobs.lifecycle import job_finished
 from backend.version import code_version
 from worker import heartbeat  # noqa: F401 - registers the heartbeat signal handlers
 from worker.celery_app import app
@@ -61,7 +64,7 @@ def _owner_is_dead(session, job: Job) -> bool:  # noqa: ANN001
 
 
 def finish(job_id: uuid.UUID, status: JobStatus, *, started: float, result=None, error: str | None = None,  # noqa: ANN001
-           message: str = "", artifacts: dict[str, tuple[str, bytes]] | None = None) -> None:
+           message: str = "", artifacts: dict[str, tuple[str, bytes]] | None = None) -> str:
     """Write the outcome (and a succeeded job's artifacts) in one transaction, unless the job left
     ``running`` meanwhile (e.g. it was cancelled)."""
     values = {"status": status, "finished_at": datetime.now(UTC), "duration_s": time.perf_counter() - started,
@@ -81,6 +84,7 @@ def finish(job_id: uuid.UUID, status: JobStatus, *, started: float, result=None,
             update(Job).where(Job.id == job_id, Job.status == JobStatus.cancelled, Job.duration_s.is_(None))
             .values(duration_s=values["duration_s"])
         )
+    return status.value if won else "already-finished"
 
 
 @app.task(name=RUN_JOB_TASK, bind=True)
@@ -95,15 +99,30 @@ def run_job(self, job_id: str) -> str:  # noqa: ANN001
         params = JOB_KINDS[job.kind].parameters.model_validate(job.parameters)
         result = runner(params, ctx)
     except JobCancelled:
-        finish(job.id, JobStatus.cancelled, started=started, message="Cancelled")
-        return "cancelled"
+        outcome = finish(job.id, JobStatus.cancelled, started=started, message="Cancelled")
     except SoftTimeLimitExceeded:
-        finish(job.id, JobStatus.failed, started=started, error="The job took longer than the time limit and was stopped.")
-        return "failed"
+        outcome = finish(job.id, JobStatus.failed, started=started,
+                         error="The job took longer than the time limit and was stopped.")
     except Exception as exc:  # noqa: BLE001 - every failure is recorded on the row, never swallowed
         log.error("job %s (%s) failed:\n%s", job.id, job.kind, traceback.format_exc())
-        finish(job.id, JobStatus.failed, started=started, error=f"{type(exc).__name__}: {exc}")
-        return "failed"
-    finish(job.id, JobStatus.succeeded, started=started, result=result, artifacts=ctx.artifacts)
-    return "succeeded"
+        outcome = finish(job.id, JobStatus.failed, started=started, error=f"{type(exc).__name__}: {exc}")
+    else:
+        outcome = finish(job.id, JobStatus.succeeded, started=started, result=result, artifacts=ctx.artifacts)
+    if outcome != "already-finished":  # else whoever ended it (e.g. a cancel) has run the follow-up
+        job_finished(job.id)
+    return outcome
+
+
+@app.task(name=DELIVER_TASK, bind=True)
+def deliver_webhook(self, delivery_id: str) -> str:  # noqa: ANN001
+    """One attempt at a webhook delivery; a failed attempt schedules the next with back-off."""
+    with session_scope() as session:
+        delivery = session.get(WebhookDelivery, uuid.UUID(delivery_id))
+        if delivery is None or delivery.status != "pending":
+            return "skipped"
+        ok = webhooks.attempt(session, delivery)
+        attempts, status = delivery.attempts, delivery.status
+    if not ok and status == "pending":
+        webhooks.publish([uuid.UUID(delivery_id)], webhooks.backoff_s(attempts, get_settings().webhook_backoff_s))
+    return status
 

@@ -38,6 +38,8 @@ class Settings(BaseSettings):
     worker_stale_after_s: float = 30.0
     worker_heartbeat_s: float = 5.0
     frontend_dist: Path = REPO_ROOT / "frontend" / "dist"
+    #: first webhook retry delay, s; doubles per attempt
+    webhook_backoff_s: float = Field(30.0, validation_alias="ARTHROPLAN_WEBHOOK_BACKOFF_S")
 
     @model_validator(mode="after")
     def _derive_defaults(self) -> "Settings":

@@ -8,7 +8,7 @@ import uuid
 from pydantic import Field, model_validator
 from sqlalchemy.orm import Session
 
-from backend.db.models import HipImplant, Patient, Upload
+from backend.db.models import HipImplant, Job, JobStatus, Patient, Upload
 from backend.jobs.motions import MotionInput, load_motions
 from backend.jobs.parameters import JobParameters
 from backend.schemas.implants import HipImplantBase
@@ -97,6 +97,18 @@ def upload_fetcher(session: Session, organisation_id: uuid.UUID):
     return fetch
 
 
+def predicted_fetcher(session: Session, organisation_id: uuid.UUID):
+    def fetch(job_id: uuid.UUID) -> dict[str, list[float]]:
+        job = session.get(Job, job_id)
+        if job is None or job.organisation_id != organisation_id or job.kind != "predictive_simulation":
+            raise LookupError(f"no predictive_simulation job {job_id}")
+        if job.status != JobStatus.succeeded or not job.result:
+            raise LookupError(f"predictive_simulation job {job_id} is {job.status.value}, not succeeded")
+        return job.result["frames"]
+
+    return fetch
+
+
 def prepare(params: CupOptimisationParameters, session: Session, organisation_id: uuid.UUID,
             patient_id: uuid.UUID | None):
     """(implant, motions, body weight) — read and checked; raises LookupError/ValueError with a
@@ -104,7 +116,8 @@ def prepare(params: CupOptimisationParameters, session: Session, organisation_id
     implant = resolve_implant(params, session, organisation_id)
     side, patient_weight_N = patient_defaults(session, patient_id)
     body_weight_N = params.body_weight_N or patient_weight_N
-    motions = load_motions(params.motions, upload_fetcher(session, organisation_id), side, body_weight_N)
+    motions = load_motions(params.motions, upload_fetcher(session, organisation_id), side, body_weight_N,
+                           fetch_predicted=predicted_fetcher(session, organisation_id))
     return implant, motions, body_weight_N
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pydantic import Field
 from sqlalchemy.orm import Session
 
-from backend.jobs import cup_optimisation
+from backend.jobs import cup_optimisation, predictive
 from backend.jobs.parameters import JobParameters
 
 DEFAULT_QUEUE = "default"
@@ -50,5 +50,7 @@ JOB_KINDS: dict[str, JobKind] = {
         JobKind("cup_optimisation", cup_optimisation.CupOptimisationParameters, DEFAULT_QUEUE,
                 cup_optimisation.CupOptimisationParameters.__doc__ or "",
                 cup_optimisation.check_references),
+        JobKind("predictive_simulation", predictive.PredictiveSimulationParameters, SIMULATION_QUEUE,
+                predictive.PredictiveSimulationParameters.__doc__ or "", predictive.check_references),
     )
 }

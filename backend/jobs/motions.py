@@ -12,10 +12,13 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 #: (filename, bytes) of an upload of the caller's organisation; raises LookupError if there is none
 FetchUpload = Callable[[uuid.UUID], tuple[str, bytes]]
+#: the frames columns (HIP-CONVENTIONS names -> values) of a succeeded predictive_simulation job
+FetchPredicted = Callable[[uuid.UUID], dict[str, list[float]]]
 
 
 class MotionInput(BaseModel):
-    """One activity: either ``frames_upload_id``, or ``motion_upload_id`` with ``forces_upload_id``."""
+    """One activity: ``frames_upload_id``; or ``motion_upload_id`` with ``forces_upload_id``; or
+    ``predicted_job_id``, a succeeded ``predictive_simulation`` job."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -23,29 +26,55 @@ class MotionInput(BaseModel):
     frames_upload_id: uuid.UUID | None = Field(None, description="Frames CSV (HIP-CONVENTIONS.md)")
     motion_upload_id: uuid.UUID | None = Field(None, description="OpenSim .mot/.sto coordinates")
     forces_upload_id: uuid.UUID | None = Field(None, description="Force file for the .mot (JointReaction .sto)")
+    predicted_job_id: uuid.UUID | None = Field(None, description="A succeeded predictive_simulation job")
     side: Literal["left", "right"] | None = Field(None, description="Hip side; default: the patient's operated side")
 
     @model_validator(mode="after")
     def _one_source(self) -> "MotionInput":
         opensim = self.motion_upload_id is not None or self.forces_upload_id is not None
-        if self.frames_upload_id is not None and opensim:
-            raise ValueError("give either frames_upload_id or motion_upload_id + forces_upload_id, not both")
-        if self.frames_upload_id is None and (self.motion_upload_id is None or self.forces_upload_id is None):
-            raise ValueError("give frames_upload_id, or both motion_upload_id and forces_upload_id")
+        sources = [self.frames_upload_id is not None, opensim, self.predicted_job_id is not None]
+        if sum(sources) != 1:
+            raise ValueError("give exactly one of frames_upload_id, motion_upload_id + forces_upload_id, "
+                             "or predicted_job_id")
+        if opensim and (self.motion_upload_id is None or self.forces_upload_id is None):
+            raise ValueError("motion_upload_id and forces_upload_id go together")
         return self
 
 
+def predicted_motion(name: str, frames: dict[str, list[float]], body_weight_N: float | None):
+    """A predicted motion (already in the right-hip frames of HIP-CONVENTIONS) as an engine Motion."""
+    import numpy as np
+
+    from worker.engine.hip import Motion
+
+    weight = body_weight_N or (frames["body_weight"][0] if frames.get("body_weight") else None)
+    return Motion(name=name, time_s=np.asarray(frames["time"], float),
+                  hip_flexion_deg=np.asarray(frames["hip_flexion"], float),
+                  hip_adduction_deg=np.asarray(frames["hip_adduction"], float),
+                  hip_rotation_deg=np.asarray(frames["hip_rotation"], float),
+                  force_on_head_femur_N=np.column_stack([frames["force_x"], frames["force_y"], frames["force_z"]]),
+                  body_weight_N=weight)
+
+
 def load_motions(inputs: Sequence[MotionInput], fetch: FetchUpload, default_side: str,
-                 body_weight_N: float | None, loc: tuple = ("motions",)):
-    """The engine's ``Motion`` objects; raises ``MotionInputError`` naming the input and the file."""
+                 body_weight_N: float | None, loc: tuple = ("motions",), fetch_predicted: FetchPredicted | None = None,
+                 indices: Sequence[int] | None = None):
+    """The engine's ``Motion`` objects; raises ``MotionInputError`` naming the input and the file
+    (at ``(*loc, indices[k], field)``; ``indices`` default to the positions in ``inputs``)."""
     from worker.engine.hip import FramesFormatError, read_frames_csv, read_opensim_motion
 
     motions = []
-    for index, item in enumerate(inputs):
+    for position, item in enumerate(inputs):
+        index = indices[position] if indices is not None else position
         side = item.side or default_side
         field = "frames_upload_id" if item.frames_upload_id else "motion_upload_id"
         try:
-            if item.frames_upload_id:
+            if item.predicted_job_id:
+                field = "predicted_job_id"
+                if fetch_predicted is None:
+                    raise LookupError("predicted motions are not available here")
+                motions.append(predicted_motion(item.name, fetch_predicted(item.predicted_job_id), body_weight_N))
+            elif item.frames_upload_id:
                 _, content = fetch(item.frames_upload_id)
                 motions.append(read_frames_csv(content.decode("utf-8"), name=item.name,
                                                body_weight_N=body_weight_N, side=side))

@@ -26,6 +26,8 @@ class JobPublic(ORMModel):
     progress_message: str
     parameters: dict[str, Any]
     patient_id: uuid.UUID | None
+    plan_id: uuid.UUID | None
+    plan_step: str | None
     organisation_id: uuid.UUID
     owner_user_id: uuid.UUID | None
     owner_api_key_id: uuid.UUID | None

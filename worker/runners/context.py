@@ -47,6 +47,14 @@ class JobContext:
         if not updated:
             raise JobCancelled(str(self.job_id))
 
+    def report(self, fraction: float, message: str = "") -> bool:
+        """Like ``progress`` but never raises (for solver callbacks); False if the job was cancelled."""
+        try:
+            self.progress(fraction, message)
+        except JobCancelled:
+            return False
+        return True
+
     def cancelled(self) -> bool:
         with session_scope() as session:
             status = session.scalar(select(Job.status).where(Job.id == self.job_id))

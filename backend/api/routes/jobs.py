@@ -6,7 +6,7 @@ import logging
 import uuid
 from datetime import UTC, datetime
 
-from fastapi import APIRouter, HTTPException, Response
+from fastapi import APIRouter, HTTPException, Request, Response
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from sqlalchemy import select
@@ -17,7 +17,10 @@ from backend.api.deps import CurrentPrincipal, Principal, SessionDep
 from backend.api.pagination import Cursor, Limit, paginate
 from backend.db.models import Job, JobArtifact, JobStatus, Patient
 from backend.jobs.dispatch import dispatch
+from backend.api.audit import audit
+from backend.api.etag import json_with_etag
 from backend.jobs.kinds import JOB_KINDS
+from backend.jobs.lifecycle import job_finished
 from backend.jobs.motions import MotionInputError
 from backend.jobs.parameters import JobParameters
 from backend.schemas.common import Page
@@ -137,7 +140,10 @@ def cancel_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid
         raise HTTPException(409, detail=f"status: the job has already {job.status.value}")
     job.status, job.finished_at = JobStatus.cancelled, datetime.now(UTC)
     job.progress_message = "Cancelled by " + principal.label
-    session.flush()
+    audit(session, principal, "cancel", "job", job.id)
+    session.commit()
+    job_finished(job.id)  # webhooks, and the job's plan stops
+    session.refresh(job)
     return job
 
 
@@ -150,14 +156,14 @@ def retry_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.
     return submit_job(session, principal, job.kind, job.parameters, job.patient_id)
 
 
-@router.get("/{job_id}/result", response_model=JobResult)
-def read_job_result(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID):
-    """The stored result of a succeeded job (409 while it is not)."""
+@router.get("/{job_id}/result", response_model=JobResult, responses={304: {"description": "Not modified"}})
+def read_job_result(*, session: SessionDep, principal: CurrentPrincipal, request: Request, job_id: uuid.UUID):
+    """The stored result of a succeeded job (409 while it is not); ``ETag`` / ``If-None-Match``."""
     job = get_owned(session, Job, job_id, principal, "Job")
     if job.status != JobStatus.succeeded or job.result is None:
         reason = f": {job.error}" if job.error else ""
         raise HTTPException(409, detail=f"status: the job is {job.status.value}, no result{reason}")
-    return JobResult(job_id=job.id, kind=job.kind, result=job.result)
+    return json_with_etag(request, JobResult(job_id=job.id, kind=job.kind, result=job.result))
 
 
 @router.get("/{job_id}/artifacts/{name}", response_class=Response,

@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import uuid
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, HTTPException, Request, Response
+from fastapi.exceptions import RequestValidationError
 from sqlalchemy import or_, select
 
+from backend.api.audit import audit
 from backend.api.crud import apply_update, flush_or_conflict, get_owned
 from backend.api.deps import CurrentPrincipal, SessionDep
 from backend.api.pagination import Cursor, Limit, paginate
-from backend.db.models import Patient
+from backend.db.models import Patient, Plan
+from backend.fhir_import import FhirMappingError, patient_create_from_fhir
 from backend.schemas.common import Page
+from backend.schemas.integrations import FhirImport
 from backend.schemas.patients import PatientCreate, PatientPublic, PatientUpdate
 
 router = APIRouter(prefix="/patients", tags=["patients"])
@@ -36,32 +40,56 @@ def list_patients(
 
 
 @router.post("", response_model=PatientPublic, status_code=201)
-def create_patient(*, session: SessionDep, principal: CurrentPrincipal, body: PatientCreate):
+def create_patient(*, session: SessionDep, principal: CurrentPrincipal, request: Request, body: PatientCreate):
     """Create a patient profile."""
     patient = Patient(organisation_id=principal.organisation_id, **body.model_dump())
     session.add(patient)
     flush_or_conflict(session, _duplicate(body.external_id))
+    audit(session, principal, "create", "patient", patient.id, request)
     return patient
 
 
 @router.get("/{patient_id}", response_model=PatientPublic)
-def read_patient(*, session: SessionDep, principal: CurrentPrincipal, patient_id: uuid.UUID):
+def read_patient(*, session: SessionDep, principal: CurrentPrincipal, request: Request, patient_id: uuid.UUID):
     """One patient."""
-    return get_owned(session, Patient, patient_id, principal, "Patient")
+    patient = get_owned(session, Patient, patient_id, principal, "Patient")
+    audit(session, principal, "view", "patient", patient.id, request)
+    return patient
 
 
 @router.patch("/{patient_id}", response_model=PatientPublic)
-def update_patient(*, session: SessionDep, principal: CurrentPrincipal, patient_id: uuid.UUID,
+def update_patient(*, session: SessionDep, principal: CurrentPrincipal, request: Request, patient_id: uuid.UUID,
                    body: PatientUpdate):
     """Change some fields of a patient."""
     patient = get_owned(session, Patient, patient_id, principal, "Patient")
     apply_update(patient, body)
     flush_or_conflict(session, _duplicate(patient.external_id))
+    audit(session, principal, "update", "patient", patient.id, request,
+          detail="fields: " + ", ".join(sorted(body.model_dump(exclude_unset=True))))
     return patient
 
 
 @router.delete("/{patient_id}", status_code=204)
-def delete_patient(*, session: SessionDep, principal: CurrentPrincipal, patient_id: uuid.UUID):
+def delete_patient(*, session: SessionDep, principal: CurrentPrincipal, request: Request, patient_id: uuid.UUID):
     """Delete a patient (their jobs are kept, unlinked)."""
-    session.delete(get_owned(session, Patient, patient_id, principal, "Patient"))
+    patient = get_owned(session, Patient, patient_id, principal, "Patient")
+    if session.scalar(select(Plan.id).where(Plan.patient_id == patient.id).limit(1)):
+        raise HTTPException(409, detail="patient_id: this patient has plans; delete the plans first")
+    session.delete(patient)
+    audit(session, principal, "delete", "patient", patient_id, request, detail=patient.external_id)
     return Response(status_code=204)
+
+
+@router.post("/import/fhir", response_model=PatientPublic, status_code=201)
+def import_fhir_patient(*, session: SessionDep, principal: CurrentPrincipal, request: Request, body: FhirImport):
+    """Create a patient from a FHIR R4 Patient (or Bundle) with height/weight Observations; 422 lists
+    every mapping problem at its FHIR location."""
+    try:
+        create = patient_create_from_fhir(body)
+    except FhirMappingError as exc:
+        raise RequestValidationError(exc.errors) from exc
+    patient = Patient(organisation_id=principal.organisation_id, **create.model_dump())
+    session.add(patient)
+    flush_or_conflict(session, _duplicate(create.external_id))
+    audit(session, principal, "import", "patient", patient.id, request, detail="FHIR")
+    return patient

@@ -1,0 +1,78 @@
+"""Administration across organisations: the job monitor and the audit log (admins)."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import UTC, datetime, timedelta
+
+from fastapi import APIRouter, HTTPException, Query
+from sqlalchemy import select
+
+from backend.api.audit import audit
+from backend.api.deps import AdminPrincipal, SessionDep
+from backend.api.pagination import Cursor, Limit, paginate
+from backend.db.models import AuditEvent, Job, JobStatus
+from backend.jobs.lifecycle import job_finished
+from backend.schemas.common import Page
+from backend.schemas.integrations import AuditEventPublic, AuditPage
+from backend.schemas.jobs import JobPublic
+
+router = APIRouter(prefix="/admin", tags=["admin"])
+
+
+@router.get("/jobs", response_model=Page[JobPublic])
+def admin_list_jobs(
+    *, session: SessionDep, admin: AdminPrincipal, limit: Limit = 50, cursor: Cursor = None,
+    status: JobStatus | None = None, kind: str | None = None, organisation_id: uuid.UUID | None = None,
+    max_age_hours: float | None = Query(None, gt=0, description="Only jobs created within this many hours"),
+):
+    """All organisations' jobs, newest first, with filters."""
+    stmt = select(Job)
+    if status:
+        stmt = stmt.where(Job.status == status)
+    if kind:
+        stmt = stmt.where(Job.kind == kind)
+    if organisation_id:
+        stmt = stmt.where(Job.organisation_id == organisation_id)
+    if max_age_hours:
+        stmt = stmt.where(Job.created_at >= datetime.now(UTC) - timedelta(hours=max_age_hours))
+    rows, count, next_cursor = paginate(session, stmt, Job, limit, cursor)
+    return Page(data=rows, count=count, next_cursor=next_cursor)
+
+
+@router.post("/jobs/{job_id}/cancel", response_model=JobPublic)
+def admin_cancel_job(*, session: SessionDep, admin: AdminPrincipal, job_id: uuid.UUID):
+    """Cancel any organisation's queued or running job."""
+    job = session.get(Job, job_id)
+    if job is None:
+        raise HTTPException(404, detail="Job not found")
+    if job.status.terminal:
+        raise HTTPException(409, detail=f"status: the job has already {job.status.value}")
+    job.status, job.finished_at = JobStatus.cancelled, datetime.now(UTC)
+    job.progress_message = "Cancelled by administrator " + admin.label
+    audit(session, admin, "cancel", "job", job.id, detail=f"organisation {job.organisation_id}")
+    session.commit()
+    job_finished(job.id)
+    session.refresh(job)
+    return job
+
+
+@router.get("/audit", response_model=AuditPage)
+def read_audit_log(
+    *, session: SessionDep, admin: AdminPrincipal, limit: Limit = 100, cursor: Cursor = None,
+    organisation_id: uuid.UUID | None = None, entity_type: str | None = None, entity_id: str | None = None,
+    action: str | None = None, actor: str | None = None,
+):
+    """The audit log, newest first (append-only; no endpoint changes it)."""
+    stmt = select(AuditEvent)
+    for column, value in ((AuditEvent.organisation_id, organisation_id), (AuditEvent.entity_type, entity_type),
+                          (AuditEvent.entity_id, entity_id), (AuditEvent.action, action), (AuditEvent.actor, actor)):
+        if value is not None:
+            stmt = stmt.where(column == value)
+    if cursor:
+        if not cursor.isdigit():
+            raise HTTPException(422, detail="cursor: not a cursor returned by this API")
+        stmt = stmt.where(AuditEvent.id < int(cursor))
+    rows = list(session.scalars(stmt.order_by(AuditEvent.id.desc()).limit(limit + 1)))
+    next_cursor = str(rows[limit - 1].id) if len(rows) > limit else None
+    return AuditPage(data=[AuditEventPublic.model_validate(r) for r in rows[:limit]], next_cursor=next_cursor)

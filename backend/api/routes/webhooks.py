@@ -1,0 +1,77 @@
+"""Webhooks of the caller's organisation (admins and integration keys), with the delivery log."""
+
+from __future__ import annotations
+
+import secrets
+import uuid
+
+from fastapi import APIRouter, HTTPException, Response
+from sqlalchemy import select
+
+from backend.api.crud import get_owned
+from backend.api.deps import CurrentPrincipal, Principal, SessionDep
+from backend.api.pagination import Cursor, Limit, paginate
+from backend.db.models import Role, Webhook, WebhookDelivery
+from backend.schemas.common import Page
+from backend.schemas.integrations import WebhookCreate, WebhookCreated, WebhookDeliveryPublic, WebhookPublic
+from backend.webhooks import publish
+
+router = APIRouter(prefix="/webhooks", tags=["webhooks"])
+
+
+def _manager(principal: Principal) -> Principal:
+    if principal.role != Role.admin and principal.api_key is None:
+        raise HTTPException(403, detail="Webhooks are managed by administrators and integration keys")
+    return principal
+
+
+@router.get("", response_model=Page[WebhookPublic])
+def list_webhooks(*, session: SessionDep, principal: CurrentPrincipal):
+    """The organisation's webhooks."""
+    _manager(principal)
+    rows = list(session.scalars(select(Webhook).where(Webhook.organisation_id == principal.organisation_id)
+                                .order_by(Webhook.created_at)))
+    return Page(data=rows, count=len(rows))
+
+
+@router.post("", response_model=WebhookCreated, status_code=201)
+def create_webhook(*, session: SessionDep, principal: CurrentPrincipal, body: WebhookCreate):
+    """Subscribe a URL to job/plan completion events; the signing secret is shown once."""
+    _manager(principal)
+    hook = Webhook(organisation_id=principal.organisation_id, url=body.url, secret=secrets.token_urlsafe(32),
+                   events=",".join(body.events))
+    session.add(hook)
+    session.flush()
+    return WebhookCreated.model_validate({**WebhookPublic.model_validate(hook).model_dump(), "secret": hook.secret})
+
+
+@router.delete("/{webhook_id}", status_code=204)
+def delete_webhook(*, session: SessionDep, principal: CurrentPrincipal, webhook_id: uuid.UUID):
+    """Remove a webhook and its delivery log."""
+    _manager(principal)
+    session.delete(get_owned(session, Webhook, webhook_id, principal, "Webhook"))
+    return Response(status_code=204)
+
+
+@router.get("/{webhook_id}/deliveries", response_model=Page[WebhookDeliveryPublic])
+def list_deliveries(*, session: SessionDep, principal: CurrentPrincipal, webhook_id: uuid.UUID, limit: Limit = 50,
+                    cursor: Cursor = None):
+    """The delivery log: every event, its attempts and the last outcome."""
+    _manager(principal)
+    hook = get_owned(session, Webhook, webhook_id, principal, "Webhook")
+    rows, count, next_cursor = paginate(session, select(WebhookDelivery).where(WebhookDelivery.webhook_id == hook.id),
+                                        WebhookDelivery, limit, cursor)
+    return Page(data=rows, count=count, next_cursor=next_cursor)
+
+
+@router.post("/{webhook_id}/ping", response_model=WebhookDeliveryPublic, status_code=202)
+def ping_webhook(*, session: SessionDep, principal: CurrentPrincipal, webhook_id: uuid.UUID):
+    """Send a signed test event (``ping``) to check the receiver."""
+    _manager(principal)
+    hook = get_owned(session, Webhook, webhook_id, principal, "Webhook")
+    delivery = WebhookDelivery(id=uuid.uuid4(), webhook_id=hook.id, event="ping",
+                               payload={"event": "ping", "organisation_id": str(hook.organisation_id), "data": {}})
+    session.add(delivery)
+    session.commit()
+    publish([delivery.id])
+    return delivery

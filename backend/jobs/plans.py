@@ -1,0 +1,133 @@
+"""The planning workflow: a plan's jobs and how it advances.
+
+Creating a plan queues one ``predictive_simulation`` job per predicted activity (step
+``predict:<name>``); when all of them have succeeded, the worker that finished the last one queues
+the ``cup_optimisation`` over all activities combined (step ``cup``). The plan succeeds with the cup
+job and fails (or is cancelled) as soon as one of its jobs does, cancelling the rest. Status and
+progress derive from the jobs; ``uq_job_plan_step`` makes each step happen once.
+"""
+
+from __future__ import annotations
+
+import uuid
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from backend.db.models import Job, JobStatus, Patient, Plan, PlanStatus
+from backend.jobs.cup_optimisation import CupOptimisationParameters
+from backend.jobs.kinds import JOB_KINDS
+from backend.jobs.predictive import PredictiveSimulationParameters, conditions_from_patient
+
+CUP_STEP = "cup"
+PREDICT_PREFIX = "predict:"
+
+
+def activity_name(activity: dict[str, Any]) -> str:
+    return activity.get("name") or activity["activity"]
+
+
+def prediction_parameters(activity: dict[str, Any], patient: Patient) -> PredictiveSimulationParameters:
+    """A predicted activity's job parameters, conditions defaulting to the patient profile."""
+    conditions = activity.get("conditions")
+    chair = activity.get("chair_height_m")
+    if chair is None and activity["activity"] == "sit-to-stand":
+        chair = patient.chair_height_m
+    return PredictiveSimulationParameters(
+        activity=activity["activity"],
+        conditions=conditions_from_patient(patient) if conditions is None else conditions,
+        chair_height_m=chair if activity["activity"] == "sit-to-stand" else None,
+        strength_scale=activity.get("strength_scale"),
+    )
+
+
+def cup_parameters(plan: Plan, predicted_jobs: dict[str, uuid.UUID]) -> CupOptimisationParameters:
+    """The cup optimisation over every activity of the plan (predicted ones by their jobs)."""
+    spec = plan.specification
+    motions = []
+    for activity in spec["activities"]:
+        name = activity_name(activity)
+        if activity["type"] == "predicted":
+            motions.append({"name": name, "predicted_job_id": str(predicted_jobs[name])})
+        else:
+            motions.append({k: v for k, v in activity.items() if k != "type" and v is not None} | {"name": name})
+    return CupOptimisationParameters.model_validate({
+        "motions": motions, "hip_implant_id": spec.get("hip_implant_id"), "implant": spec.get("implant"),
+        "threshold_aid_deg": spec["threshold_aid_deg"], "threshold_aed_deg": spec["threshold_aed_deg"],
+        "pelvic_tilt_deg": spec["pelvic_tilt_deg"], "tilt_offsets_deg": spec["tilt_offsets_deg"],
+    })
+
+
+def new_job(plan: Plan, kind: str, step: str, params) -> Job:  # noqa: ANN001
+    return Job(organisation_id=plan.organisation_id, owner_user_id=plan.owner_user_id,
+               owner_api_key_id=plan.owner_api_key_id, patient_id=plan.patient_id, plan_id=plan.id, plan_step=step,
+               kind=kind, parameters=params.model_dump(mode="json"), queue=JOB_KINDS[kind].queue)
+
+
+def first_jobs(session: Session, plan: Plan, patient: Patient) -> list[Job]:
+    """The jobs a new plan starts with: its predictions, or straight away the cup optimisation."""
+    predicted = [a for a in plan.specification["activities"] if a["type"] == "predicted"]
+    if not predicted:
+        return [new_job(plan, "cup_optimisation", CUP_STEP, cup_parameters(plan, {}))]
+    return [new_job(plan, "predictive_simulation", PREDICT_PREFIX + activity_name(a), prediction_parameters(a, patient))
+            for a in predicted]
+
+
+def plan_jobs(session: Session, plan_id: uuid.UUID) -> list[Job]:
+    return list(session.scalars(select(Job).where(Job.plan_id == plan_id).order_by(Job.created_at)))
+
+
+def progress(plan: Plan, jobs: list[Job]) -> tuple[float, str]:
+    """Overall progress over the plan's expected steps (predictions + the cup optimisation)."""
+    n_predicted = sum(a["type"] == "predicted" for a in plan.specification["activities"])
+    steps = n_predicted + 1
+    done = sum(1.0 if j.status == JobStatus.succeeded else j.progress for j in jobs)
+    running = [j for j in jobs if not j.status.terminal]
+    if plan.status != PlanStatus.running:
+        message = {"succeeded": "Plan complete", "failed": "Plan failed", "cancelled": "Plan cancelled"}[plan.status.value]
+        failed = [j for j in jobs if j.status == JobStatus.failed]
+        if failed:
+            message += f": {failed[0].plan_step} — {failed[0].error}"
+        return (1.0 if plan.status == PlanStatus.succeeded else min(done / steps, 1.0)), message
+    current = running[0] if running else None
+    label = f"{current.plan_step}: {current.progress_message}" if current else "starting the next step"
+    return min(done / steps, 0.999), label
+
+
+def advance(session: Session, plan_id: uuid.UUID) -> tuple[list[Job], Plan | None]:
+    """Move the plan on after one of its jobs finished: returns (jobs to publish, plan if it just
+    finished). The caller commits, then publishes."""
+    plan = session.get(Plan, plan_id, with_for_update=True)
+    if plan is None or plan.status != PlanStatus.running:
+        return [], None
+    jobs = plan_jobs(session, plan_id)
+    now = datetime.now(UTC)
+    stopped = [j for j in jobs if j.status in (JobStatus.failed, JobStatus.cancelled)]
+    if stopped:
+        plan.status = PlanStatus.failed if any(j.status == JobStatus.failed for j in stopped) else PlanStatus.cancelled
+        plan.finished_at = now
+        for job in jobs:
+            if not job.status.terminal:
+                job.status, job.finished_at = JobStatus.cancelled, now
+                job.progress_message = "Cancelled: another step of the plan did not succeed"
+        return [], plan
+    cup = next((j for j in jobs if j.plan_step == CUP_STEP), None)
+    if cup is not None:
+        if cup.status == JobStatus.succeeded:
+            plan.status, plan.finished_at = PlanStatus.succeeded, now
+            return [], plan
+        return [], None
+    predictions = [j for j in jobs if j.plan_step and j.plan_step.startswith(PREDICT_PREFIX)]
+    if predictions and all(j.status == JobStatus.succeeded for j in predictions):
+        predicted = {j.plan_step.removeprefix(PREDICT_PREFIX): j.id for j in predictions}
+        job = new_job(plan, "cup_optimisation", CUP_STEP, cup_parameters(plan, predicted))
+        try:
+            with session.begin_nested():
+                session.add(job)
+        except IntegrityError:  # another worker queued it first
+            return [], None
+        return [job], None
+    return [], None

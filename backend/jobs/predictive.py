@@ -1,0 +1,77 @@
+"""The ``predictive_simulation`` job kind (thesis chapter 4): predict a sit-to-stand or a stoop for
+the patient's body and conditions. Conditions are names from the engine's library, combined."""
+
+from __future__ import annotations
+
+import uuid
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+from sqlalchemy.orm import Session
+
+from backend.db.models import Patient
+from backend.jobs.parameters import JobParameters
+
+ACTIVITIES = ("sit-to-stand", "stoop")
+
+
+def condition_names() -> list[str]:
+    from worker.engine.predictive.conditions import CONDITIONS
+
+    return sorted(CONDITIONS)
+
+
+class PredictiveSimulationParameters(JobParameters):
+    """Predict a motion for this body under these conditions (direct collocation, CasADi + IPOPT)."""
+
+    activity: Literal["sit-to-stand", "stoop"]
+    conditions: list[str] = Field(default_factory=list, max_length=10,
+                                  description="Condition names from the library (GET /jobs/kinds lists them); "
+                                              "empty = healthy")
+    height_m: float | None = Field(None, ge=1.0, le=2.3, description="Default: the patient's height")
+    mass_kg: float | None = Field(None, ge=25, le=250, description="Default: the patient's mass")
+    chair_height_scale: float | None = Field(None, ge=0.5, le=1.6,
+                                             description="Seat height relative to the model's standard seat")
+    chair_height_m: float | None = Field(None, ge=0.30, le=0.70,
+                                         description="Seat height, m (instead of chair_height_scale)")
+    strength_scale: float | None = Field(None, ge=0.2, le=1.5, description="Multiplies every maximal force")
+    hip_adduction_deg: float = Field(0.0, ge=-30, le=30, description="Held constant (sagittal model)")
+    hip_rotation_deg: float = Field(0.0, ge=-40, le=40, description="Held constant (sagittal model)")
+    warm_start: bool = True
+    mesh_intervals: int = Field(25, ge=10, le=80, description="Mesh intervals per phase")
+
+    @field_validator("conditions")
+    @classmethod
+    def _known(cls, names: list[str]) -> list[str]:
+        known = condition_names()
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ValueError(f"unknown condition(s) {unknown}; known: {', '.join(known)}")
+        return names
+
+
+    @model_validator(mode="after")
+    def _one_chair(self) -> "PredictiveSimulationParameters":
+        if self.chair_height_scale is not None and self.chair_height_m is not None:
+            raise ValueError("give chair_height_scale or chair_height_m, not both")
+        return self
+
+
+def check_references(params: PredictiveSimulationParameters, session: Session, organisation_id: uuid.UUID,
+                     patient_id: uuid.UUID | None) -> None:
+    """Height and mass must come from the parameters or the patient."""
+    patient = session.get(Patient, patient_id) if patient_id else None
+    if patient is None and (params.height_m is None or params.mass_kg is None):
+        raise LookupError("height_m: give height_m and mass_kg, or a patient_id whose profile has them")
+
+
+def conditions_from_patient(patient: Patient) -> list[str]:
+    """Library conditions implied by a patient profile (editable by the surgeon)."""
+    names = []
+    if patient.lumbar_fusion:
+        names.append("lumbar-fusion")
+    if patient.hip_pain:
+        names.append("hip-pain")
+    if patient.knee_pain:
+        names.append("knee-pain")
+    return names

@@ -1,0 +1,78 @@
+"""Webhooks, audit events and FHIR import schemas."""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field, field_validator
+
+from backend.schemas.common import ORMModel
+from backend.webhooks import EVENTS
+
+
+class WebhookCreate(BaseModel):
+    url: str = Field(max_length=2000, pattern=r"^https?://[^\s]+$", description="http(s) URL that receives POSTs")
+    events: list[Literal["job.finished", "plan.finished"]] = Field(default_factory=lambda: list(EVENTS), min_length=1)
+
+
+class WebhookPublic(ORMModel):
+    id: uuid.UUID
+    url: str
+    events: list[str]
+    is_active: bool
+    created_at: datetime
+
+    @field_validator("events", mode="before")
+    @classmethod
+    def _split(cls, value: Any) -> Any:
+        return value.split(",") if isinstance(value, str) else value
+
+
+class WebhookCreated(WebhookPublic):
+    secret: str = Field(description="HMAC-SHA256 signing secret; shown once")
+
+
+class WebhookDeliveryPublic(ORMModel):
+    id: uuid.UUID
+    webhook_id: uuid.UUID
+    event: str
+    status: str
+    attempts: int
+    last_status_code: int | None
+    last_error: str | None
+    created_at: datetime
+    delivered_at: datetime | None
+    payload: dict[str, Any]
+
+
+class AuditEventPublic(ORMModel):
+    id: int
+    organisation_id: uuid.UUID
+    at: datetime
+    actor: str
+    actor_user_id: uuid.UUID | None
+    actor_api_key_id: uuid.UUID | None
+    action: str
+    entity_type: str
+    entity_id: str
+    client_ip: str | None
+    detail: str
+
+
+class AuditPage(BaseModel):
+    data: list[AuditEventPublic]
+    next_cursor: str | None = None
+
+
+class FhirImport(BaseModel):
+    """A FHIR R4 ``Patient`` (or a ``Bundle`` holding it and its ``Observation``s), plus what FHIR does
+    not carry. Height: LOINC 8302-2; weight: LOINC 29463-7."""
+
+    resource: dict[str, Any] = Field(description="Patient or Bundle resource (JSON)")
+    observations: list[dict[str, Any]] = Field(default_factory=list, description="Observation resources")
+    operated_side: Literal["left", "right"]
+    mrn_system: str | None = Field(None, description="Identifier system of the MRN (default: first identifier)")
+    standing_pelvic_tilt_deg: float = Field(0, ge=-40, le=40)
+    sitting_pelvic_tilt_deg: float = Field(0, ge=-40, le=40)

@@ -1,0 +1,97 @@
+"""The ``predictive_simulation`` job: a predicted sit-to-stand or stoop for the patient.
+
+A solve that did not converge fails the job with IPOPT's status; its motion is never stored.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from backend.db.session import session_scope
+from backend.jobs.predictive import PredictiveSimulationParameters
+from worker.runners.context import JobCancelled, JobContext
+
+#: how often the solver's iteration callback may touch the database, s
+CANCEL_POLL_S = 0.5
+
+
+def frames_of(solution) -> dict[str, list[float]]:  # noqa: ANN001
+    """The HIP-CONVENTIONS frames columns of a converged solution (for the cup optimisation)."""
+    force = solution.hip_force_on_head_femur_N
+    n = solution.time_s.size
+    return {
+        "time": solution.time_s.tolist(),
+        "hip_flexion": solution.joint_angles_deg["hip"].tolist(),
+        "hip_adduction": [solution.hip_adduction_deg] * n,
+        "hip_rotation": [solution.hip_rotation_deg] * n,
+        "force_x": force[:, 0].tolist(), "force_y": force[:, 1].tolist(), "force_z": force[:, 2].tolist(),
+        "body_weight": [solution.body.weight_N] * n,
+    }
+
+
+def reference_seat_height_m(body) -> float:  # noqa: ANN001
+    """Seat height of the model's reference seated posture for this body, m."""
+    from worker.engine.predictive.body import sagittal_body
+    from worker.engine.predictive.problems import seated_start
+
+    return seated_start(sagittal_body(body), 1.0, {}).seat_height_m
+
+
+def run(params: PredictiveSimulationParameters, ctx: JobContext) -> dict[str, Any]:
+    from worker.engine.predictive import PatientBody, solve_sit_to_stand, solve_stoop
+    from worker.engine.predictive.conditions import CONDITIONS, HEALTHY, combine
+
+    patient = ctx.patient() or {}
+    body = PatientBody(height_m=params.height_m or patient["height_m"], mass_kg=params.mass_kg or patient["mass_kg"],
+                       sex=patient.get("sex"))
+    condition = combine(*(CONDITIONS[n] for n in params.conditions)) if params.conditions else HEALTHY
+    chair_scale = params.chair_height_scale
+    if params.chair_height_m is not None:
+        chair_scale = params.chair_height_m / reference_seat_height_m(body)
+    changes = {k: v for k, v in (("chair_height_scale", chair_scale),
+                                 ("strength_scale", params.strength_scale)) if v is not None}
+    if changes:
+        condition = condition.with_(**changes)
+    ctx.progress(0.02, f"building the {params.activity} problem ({condition.name})", force=True)
+
+    state = {"cancelled": False, "last_poll": 0.0}
+
+    def on_progress(iteration: int, objective: float, inf_pr: float) -> None:
+        fraction = 0.05 + 0.9 * (1 - math.exp(-iteration / 60))
+        ctx.report(fraction, f"IPOPT iteration {iteration}: objective {objective:.4g}, infeasibility {inf_pr:.2g}")
+
+    def should_cancel() -> bool:
+        now = time.monotonic()
+        if now - state["last_poll"] >= CANCEL_POLL_S:
+            state["last_poll"] = now
+            state["cancelled"] = ctx.cancelled()
+        return state["cancelled"]
+
+    solve = solve_sit_to_stand if params.activity == "sit-to-stand" else solve_stoop
+    solution = solve(body, condition, on_progress=on_progress, should_cancel=should_cancel,
+                     warm_start=params.warm_start, mesh_intervals=params.mesh_intervals,
+                     hip_adduction_deg=params.hip_adduction_deg, hip_rotation_deg=params.hip_rotation_deg)
+    if state["cancelled"]:
+        raise JobCancelled(str(ctx.job_id))
+    if not solution.converged:
+        raise RuntimeError(f"the {params.activity} simulation did not converge (IPOPT: {solution.ipopt_status}, "
+                           f"{solution.iterations} iterations); no motion is reported")
+    result = json.loads(solution.to_json())
+    result["frames"] = frames_of(solution)
+    with tempfile.TemporaryDirectory() as tmp:
+        mot = Path(tmp) / "motion.mot"
+        solution.to_mot(mot)
+        ctx.add_artifact("motion.mot", "text/plain", mot.read_bytes())
+    buffer = io.StringIO()
+    columns = list(result["frames"])
+    buffer.write(",".join(columns) + "\n")
+    for row in zip(*(result["frames"][c] for c in columns), strict=True):
+        buffer.write(",".join(f"{v:.6f}" for v in row) + "\n")
+    ctx.add_artifact("frames.csv", "text/csv", buffer.getvalue().encode())
+    return result
