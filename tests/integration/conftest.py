@@ -26,8 +26,8 @@ def live(client, worker):
     return client
 
 
-def job_when(client, headers, job_id, predicate, timeout_s=60, what="job state"):
+def job_when(client, headers, job_id, predicate, timeout_s=60, what="job state", interval_s=0.2):
     return wait_for(lambda: (j := client.get(f"{URL}/{job_id}", headers=headers).json()) and predicate(j) and j,
-                    timeout_s=timeout_s, what=what)
+                    timeout_s=timeout_s, interval_s=interval_s, what=what)
 
 

@@ -1,0 +1,58 @@
+"""A plan with a predicted sit-to-stand: the prediction runs in the worker (simulations queue), then
+the cup optimisation over the predicted motion; and a running prediction can be cancelled."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.conftest import wait_for
+from tests.factories import patient_body
+from tests.integration.conftest import job_when
+
+pytestmark = pytest.mark.slow
+
+
+def test_plan_with_a_predicted_sit_to_stand(live, tenant):
+    patient = live.post("/api/v1/patients", json=patient_body(hip_pain=False, chair_height_m=0.45),
+                        headers=tenant.surgeon).json()
+    created = live.post("/api/v1/plans", json={"patient_id": patient["id"], "tilt_offsets_deg": [0, 10],
+                                               "activities": [{"type": "predicted", "activity": "sit-to-stand"}]},
+                        headers=tenant.surgeon)
+    assert created.status_code == 202, created.text
+    plan_id = created.json()["id"]
+    prediction = created.json()["jobs"][0]
+    assert prediction["kind"] == "predictive_simulation" and prediction["queue"] == "simulations"
+    assert prediction["parameters"]["chair_height_m"] == 0.45 and prediction["parameters"]["conditions"] == []
+    seen_progress = set()
+
+    def finished():
+        plan = live.get(f"/api/v1/plans/{plan_id}", headers=tenant.surgeon).json()
+        seen_progress.add(round(plan["progress"], 2))
+        return plan if plan["status"] != "running" else None
+
+    plan = wait_for(finished, timeout_s=300, interval_s=0.5, what="predictive plan")
+    assert plan["status"] == "succeeded", plan
+    assert len(seen_progress) >= 2  # progress was reported while it ran
+    assert [j["plan_step"] for j in plan["jobs"]] == ["predict:sit-to-stand", "cup"]
+    result = live.get(f"/api/v1/plans/{plan_id}/result", headers=tenant.surgeon).json()
+    motion = result["predicted_motions"]["sit-to-stand"]
+    assert motion["converged"] is True and 1.0 < motion["duration_s"] < 3.5
+    assert len(motion["series"]["time_s"]) == len(motion["series"]["joint_angles_deg"]["hip"])
+    assert {r["activity"] for r in result["optima_table"]} == {"sit-to-stand"}
+    job = plan["jobs"][0]
+    mot = live.get(f"/api/v1/jobs/{job['id']}/artifacts/motion.mot", headers=tenant.surgeon)
+    assert mot.status_code == 200 and b"inDegrees=yes" in mot.content
+
+
+def test_running_prediction_is_cancelled_cooperatively(live, tenant):
+    created = live.post("/api/v1/jobs", json={"kind": "predictive_simulation", "parameters": {
+        "activity": "stoop", "height_m": 1.8, "mass_kg": 85, "warm_start": False, "mesh_intervals": 40}},
+        headers=tenant.surgeon)
+    assert created.status_code == 202, created.text
+    job_id = created.json()["id"]
+    job_when(live, tenant.surgeon, job_id, lambda j: j["status"] == "running" and "IPOPT" in j["progress_message"],
+             timeout_s=120, interval_s=0.1, what="the solver to iterate")
+    assert live.post(f"/api/v1/jobs/{job_id}/cancel", headers=tenant.surgeon).status_code == 200
+    job = job_when(live, tenant.surgeon, job_id, lambda j: j["duration_s"] is not None, timeout_s=60,
+                   what="the worker to stop the solve")
+    assert job["status"] == "cancelled"
