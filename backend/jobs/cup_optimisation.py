@@ -14,6 +14,8 @@ from backend.jobs.parameters import JobParameters
 from backend.schemas.implants import HipImplantBase
 
 GRAVITY_M_S2 = 9.81
+#: job kinds whose result carries ``frames`` (HIP-CONVENTIONS columns)
+FRAME_KINDS = ("predictive_simulation", "hip_inverse_dynamics")
 
 
 class ImplantValues(HipImplantBase):
@@ -97,13 +99,13 @@ def upload_fetcher(session: Session, organisation_id: uuid.UUID):
     return fetch
 
 
-def predicted_fetcher(session: Session, organisation_id: uuid.UUID):
+def job_frames_fetcher(session: Session, organisation_id: uuid.UUID):
     def fetch(job_id: uuid.UUID) -> dict[str, list[float]]:
         job = session.get(Job, job_id)
-        if job is None or job.organisation_id != organisation_id or job.kind != "predictive_simulation":
-            raise LookupError(f"no predictive_simulation job {job_id}")
+        if job is None or job.organisation_id != organisation_id or job.kind not in FRAME_KINDS:
+            raise LookupError(f"no {' or '.join(FRAME_KINDS)} job {job_id}")
         if job.status != JobStatus.succeeded or not job.result:
-            raise LookupError(f"predictive_simulation job {job_id} is {job.status.value}, not succeeded")
+            raise LookupError(f"{job.kind} job {job_id} is {job.status.value}, not succeeded")
         return job.result["frames"]
 
     return fetch
@@ -117,7 +119,7 @@ def prepare(params: CupOptimisationParameters, session: Session, organisation_id
     side, patient_weight_N = patient_defaults(session, patient_id)
     body_weight_N = params.body_weight_N or patient_weight_N
     motions = load_motions(params.motions, upload_fetcher(session, organisation_id), side, body_weight_N,
-                           fetch_predicted=predicted_fetcher(session, organisation_id))
+                           fetch_job_frames=job_frames_fetcher(session, organisation_id))
     return implant, motions, body_weight_N
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pydantic import Field
 from sqlalchemy.orm import Session
 
-from backend.jobs import cup_optimisation, predictive
+from backend.jobs import cup_optimisation, inverse, predictive
 from backend.jobs.parameters import JobParameters
 
 DEFAULT_QUEUE = "default"
@@ -52,5 +52,7 @@ JOB_KINDS: dict[str, JobKind] = {
                 cup_optimisation.check_references),
         JobKind("predictive_simulation", predictive.PredictiveSimulationParameters, SIMULATION_QUEUE,
                 predictive.PredictiveSimulationParameters.__doc__ or "", predictive.check_references),
+        JobKind("hip_inverse_dynamics", inverse.HipInverseDynamicsParameters, DEFAULT_QUEUE,
+                inverse.HipInverseDynamicsParameters.__doc__ or "", inverse.check_references),
     )
 }

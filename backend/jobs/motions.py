@@ -12,13 +12,13 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 #: (filename, bytes) of an upload of the caller's organisation; raises LookupError if there is none
 FetchUpload = Callable[[uuid.UUID], tuple[str, bytes]]
-#: the frames columns (HIP-CONVENTIONS names -> values) of a succeeded predictive_simulation job
-FetchPredicted = Callable[[uuid.UUID], dict[str, list[float]]]
+#: the frames columns (HIP-CONVENTIONS names -> values) of a succeeded job that produces frames
+FetchJobFrames = Callable[[uuid.UUID], dict[str, list[float]]]
 
 
 class MotionInput(BaseModel):
     """One activity: ``frames_upload_id``; or ``motion_upload_id`` with ``forces_upload_id``; or
-    ``predicted_job_id``, a succeeded ``predictive_simulation`` job."""
+    ``frames_job_id``, a succeeded ``predictive_simulation`` or ``hip_inverse_dynamics`` job."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -26,23 +26,24 @@ class MotionInput(BaseModel):
     frames_upload_id: uuid.UUID | None = Field(None, description="Frames CSV (HIP-CONVENTIONS.md)")
     motion_upload_id: uuid.UUID | None = Field(None, description="OpenSim .mot/.sto coordinates")
     forces_upload_id: uuid.UUID | None = Field(None, description="Force file for the .mot (JointReaction .sto)")
-    predicted_job_id: uuid.UUID | None = Field(None, description="A succeeded predictive_simulation job")
+    frames_job_id: uuid.UUID | None = Field(None, description="A succeeded predictive_simulation or "
+                                                               "hip_inverse_dynamics job")
     side: Literal["left", "right"] | None = Field(None, description="Hip side; default: the patient's operated side")
 
     @model_validator(mode="after")
     def _one_source(self) -> "MotionInput":
         opensim = self.motion_upload_id is not None or self.forces_upload_id is not None
-        sources = [self.frames_upload_id is not None, opensim, self.predicted_job_id is not None]
+        sources = [self.frames_upload_id is not None, opensim, self.frames_job_id is not None]
         if sum(sources) != 1:
             raise ValueError("give exactly one of frames_upload_id, motion_upload_id + forces_upload_id, "
-                             "or predicted_job_id")
+                             "or frames_job_id")
         if opensim and (self.motion_upload_id is None or self.forces_upload_id is None):
             raise ValueError("motion_upload_id and forces_upload_id go together")
         return self
 
 
-def predicted_motion(name: str, frames: dict[str, list[float]], body_weight_N: float | None):
-    """A predicted motion (already in the right-hip frames of HIP-CONVENTIONS) as an engine Motion."""
+def motion_from_frames(name: str, frames: dict[str, list[float]], body_weight_N: float | None):
+    """A job's frames (already in the right-hip frames of HIP-CONVENTIONS) as an engine Motion."""
     import numpy as np
 
     from worker.engine.hip import Motion
@@ -57,7 +58,7 @@ def predicted_motion(name: str, frames: dict[str, list[float]], body_weight_N: f
 
 
 def load_motions(inputs: Sequence[MotionInput], fetch: FetchUpload, default_side: str,
-                 body_weight_N: float | None, loc: tuple = ("motions",), fetch_predicted: FetchPredicted | None = None,
+                 body_weight_N: float | None, loc: tuple = ("motions",), fetch_job_frames: FetchJobFrames | None = None,
                  indices: Sequence[int] | None = None):
     """The engine's ``Motion`` objects; raises ``MotionInputError`` naming the input and the file
     (at ``(*loc, indices[k], field)``; ``indices`` default to the positions in ``inputs``)."""
@@ -69,11 +70,11 @@ def load_motions(inputs: Sequence[MotionInput], fetch: FetchUpload, default_side
         side = item.side or default_side
         field = "frames_upload_id" if item.frames_upload_id else "motion_upload_id"
         try:
-            if item.predicted_job_id:
-                field = "predicted_job_id"
-                if fetch_predicted is None:
-                    raise LookupError("predicted motions are not available here")
-                motions.append(predicted_motion(item.name, fetch_predicted(item.predicted_job_id), body_weight_N))
+            if item.frames_job_id:
+                field = "frames_job_id"
+                if fetch_job_frames is None:
+                    raise LookupError("motions of other jobs are not available here")
+                motions.append(motion_from_frames(item.name, fetch_job_frames(item.frames_job_id), body_weight_N))
             elif item.frames_upload_id:
                 _, content = fetch(item.frames_upload_id)
                 motions.append(read_frames_csv(content.decode("utf-8"), name=item.name,

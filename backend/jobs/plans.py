@@ -1,8 +1,9 @@
 """The planning workflow: a plan's jobs and how it advances.
 
 Creating a plan queues one ``predictive_simulation`` job per predicted activity (step
-``predict:<name>``); when all of them have succeeded, the worker that finished the last one queues
-the ``cup_optimisation`` over all activities combined (step ``cup``). The plan succeeds with the cup
+``predict:<name>``) and one ``hip_inverse_dynamics`` job per recorded one (``inverse:<name>``);
+when all of them have succeeded, the worker that finished the last one queues the
+``cup_optimisation`` over all activities combined (step ``cup``). The plan succeeds with the cup
 job and fails (or is cancelled) as soon as one of its jobs does, cancelling the rest. Status and
 progress derive from the jobs; ``uq_job_plan_step`` makes each step happen once.
 """
@@ -19,11 +20,16 @@ from sqlalchemy.orm import Session
 
 from backend.db.models import Job, JobStatus, Patient, Plan, PlanStatus
 from backend.jobs.cup_optimisation import CupOptimisationParameters
+from backend.jobs.inverse import HipInverseDynamicsParameters
 from backend.jobs.kinds import JOB_KINDS
 from backend.jobs.predictive import PredictiveSimulationParameters, conditions_from_patient
 
 CUP_STEP = "cup"
 PREDICT_PREFIX = "predict:"
+INVERSE_PREFIX = "inverse:"
+#: activity type -> (step prefix, job kind) of the job that must produce its frames first
+PREREQUISITES = {"predicted": (PREDICT_PREFIX, "predictive_simulation"),
+                 "recorded": (INVERSE_PREFIX, "hip_inverse_dynamics")}
 
 
 def activity_name(activity: dict[str, Any]) -> str:
@@ -44,14 +50,23 @@ def prediction_parameters(activity: dict[str, Any], patient: Patient) -> Predict
     )
 
 
-def cup_parameters(plan: Plan, predicted_jobs: dict[str, uuid.UUID]) -> CupOptimisationParameters:
-    """The cup optimisation over every activity of the plan (predicted ones by their jobs)."""
+def inverse_parameters(activity: dict[str, Any]) -> HipInverseDynamicsParameters:
+    return HipInverseDynamicsParameters.model_validate({k: v for k, v in activity.items() if k not in ("type", "name")})
+
+
+def step_of(activity: dict[str, Any]) -> str:
+    return PREREQUISITES[activity["type"]][0] + activity_name(activity)
+
+
+def cup_parameters(plan: Plan, frames_jobs: dict[str, uuid.UUID]) -> CupOptimisationParameters:
+    """The cup optimisation over every activity of the plan (predicted and recorded ones by the
+    jobs that produced their frames, keyed by step)."""
     spec = plan.specification
     motions = []
     for activity in spec["activities"]:
         name = activity_name(activity)
-        if activity["type"] == "predicted":
-            motions.append({"name": name, "predicted_job_id": str(predicted_jobs[name])})
+        if activity["type"] in PREREQUISITES:
+            motions.append({"name": name, "frames_job_id": str(frames_jobs[step_of(activity)])})
         else:
             motions.append({k: v for k, v in activity.items() if k != "type" and v is not None} | {"name": name})
     return CupOptimisationParameters.model_validate({
@@ -68,12 +83,14 @@ def new_job(plan: Plan, kind: str, step: str, params) -> Job:  # noqa: ANN001
 
 
 def first_jobs(session: Session, plan: Plan, patient: Patient) -> list[Job]:
-    """The jobs a new plan starts with: its predictions, or straight away the cup optimisation."""
-    predicted = [a for a in plan.specification["activities"] if a["type"] == "predicted"]
-    if not predicted:
-        return [new_job(plan, "cup_optimisation", CUP_STEP, cup_parameters(plan, {}))]
-    return [new_job(plan, "predictive_simulation", PREDICT_PREFIX + activity_name(a), prediction_parameters(a, patient))
-            for a in predicted]
+    """The jobs a new plan starts with: predictions and inverse dynamics, or the cup optimisation."""
+    jobs = []
+    for activity in plan.specification["activities"]:
+        if activity["type"] == "predicted":
+            jobs.append(new_job(plan, "predictive_simulation", step_of(activity), prediction_parameters(activity, patient)))
+        elif activity["type"] == "recorded":
+            jobs.append(new_job(plan, "hip_inverse_dynamics", step_of(activity), inverse_parameters(activity)))
+    return jobs or [new_job(plan, "cup_optimisation", CUP_STEP, cup_parameters(plan, {}))]
 
 
 def plan_jobs(session: Session, plan_id: uuid.UUID) -> list[Job]:
@@ -82,8 +99,7 @@ def plan_jobs(session: Session, plan_id: uuid.UUID) -> list[Job]:
 
 def progress(plan: Plan, jobs: list[Job]) -> tuple[float, str]:
     """Overall progress over the plan's expected steps (predictions + the cup optimisation)."""
-    n_predicted = sum(a["type"] == "predicted" for a in plan.specification["activities"])
-    steps = n_predicted + 1
+    steps = 1 + sum(a["type"] in PREREQUISITES for a in plan.specification["activities"])
     done = sum(1.0 if j.status == JobStatus.succeeded else j.progress for j in jobs)
     running = [j for j in jobs if not j.status.terminal]
     if plan.status != PlanStatus.running:
@@ -120,10 +136,9 @@ def advance(session: Session, plan_id: uuid.UUID) -> tuple[list[Job], Plan | Non
             plan.status, plan.finished_at = PlanStatus.succeeded, now
             return [], plan
         return [], None
-    predictions = [j for j in jobs if j.plan_step and j.plan_step.startswith(PREDICT_PREFIX)]
-    if predictions and all(j.status == JobStatus.succeeded for j in predictions):
-        predicted = {j.plan_step.removeprefix(PREDICT_PREFIX): j.id for j in predictions}
-        job = new_job(plan, "cup_optimisation", CUP_STEP, cup_parameters(plan, predicted))
+    prerequisites = [j for j in jobs if j.plan_step != CUP_STEP]
+    if prerequisites and all(j.status == JobStatus.succeeded for j in prerequisites):
+        job = new_job(plan, "cup_optimisation", CUP_STEP, cup_parameters(plan, {j.plan_step: j.id for j in prerequisites}))
         try:
             with session.begin_nested():
                 session.add(job)

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from backend.db.models import PlanStatus
 from backend.jobs.cup_optimisation import ImplantValues
+from backend.jobs.inverse import HipInverseDynamicsParameters
 from backend.jobs.motions import MotionInput
 from backend.schemas.common import ORMModel
 from backend.schemas.jobs import JobPublic
@@ -30,12 +31,20 @@ class PredictedActivity(BaseModel):
 
 
 class UploadedActivity(MotionInput):
-    """A recorded motion from uploaded files."""
+    """Hip angles and contact forces from uploaded files (frames CSV, or OpenSim .mot + force file)."""
 
     type: Literal["uploaded"] = "uploaded"
 
 
-Activity = Annotated[PredictedActivity | UploadedActivity, Field(discriminator="type")]
+class RecordedActivity(HipInverseDynamicsParameters):
+    """A recorded motion (OpenSim IK, BVH or C3D) whose hip forces the plan computes first by
+    inverse dynamics, without force plates unless GRF files are given."""
+
+    type: Literal["recorded"] = "recorded"
+    name: str = Field(min_length=1, max_length=80)
+
+
+Activity = Annotated[PredictedActivity | UploadedActivity | RecordedActivity, Field(discriminator="type")]
 
 
 class PlanCreate(BaseModel):

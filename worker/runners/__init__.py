@@ -10,7 +10,7 @@ from collections.abc import Callable
 from typing import Any
 
 from backend.jobs.parameters import JobParameters
-from worker.runners import cup_optimisation, diagnostic, predictive_simulation
+from worker.runners import cup_optimisation, diagnostic, hip_inverse_dynamics, predictive_simulation
 from worker.runners.context import JobCancelled, JobContext
 
 Runner = Callable[[JobParameters, JobContext], dict[str, Any]]
@@ -19,6 +19,7 @@ RUNNERS: dict[str, Runner] = {
     "diagnostic": diagnostic.run,
     "cup_optimisation": cup_optimisation.run,
     "predictive_simulation": predictive_simulation.run,
+    "hip_inverse_dynamics": hip_inverse_dynamics.run,
 }
 
 __all__ = ["RUNNERS", "JobCancelled", "JobContext", "Runner"]

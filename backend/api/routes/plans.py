@@ -18,6 +18,7 @@ from backend.api.deps import CurrentPrincipal, SessionDep
 from backend.api.etag import json_with_etag
 from backend.api.pagination import Cursor, Limit, paginate
 from backend.db.models import HipImplant, Job, JobArtifact, JobStatus, Patient, Plan, PlanStatus
+from backend.jobs import inverse
 from backend.jobs import plans as flow
 from backend.jobs.cup_optimisation import patient_defaults, upload_fetcher
 from backend.jobs.motions import MotionInput, MotionInputError, load_motions
@@ -51,6 +52,14 @@ def _validate_activities(session, principal, spec: dict, patient: Patient) -> No
             except ValidationError as exc:
                 raise RequestValidationError([{**e, "loc": ("body", "activities", index, *e["loc"])}
                                               for e in exc.errors(include_url=False)]) from exc
+        elif activity["type"] == "recorded":
+            try:
+                inverse.check_references(flow.inverse_parameters(activity), session, principal.organisation_id,
+                                         patient.id)
+            except (LookupError, ValueError) as exc:
+                field, _, message = str(exc).strip("'\"").partition(": ")
+                raise RequestValidationError([{"loc": ("body", "activities", index, field), "msg": message or field,
+                                               "type": "value_error"}]) from exc
         else:
             fields = {k: v for k, v in activity.items() if k != "type"} | {"name": flow.activity_name(activity)}
             uploaded.append((index, MotionInput.model_validate(fields)))
@@ -145,7 +154,7 @@ def plan_result(session, plan: Plan, jobs: list[Job]) -> PlanResult:  # noqa: AN
     cup = next(j for j in jobs if j.plan_step == flow.CUP_STEP)
     predicted = {}
     for job in jobs:
-        if job.plan_step and job.plan_step.startswith(flow.PREDICT_PREFIX) and job.result:
+        if job.plan_step and job.plan_step.startswith(flow.PREDICT_PREFIX) and job.result:  # not recorded ones
             predicted[job.plan_step.removeprefix(flow.PREDICT_PREFIX)] = {
                 "job_id": str(job.id), **{k: v for k, v in job.result.items() if k != "frames"}}
     names = session.scalars(select(JobArtifact.name).where(JobArtifact.job_id == cup.id)).all()

@@ -21,12 +21,12 @@ from backend.schemas.uploads import UploadPublic
 router = APIRouter(prefix="/uploads", tags=["uploads"])
 
 #: accepted extensions -> whether the content must be UTF-8 text
-FORMATS = {"csv": True, "mot": True, "sto": True, "xml": True, "bvh": True, "trc": True, "c3d": False}
+FORMATS = {"csv": True, "mot": True, "sto": True, "xml": True, "bvh": True, "trc": True, "osim": True, "c3d": False}
 
 
 @router.post("", response_model=UploadPublic, status_code=201)
 def create_upload(*, session: SessionDep, principal: CurrentPrincipal,
-                  file: Annotated[UploadFile, File(description="A .csv, .mot, .sto, .xml, .bvh, .trc or .c3d file")]):
+                  file: Annotated[UploadFile, File(description="A .csv, .mot, .sto, .xml, .bvh, .trc, .osim or .c3d file")]):
     """Store a file for later use by a job."""
     filename = PurePath(file.filename or "").name
     extension = filename.rsplit(".", 1)[-1].lower() if "." in filename else ""

@@ -1,0 +1,52 @@
+"""The ``hip_inverse_dynamics`` job kind (thesis chapter 3): hip contact forces from a recorded
+motion (OpenSim IK .mot/.sto, BVH or C3D), with measured or estimated ground reactions."""
+
+from __future__ import annotations
+
+import uuid
+from typing import Literal
+
+from pydantic import Field, model_validator
+from sqlalchemy.orm import Session
+
+from backend.db.models import Patient, Upload
+from backend.jobs.parameters import JobParameters
+
+MOTION_FORMATS = ("mot", "sto", "bvh", "c3d")
+
+
+class HipInverseDynamicsParameters(JobParameters):
+    """Hip angles and hip contact forces per frame from an uploaded recording."""
+
+    motion_upload_id: uuid.UUID = Field(description="OpenSim IK .mot/.sto, BVH or C3D (model joint angles)")
+    grf_mot_upload_id: uuid.UUID | None = Field(None, description="Measured external loads (OpenSim .mot)")
+    grf_xml_upload_id: uuid.UUID | None = Field(None, description="OpenSim ExternalLoads .xml for the .mot")
+    model_upload_id: uuid.UUID | None = Field(None, description="OpenSim .osim model (instead of scaling)")
+    side: Literal["left", "right"] | None = Field(None, description="Default: the patient's operated side")
+    height_m: float | None = Field(None, ge=1.0, le=2.3, description="Default: the patient's height")
+    mass_kg: float | None = Field(None, ge=25, le=250, description="Default: the patient's mass")
+    cutoff_hz: float = Field(6.0, gt=0.5, le=30, description="Zero-lag low-pass cut-off, Hz")
+
+    @model_validator(mode="after")
+    def _grf_pair(self) -> "HipInverseDynamicsParameters":
+        if (self.grf_mot_upload_id is None) != (self.grf_xml_upload_id is None):
+            raise ValueError("grf_mot_upload_id and grf_xml_upload_id go together")
+        return self
+
+
+def check_references(params: HipInverseDynamicsParameters, session: Session, organisation_id: uuid.UUID,
+                     patient_id: uuid.UUID | None) -> None:
+    expected = {"motion_upload_id": MOTION_FORMATS, "grf_mot_upload_id": ("mot", "sto"),
+                "grf_xml_upload_id": ("xml",), "model_upload_id": ("osim",)}
+    for field, formats in expected.items():
+        upload_id = getattr(params, field)
+        if upload_id is None:
+            continue
+        upload = session.get(Upload, upload_id)
+        if upload is None or upload.organisation_id != organisation_id:
+            raise LookupError(f"{field}: upload not found")
+        if upload.file_format not in formats:
+            raise ValueError(f"{field}: expected a {'/'.join('.' + f for f in formats)} file, got {upload.filename!r}")
+    patient = session.get(Patient, patient_id) if patient_id else None
+    if params.model_upload_id is None and patient is None and (params.height_m is None or params.mass_kg is None):
+        raise LookupError("height_m: give height_m and mass_kg, a model_upload_id, or a patient_id")

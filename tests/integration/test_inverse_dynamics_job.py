@@ -1,0 +1,42 @@
+"""``hip_inverse_dynamics`` through the worker, alone and as a recorded activity of a plan."""
+
+from __future__ import annotations
+
+from tests.conftest import wait_for
+from tests.factories import patient_body
+from tests.integration.conftest import job_when
+from tests.integration.test_cup_optimisation_job import WALK, upload
+
+
+def test_inverse_dynamics_job_with_measured_grfs(live, tenant):
+    ids = {field: upload(live, tenant.surgeon, name, (WALK / name).read_bytes()) for field, name in (
+        ("motion_upload_id", "subject01_walk1_ik.mot"), ("grf_mot_upload_id", "subject01_walk1_grf.mot"),
+        ("grf_xml_upload_id", "subject01_walk1_grf.xml"), ("model_upload_id", "subject01_simbody.osim"))}
+    wrong = live.post("/api/v1/jobs", json={"kind": "hip_inverse_dynamics", "parameters": {
+        **ids, "grf_xml_upload_id": ids["grf_mot_upload_id"]}}, headers=tenant.surgeon)
+    assert wrong.status_code == 422 and wrong.json()["detail"][0]["loc"][-1] == "grf_xml_upload_id"
+    created = live.post("/api/v1/jobs", json={"kind": "hip_inverse_dynamics", "parameters": {**ids, "side": "right"}},
+                        headers=tenant.surgeon)
+    assert created.status_code == 202, created.text
+    job = job_when(live, tenant.surgeon, created.json()["id"], lambda j: j["status"] in ("succeeded", "failed"),
+                   timeout_s=120)
+    assert job["status"] == "succeeded", job["error"]
+    result = live.get(f"/api/v1/jobs/{job['id']}/result", headers=tenant.surgeon).json()["result"]
+    frames = result["frames"]
+    assert len(frames["time"]) == len(frames["force_y"]) > 50 and result["grf_source"] != "estimated"
+    csv = live.get(f"/api/v1/jobs/{job['id']}/artifacts/frames.csv", headers=tenant.surgeon)
+    assert csv.text.startswith("time,hip_flexion,hip_adduction,hip_rotation,force_x,force_y,force_z")
+
+
+def test_plan_with_a_recorded_activity_runs_inverse_dynamics_first(live, tenant):
+    patient = live.post("/api/v1/patients", json=patient_body(height_m=1.8, mass_kg=72.6), headers=tenant.surgeon).json()
+    motion = upload(live, tenant.surgeon, "subject01_walk1_ik.mot", (WALK / "subject01_walk1_ik.mot").read_bytes())
+    created = live.post("/api/v1/plans", json={"patient_id": patient["id"], "tilt_offsets_deg": [0],
+                                               "activities": [{"type": "recorded", "name": "walking",
+                                                               "motion_upload_id": motion}]}, headers=tenant.surgeon)
+    assert created.status_code == 202, created.text
+    plan = wait_for(lambda: (p := live.get(f"/api/v1/plans/{created.json()['id']}", headers=tenant.surgeon).json())
+                    and p["status"] != "running" and p, timeout_s=120, what="recorded plan")
+    assert plan["status"] == "succeeded", plan
+    assert [j["plan_step"] for j in plan["jobs"]] == ["inverse:walking", "cup"]
+    assert plan["jobs"][0]["parameters"]["side"] is None  # the worker used the patient's operated side

@@ -1,0 +1,49 @@
+"""The ``hip_inverse_dynamics`` job: a recorded motion to per-frame hip angles and contact forces."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from backend.jobs.inverse import HipInverseDynamicsParameters
+from worker.runners.context import JobContext
+
+
+def frames_columns(result) -> dict[str, list[float]]:  # noqa: ANN001
+    """The HIP-CONVENTIONS frames columns (the cup optimisation's input)."""
+    force = result.hip_force_on_head_femur_N
+    n = result.n_frames
+    return {"time": result.time_s.tolist(), "hip_flexion": result.hip_flexion_deg.tolist(),
+            "hip_adduction": result.hip_adduction_deg.tolist(), "hip_rotation": result.hip_rotation_deg.tolist(),
+            "force_x": force[:, 0].tolist(), "force_y": force[:, 1].tolist(), "force_z": force[:, 2].tolist(),
+            "body_weight": [result.body_weight_N] * n}
+
+
+def run(params: HipInverseDynamicsParameters, ctx: JobContext) -> dict[str, Any]:
+    from worker.engine.inverse import hip_forces
+
+    patient = ctx.patient() or {}
+    with tempfile.TemporaryDirectory() as tmp:
+        paths: dict[str, Path] = {}
+        for field in ("motion_upload_id", "grf_mot_upload_id", "grf_xml_upload_id", "model_upload_id"):
+            upload_id = getattr(params, field)
+            if upload_id is not None:
+                filename, content = ctx.read_upload(upload_id)
+                path = Path(tmp) / field / Path(filename).name  # original names: the .xml refers to the .mot
+                path.parent.mkdir()
+                path.write_bytes(content)
+                paths[field] = path
+        ctx.progress(0.05, "files read", force=True)
+        result = hip_forces(
+            paths["motion_upload_id"], grf_mot=paths.get("grf_mot_upload_id"), grf_xml=paths.get("grf_xml_upload_id"),
+            model_osim=paths.get("model_upload_id"), height_m=params.height_m or patient.get("height_m"),
+            mass_kg=params.mass_kg or patient.get("mass_kg"), side=params.side or patient.get("operated_side", "right"),
+            cutoff_hz=params.cutoff_hz, on_progress=lambda fraction, message="": ctx.progress(0.05 + 0.9 * fraction, message),
+        )
+    ctx.add_artifact("frames.csv", "text/csv", result.frames_csv_text().encode())
+    ctx.add_artifact("forces.mot", "text/plain", result.mot_text().encode())
+    data = json.loads(result.to_json())
+    data["frames"] = frames_columns(result)
+    return data
