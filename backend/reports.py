@@ -16,7 +16,8 @@ from backend.db.models import Patient, Plan
 from backend.schemas.plans import PlanResult
 from backend.version import code_version
 
-CRITERIA = {1: "max min(AID, AED)", 2: "max AID with AED ≥ θ̃_AED", 3: "max AED with AID ≥ θ̃_AID"}
+# The PDF's standard fonts cover Latin-1 only (° yes; θ, ≥ no), so the labels spell them out.
+CRITERIA = {1: "max min(AID, AED)", 2: "max AID, AED >= threshold", 3: "max AED, AID >= threshold"}
 ASSUMPTIONS = [
     "Geometry and sign conventions: HIP-CONVENTIONS (ISB frames; radiographic anteversion and inclination, "
     "Murray 1993). AID and AED as thesis eqs. 3.18–3.19; optimisation criteria eqs. 3.20–3.22 on a grid.",
@@ -52,16 +53,15 @@ def plan_report_pdf(plan: Plan, patient: Patient, result: PlanResult, images: di
                        f"report generated {datetime.now(UTC):%Y-%m-%d %H:%M} UTC by {generated_by}", body),
              Paragraph(f"Software: ArthroPlan {code_version()}", body), Spacer(1, 4 * mm),
              Paragraph("Patient", h2),
-             _table([["MRN", "sex", "birth year", "height", "mass", "side", "pelvic tilt standing / sitting",
-                      "conditions"],
+             _table([["MRN", "sex", "born", "height", "mass", "side", "tilt stand/sit", "conditions"],
                      [patient.external_id, patient.sex, str(patient.birth_year), f"{patient.height_m:.2f} m",
                       f"{patient.mass_kg:.0f} kg", patient.operated_side,
                       f"{patient.standing_pelvic_tilt_deg:.0f}° / {patient.sitting_pelvic_tilt_deg:.0f}°",
                       ", ".join(n for n, on in (("lumbar fusion", patient.lumbar_fusion), ("hip pain", patient.hip_pain),
                                                 ("knee pain", patient.knee_pain)) if on) or "none"]],
-                    [22 * mm, 14 * mm, 18 * mm, 16 * mm, 15 * mm, 12 * mm, 40 * mm, 38 * mm]),
+                    [24 * mm, 14 * mm, 12 * mm, 16 * mm, 15 * mm, 12 * mm, 24 * mm, 58 * mm]),
              Paragraph("Implant", h2),
-             _table([["head", "neck", "cup opening", "neck-shaft", "stem flexion", "stem adduction", "antetorsion"],
+             _table([["head", "neck", "cup opening", "neck-shaft", "stem flex.", "stem add.", "antetorsion"],
                      [_fmt(implant.get("head_diameter_mm"), " mm"), _fmt(implant.get("neck_diameter_mm"), " mm"),
                       _fmt(implant.get("cup_opening_deg")), _fmt(implant.get("neck_shaft_angle_deg")),
                       _fmt(implant.get("stem_flexion_deg")), _fmt(implant.get("stem_adduction_deg")),
@@ -79,10 +79,10 @@ def plan_report_pdf(plan: Plan, patient: Patient, result: PlanResult, images: di
             details = "uploaded recording"
         activity_rows.append([name, activity["type"], Paragraph(details, body)])
     story += [_table(activity_rows, [30 * mm, 22 * mm, 123 * mm]),
-              Paragraph(f"Thresholds θ̃_AID = {spec['threshold_aid_deg']:.0f}°, θ̃_AED = {spec['threshold_aed_deg']:.0f}°; "
+              Paragraph(f"Thresholds: AID {spec['threshold_aid_deg']:.0f}°, AED {spec['threshold_aed_deg']:.0f}°; "
                         f"pelvic tilt offset {spec['pelvic_tilt_deg']:.0f}°.", body),
               Paragraph("Optimal cup orientation (thesis Table 3.2 layout)", h2)]
-    rows = [["criterion", "activity", "anteversion", "inclination", "AID", "AED", "Lewinnek zone"]]
+    rows = [["criterion", "activity", "anteversion", "inclination", "AID", "AED", "Lewinnek"]]
     for row in result.optima_table:
         if row["feasible"]:
             rows.append([f"{row['criterion']}: {CRITERIA[row['criterion']]}", row["activity"], _fmt(row["anteversion"]),
@@ -90,7 +90,7 @@ def plan_report_pdf(plan: Plan, patient: Patient, result: PlanResult, images: di
                          "inside" if row["in_lewinnek_zone"] else "outside"])
         else:
             rows.append([f"{row['criterion']}: {CRITERIA[row['criterion']]}", row["activity"], "infeasible", "", "", "", ""])
-    story.append(_table(rows, [52 * mm, 28 * mm, 20 * mm, 20 * mm, 15 * mm, 15 * mm, 22 * mm]))
+    story.append(_table(rows, [48 * mm, 30 * mm, 22 * mm, 22 * mm, 15 * mm, 15 * mm, 20 * mm]))
     sweep = result.cup.get("tilt_sweep")
     if sweep:
         slopes = sweep["slopes"]["1"]

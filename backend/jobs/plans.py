@@ -108,7 +108,7 @@ def progress(plan: Plan, jobs: list[Job]) -> tuple[float, str]:
         if failed:
             message += f": {failed[0].plan_step} — {failed[0].error}"
         return (1.0 if plan.status == PlanStatus.succeeded else min(done / steps, 1.0)), message
-    current = running[0] if running else None
+    current = next((j for j in running if j.status == JobStatus.running), running[0] if running else None)
     label = f"{current.plan_step}: {current.progress_message}" if current else "starting the next step"
     return min(done / steps, 0.999), label
 
