@@ -1,0 +1,63 @@
+"""Hip engine benchmark: cup optimisation on the 2,601-cell grid × 3 criteria, 1,000 frames.
+
+The motion is synthetic (walking, sit-to-stand and bending, see ``worker.engine.hip.synthetic``),
+because the thesis's own motion-capture data are not available; frame count and grid are the
+issue's. Single-threaded BLAS so the figure means "one core". Thesis reference: 3.7 s for 50
+optimisations = 74 ms each (MATLAB, Intel Core i7).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import statistics
+import time
+
+from worker.engine.hip import (
+    CupGrid,
+    Implant,
+    optimise,
+    synthetic,
+)
+from worker.engine.hip.tilt import tilt_sweep
+
+THESIS_MS_PER_OPTIMISATION = 3700.0 / 50
+REPEATS = 15
+
+
+def _median_ms(work, repeats: int) -> float:
+    work()  # warm caches and imports outside the timing
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        samples.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(samples)
+
+
+def run() -> list[tuple[str, float, str]]:
+    motions = synthetic.daily_activities(1000)
+    implant = Implant()
+    grid = CupGrid.from_ranges()
+    assert grid.shape == (51, 51) and sum(m.n_frames for m in motions) == 1000
+    optimise_ms = _median_ms(lambda: optimise(motions, implant, grid=grid), REPEATS)
+    offsets = range(-20, 21)
+    sweep_ms = _median_ms(lambda: tilt_sweep(motions, implant, offsets_deg=offsets, grid=grid), 7)
+    figures = [
+        ("hip.optimise.grid2601x1000", optimise_ms, "ms"),
+        ("hip.tilt_sweep.41offsets", sweep_ms, "ms"),
+        ("hip.tilt_sweep.per_offset", sweep_ms / len(offsets), "ms"),
+        ("hip.optimise.thesis_ms", THESIS_MS_PER_OPTIMISATION, "ms"),
+        ("hip.optimise.speedup_vs_thesis", THESIS_MS_PER_OPTIMISATION / optimise_ms, "x"),
+    ]
+    print(f"{'figure':40s} {'median':>10s}")
+    for name, value, unit in figures:
+        print(f"{name:40s} {value:10.2f} {unit}")
+    return figures
+
+
+if __name__ == "__main__":
+    run()

@@ -1,0 +1,117 @@
+"""Benchmark: hip inverse dynamics, a 1,000-frame motion from file to hip contact forces.
+
+``hip.forces.1000frames`` (s): the gait2392 walk of the shared data resampled to 1,000 frames
+(0.5–2.5 s, 500 Hz), written as an IK ``.mot`` and run through ``hip_forces`` (read, filter,
+inverse dynamics, static optimisation, contact force) with measured GRFs; ``..._estimated_grf``
+also estimates the ground reactions (double-support QP). Median of 5 runs after a warm-up.
+Run on one core: set OMP/OPENBLAS/MKL_NUM_THREADS=1 before numpy is imported (done here when
+this module is imported first). Validation figures of issue 5 follow as extra lines.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "opensim-gait2392-walk"
+BW_N = 712.206  # README of the shared data
+
+
+def _thousand_frame_motion(folder: Path) -> Path:
+    from worker.engine.inverse.readers import CoordinateMotion, coordinates_mot_text, read_opensim_motion
+
+    walk = read_opensim_motion(SHARED / "subject01_walk1_ik.mot")
+    time_s = np.linspace(0.5, 2.5, 1000)
+    coords = {c: np.interp(time_s, walk.time_s, v) for c, v in walk.coordinates.items()}
+    path = folder / "walk_1000.mot"
+    path.write_text(coordinates_mot_text(CoordinateMotion(time_s, coords)))
+    return path
+
+
+def _median_time(run, repeats: int = 5) -> float:
+    run()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def _validation() -> list[tuple[str, float, str]]:
+    from worker.engine.inverse import hip_forces
+    from worker.engine.inverse.readers import read_storage
+
+    kw = {"model_osim": SHARED / "subject01_simbody.osim"}
+    measured = hip_forces(SHARED / "subject01_walk1_ik.mot", grf_mot=SHARED / "subject01_walk1_grf.mot",
+                          grf_xml=SHARED / "subject01_walk1_grf.xml", **kw)  # fmt: skip
+    estimated = hip_forces(SHARED / "subject01_walk1_ik.mot", **kw)
+    out = []
+    ref = read_storage(SHARED / "inverse_dynamics_opensim.sto")
+    for coord in ("hip_flexion_r", "knee_angle_r"):
+        ours = np.interp(ref.data[:, 0], measured.time_s, measured.joint_torques[coord])
+        theirs = ref.data[:, ref.columns.index(f"{coord}_moment")]
+        out.append(
+            (f"hip.id.{coord}_rms", float(np.sqrt(np.mean((ours - theirs) ** 2)) / measured.mass_kg), "Nm/kg")
+        )
+    jr = np.genfromtxt(SHARED / "hip_r_contact_opensim.csv", delimiter=",", names=True)
+    stance = (jr["time"] >= 0.6323) & (jr["time"] <= 1.401)
+    F_ref = np.stack([jr["Fx_femur"], jr["Fy_femur"], jr["Fz_femur"]], 1)[stance]
+    F = np.stack(
+        [np.interp(jr["time"], measured.time_s, measured.hip_force_on_head_femur_N[:, k]) for k in range(3)],
+        1,
+    )[stance]
+    peak_error = np.linalg.norm(F, axis=1).max() / np.linalg.norm(F_ref, axis=1).max() - 1.0
+    cosine = np.sum(F * F_ref, 1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref, axis=1)
+    out += [
+        ("hip.jr.stance_peak_error", 100.0 * float(peak_error), "%"),
+        ("hip.jr.stance_rms", float(np.sqrt(np.mean(np.sum((F - F_ref) ** 2, 1))) / BW_N), "BW"),
+        ("hip.jr.stance_angle_mean", float(np.degrees(np.arccos(np.clip(cosine, -1, 1))).mean()), "deg"),
+    ]
+    keep = np.isin(estimated.time_s, measured.time_s)  # measured run: where the plates have data
+    double = estimated.support[keep].all(axis=1)
+    a = np.concatenate([estimated.grf_force_N[s][keep][double, 1] for s in "rl"])
+    b = np.concatenate([measured.grf_force_N[s][double, 1] for s in "rl"])
+    out.append(("hip.grf.double_support_vertical_r", float(np.corrcoef(a, b)[0, 1]), "-"))
+    dF = estimated.hip_force_on_head_femur_N[keep][double] - measured.hip_force_on_head_femur_N[double]
+    out.append(
+        ("hip.grf.double_support_hip_force_rms", float(np.sqrt(np.mean(np.sum(dF**2, 1))) / BW_N), "BW")
+    )
+    return out
+
+
+def run() -> list[tuple[str, float, str]]:
+    from worker.engine.inverse import hip_forces
+
+    if not SHARED.is_dir():
+        print(f"bench_inverse: shared data not found at {SHARED}; skipped")
+        return []
+    with tempfile.TemporaryDirectory() as tmp:
+        motion = _thousand_frame_motion(Path(tmp))
+        kw = {"model_osim": SHARED / "subject01_simbody.osim"}
+        measured = _median_time(lambda: hip_forces(motion, grf_mot=SHARED / "subject01_walk1_grf.mot",
+                                                   grf_xml=SHARED / "subject01_walk1_grf.xml", **kw))  # fmt: skip
+        estimated = _median_time(lambda: hip_forces(motion, **kw))
+    figures = [
+        ("hip.forces.1000frames", measured, "s"),
+        ("hip.forces.1000frames_estimated_grf", estimated, "s"),
+    ]
+    figures += _validation()
+    print(f"{'figure':45s} {'value':>10s} unit")
+    for name, value, unit in figures:
+        print(f"{name:45s} {value:10.4f} {unit}")
+    return figures
+
+
+if __name__ == "__main__":
+    for name, value, unit in run():
+        print(f"BENCH {name} {value:.6g} {unit}")

@@ -1,0 +1,48 @@
+"""Fixtures for the inverse-dynamics tests: the shared OpenSim gait2392 walking trial."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from worker.engine.inverse.dynamics import ExternalWrench
+from worker.engine.inverse.filtering import smooth_and_differentiate
+from worker.engine.inverse.osim import read_osim
+from worker.engine.inverse.readers import read_external_loads, read_opensim_motion
+
+SHARED_DATA = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "opensim-gait2392-walk"
+#: README: model mass 72.6 kg, BW = 72.6 × 9.81
+BODY_WEIGHT_N = 712.206
+MASS_KG = 72.6
+
+
+@pytest.fixture(scope="session")
+def gait_dir() -> Path:
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"shared OpenSim data not found at {SHARED_DATA}")
+    return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def gait_model(gait_dir):
+    return read_osim(gait_dir / "subject01_simbody.osim")
+
+
+@pytest.fixture(scope="session")
+def gait_state(gait_dir, gait_model):
+    """(time, q, qd, qdd) of the walk, filtered at 6 Hz, and the measured loads."""
+    motion = read_opensim_motion(gait_dir / "subject01_walk1_ik.mot")
+    names = list(gait_model.coordinates)
+    smooth = smooth_and_differentiate(motion.time_s, np.stack([motion.coordinates[c] for c in names], 1), 6.0)
+    q = {c: smooth.value[:, i] for i, c in enumerate(names)}
+    qd = {c: smooth.rate[:, i] for i, c in enumerate(names)}
+    qdd = {c: smooth.acceleration[:, i] for i, c in enumerate(names)}
+    loads = []
+    for load in read_external_loads(
+        gait_dir / "subject01_walk1_grf.mot", gait_dir / "subject01_walk1_grf.xml"
+    ):
+        force, point, torque = load.at(motion.time_s)
+        loads.append(ExternalWrench(load.body, force, point, torque))
+    return motion.time_s, q, qd, qdd, loads

@@ -1,0 +1,173 @@
+"""End to end on the shared OpenSim walk: hip contact force against OpenSim SO + JointReaction,
+ground-reaction estimation against the force plates, mirroring, exports.
+
+Measured (issue 5 validation, right stance 0.633–1.400 s, 47 frames):
+- measured GRFs: first peak 2.75 BW vs OpenSim 2.75 BW; stance peak 2.75 vs 3.48 BW (−21 %);
+  RMS 0.65 BW; direction error mean 10.8°, max 15.9°.
+- estimated GRFs (40 detected double-support frames, 0.5–2.5 s): vertical GRF r = 0.970, RMS
+  0.105 BW; the hip force moves by RMS 0.60 BW (|F| r = 0.87) in double support, 0.54 BW over
+  all frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from worker.engine.hip.readers import read_frames_csv
+from worker.engine.inverse import hip_forces
+
+BW_N = 712.206  # README
+STANCE = (0.6333 - 1e-3, 1.4000 + 1e-3)  # README: right stance frames
+
+
+@pytest.fixture(scope="module")
+def measured(gait_dir):
+    return hip_forces(
+        gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
+        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def estimated(gait_dir, measured):
+    """Estimated GRFs, on the frames of the measured run (the force plates stop at 2.5 s)."""
+    from dataclasses import replace
+
+    full = hip_forces(gait_dir / "subject01_walk1_ik.mot", model_osim=gait_dir / "subject01_simbody.osim")
+    keep = np.isin(full.time_s, measured.time_s)
+    return replace(
+        full, time_s=full.time_s[keep], support=full.support[keep],
+        hip_force_on_head_femur_N=full.hip_force_on_head_femur_N[keep],
+        grf_force_N={s: v[keep] for s, v in full.grf_force_N.items()},
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def reference(gait_dir):
+    ref = np.genfromtxt(gait_dir / "hip_r_contact_opensim.csv", delimiter=",", names=True)
+    return ref["time"], np.stack([ref["Fx_femur"], ref["Fy_femur"], ref["Fz_femur"]], 1)
+
+
+def _on_reference_times(result, time):
+    return np.stack(
+        [np.interp(time, result.time_s, result.hip_force_on_head_femur_N[:, k]) for k in range(3)], 1
+    )
+
+
+def _stance(time):
+    return (time >= STANCE[0]) & (time <= STANCE[1])
+
+
+def test_first_stance_peak_matches_opensim_within_15_percent(measured, reference):
+    time, F_ref = reference
+    F = _on_reference_times(measured, time)
+    early = _stance(time) & (time <= 1.0)
+    ours, theirs = np.linalg.norm(F[early], axis=1).max(), np.linalg.norm(F_ref[early], axis=1).max()
+    assert ours == pytest.approx(theirs, rel=0.15)
+
+
+def test_stance_force_is_compressive_and_close_to_opensim(measured, reference):
+    time, F_ref = reference
+    stance = _stance(time)
+    F = _on_reference_times(measured, time)[stance]
+    assert (F[:, 1] < 0).all() and (F[:, 2] > 0).all()  # README: inferior and lateral, every frame
+    rms_bw = np.sqrt(np.mean(np.sum((F - F_ref[stance]) ** 2, axis=1))) / BW_N
+    cosine = (
+        np.sum(F * F_ref[stance], axis=1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref[stance], axis=1)
+    )
+    assert rms_bw < 0.8
+    assert np.degrees(np.arccos(cosine)).mean() < 12.0
+    assert measured.static_optimisation_converged.all()
+
+
+@pytest.mark.xfail(strict=True, reason="measured: late-stance peak 2.75 vs 3.48 BW (−21 %); hip-only SO of "
+                   "eq. 3.13 with 21 units has no knee co-contraction that OpenSim's 92-muscle SO has")  # fmt: skip
+def test_stance_peak_within_15_percent_of_opensim(measured, reference):
+    time, F_ref = reference
+    stance = _stance(time)
+    ours = np.linalg.norm(_on_reference_times(measured, time)[stance], axis=1).max()
+    assert ours == pytest.approx(np.linalg.norm(F_ref[stance], axis=1).max(), rel=0.15)
+
+
+@pytest.mark.xfail(strict=True, reason="measured: mean direction error 10.8°, max 15.9° over stance")
+def test_stance_direction_within_10_degrees_of_opensim(measured, reference):
+    time, F_ref = reference
+    stance = _stance(time)
+    F = _on_reference_times(measured, time)[stance]
+    cosine = (
+        np.sum(F * F_ref[stance], axis=1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref[stance], axis=1)
+    )
+    assert np.degrees(np.arccos(cosine)).max() < 10.0
+
+
+def test_estimated_vertical_grf_tracks_the_force_plates(measured, estimated):
+    plates_end = measured.time_s <= 2.5
+    in_contact = np.stack([measured.grf_force_N[s][:, 1] > 20.0 for s in "rl"], axis=1)
+    agreement = (estimated.support[plates_end] == in_contact[plates_end]).mean()
+    assert agreement > 0.9
+    double = estimated.support.all(axis=1) & plates_end
+    ours = np.concatenate([estimated.grf_force_N[s][double, 1] for s in "rl"])
+    plates = np.concatenate([measured.grf_force_N[s][double, 1] for s in "rl"])
+    assert np.corrcoef(ours, plates)[0, 1] > 0.95  # thesis cites r = 0.97–0.99
+    assert np.sqrt(np.mean((ours - plates) ** 2)) < 0.2 * BW_N
+
+
+def test_estimated_grf_keeps_the_single_support_hip_force(measured, estimated):
+    """In single support the ground reaction comes straight from the dynamics; the hip force
+    then differs only through the pelvis residuals of the measured data (OpenSim reports up to
+    29 N·m), measured: median |ΔF|/F = 10 % over 0.80–1.20 s."""
+    single = (measured.time_s >= 0.80) & (measured.time_s <= 1.20)
+    assert not estimated.support[single, 1].any()
+    a = np.linalg.norm(estimated.hip_force_on_head_femur_N[single], axis=1)
+    b = np.linalg.norm(measured.hip_force_on_head_femur_N[single], axis=1)
+    assert np.median(np.abs(a - b) / b) < 0.2
+
+
+def test_left_hip_is_mirrored_into_the_right_frame(gait_dir):
+    left = hip_forces(
+        gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
+        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim", side="left",
+    )  # fmt: skip
+    stance = (left.time_s > 1.30) & (left.time_s < 1.80)  # left single support
+    assert (left.hip_force_on_head_femur_N[stance, 2] > 0).all()  # lateral after mirroring
+    assert (left.hip_force_on_head_femur_N[stance, 1] < 0).all()
+    assert left.hip_force_magnitude_bw[stance].max() > 2.0
+
+
+def test_frames_csv_feeds_the_cup_optimiser(measured, tmp_path):
+    path = tmp_path / "frames.csv"
+    path.write_text(measured.frames_csv_text())
+    motion = read_frames_csv(path)
+    assert motion.n_frames == measured.n_frames
+    np.testing.assert_allclose(motion.force_on_head_femur_N, measured.hip_force_on_head_femur_N, atol=1e-3)
+    np.testing.assert_allclose(motion.hip_flexion_deg, measured.hip_flexion_deg, atol=1e-4)
+    assert motion.body_weight_N == pytest.approx(measured.body_weight_N, rel=1e-6)
+
+
+def test_exports_are_complete(measured, tmp_path):
+    import json
+
+    from worker.engine.inverse.osim import read_osim
+    from worker.engine.inverse.readers import read_storage
+
+    data = json.loads(measured.to_json())
+    assert len(data["hip_force_on_head_femur_N"]) == measured.n_frames
+    assert data["grf_source"] == "measured"
+    (tmp_path / "out.mot").write_text(measured.mot_text())
+    st = read_storage(tmp_path / "out.mot")
+    np.testing.assert_allclose(
+        st.data[:, st.columns.index("knee_angle_r_moment")],
+        measured.joint_torques["knee_angle_r"],
+        rtol=1e-6,
+        atol=1e-6,
+    )
+    (tmp_path / "model.osim").write_text(measured.osim_text())
+    assert read_osim(tmp_path / "model.osim").mass_kg == pytest.approx(measured.mass_kg)
+
+
+def test_progress_is_reported_in_order(gait_dir):
+    seen = []
+    hip_forces(gait_dir / "subject01_walk1_ik.mot", model_osim=gait_dir / "subject01_simbody.osim",
+               on_progress=lambda fraction, message: seen.append(fraction))  # fmt: skip
+    assert seen[0] == 0.0 and seen[-1] == 1.0 and seen == sorted(seen)

@@ -1,0 +1,43 @@
+"""Hip engine: AID/AED indices and acetabular cup orientation optimisation (thesis chapter 3).
+
+Geometry and sign conventions: ``../shared/HIP-CONVENTIONS.md``. Degrees at this interface.
+CLI and JSON shapes: ``README.md`` next to this file.
+"""
+
+from .implant import Implant
+from .indices import FrameIndices, indices
+from .motion import Motion
+from .optimise import (
+    CupGrid,
+    CupOptimiser,
+    IndexGrids,
+    OptimisationResult,
+    Optimum,
+    in_lewinnek_zone,
+    optimise,
+)
+from .plots import plot_contours, plot_tilt_sweep
+from .readers import FramesFormatError, read_frames_csv, read_opensim_motion
+from .tilt import TiltSlope, TiltSweepResult, tilt_sweep
+
+__all__ = [
+    "CupGrid",
+    "CupOptimiser",
+    "FrameIndices",
+    "FramesFormatError",
+    "Implant",
+    "IndexGrids",
+    "Motion",
+    "OptimisationResult",
+    "Optimum",
+    "TiltSlope",
+    "TiltSweepResult",
+    "in_lewinnek_zone",
+    "indices",
+    "optimise",
+    "plot_contours",
+    "plot_tilt_sweep",
+    "read_frames_csv",
+    "read_opensim_motion",
+    "tilt_sweep",
+]

@@ -1,0 +1,457 @@
+"""Acetabular cup orientation optimisation over a grid of radiographic anteversion × inclination.
+
+Thesis §3.5, eqs. 3.20–3.22, with the criteria and tie rule of HIP-CONVENTIONS.md:
+
+1. maximise ``min_t min(AID, AED)``;
+2. maximise ``min_t AID`` subject to ``AED(t) ≥ θ̃_AED`` for all t;
+3. maximise ``min_t AED`` subject to ``AID(t) ≥ θ̃_AID`` for all t.
+
+Every criterion only needs the per-cell minima over frames, because ``min_t min(AID, AED)`` is
+``min(min_t AID, min_t AED)`` and "for all t" constraints are constraints on minima.
+
+The minima need no loop over cells or frames: AID falls as φ_stem grows, so the worst frame of a
+cell is the one with the smallest cosine ``n·u_P(t)``. A (cells × 3) @ (3 × frames) matrix
+product (in cache-sized blocks of cells) gives all cosines, ``argmin`` over frames the limiting
+frame, and the arccos is taken on the per-cell minima only. The same holds for AED with ``p·F_cup(t) = −n·F_cup(t)``. A pelvic tilt
+rotates the few cup axes instead of the many frames (:func:`geometry.tilt_axes`), so a tilt sweep
+prepares the motions once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import cup_opening_axis, tilt_axes
+from .implant import Implant
+from .indices import aed_from_cosine_deg, aid_from_cosine_deg, prepare
+from .motion import Motion
+
+#: Lewinnek et al. (1978) safe zone, radiographic definitions: (centre, half-width) in degrees.
+LEWINNEK_ANTEVERSION_DEG = (15.0, 10.0)
+LEWINNEK_INCLINATION_DEG = (40.0, 10.0)
+#: Objective values within this of the best count as tied (then the Lewinnek centre decides).
+TIE_TOLERANCE_DEG = 1e-9
+CRITERIA = (1, 2, 3)
+
+
+def in_lewinnek_zone(anteversion_deg: float, inclination_deg: float) -> bool:
+    """Whether a cup orientation lies in the Lewinnek zone 15±10° × 40±10° (edges included)."""
+    (ra0, dra), (ri0, dri) = LEWINNEK_ANTEVERSION_DEG, LEWINNEK_INCLINATION_DEG
+    return abs(anteversion_deg - ra0) <= dra and abs(inclination_deg - ri0) <= dri
+
+
+@dataclass(frozen=True)
+class CupGrid:
+    """Radiographic anteversion (rows) × inclination (columns) grid, degrees, pelvis frame."""
+
+    anteversion_deg: np.ndarray
+    inclination_deg: np.ndarray
+
+    @classmethod
+    def from_ranges(
+        cls,
+        anteversion_deg: tuple[float, float] = (0.0, 50.0),
+        inclination_deg: tuple[float, float] = (20.0, 70.0),
+        step_deg: float = 1.0,
+    ) -> CupGrid:
+        """Inclusive ranges sampled every ``step_deg``; the default is HIP-CONVENTIONS' 51 × 51 grid."""
+        if not step_deg > 0:
+            raise ValueError(f"grid step must be positive, got {step_deg}°")
+
+        def axis(low: float, high: float, name: str) -> np.ndarray:
+            if high < low:
+                raise ValueError(f"{name} range {low}–{high}° is empty")
+            count = int(np.floor((high - low) / step_deg + 1e-9)) + 1
+            return low + step_deg * np.arange(count)
+
+        return cls(axis(*anteversion_deg, "anteversion"), axis(*inclination_deg, "inclination"))
+
+    def __post_init__(self) -> None:
+        for name in ("anteversion_deg", "inclination_deg"):
+            values = np.array(getattr(self, name), dtype=np.float64)
+            if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
+                raise ValueError(f"CupGrid.{name} must be a non-empty 1-D array of finite degrees")
+            object.__setattr__(self, name, values)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.anteversion_deg.size, self.inclination_deg.size)
+
+    def axes(self) -> np.ndarray:
+        """Cup opening axes of every cell, (cells, 3), cells in [anteversion][inclination] order."""
+        ra, ri = np.meshgrid(self.anteversion_deg, self.inclination_deg, indexing="ij")
+        return cup_opening_axis(ra.ravel(), ri.ravel())
+
+
+def as_grid(grid: CupGrid | tuple[np.ndarray, np.ndarray] | None) -> CupGrid:
+    """A ``CupGrid`` from itself, from (anteversion axis, inclination axis) in degrees, or the default."""
+    if grid is None:
+        return CupGrid.from_ranges()
+    return grid if isinstance(grid, CupGrid) else CupGrid(*grid)
+
+
+#: Cells per block of the cosine product: 128 cells × ~1,000 frames of float64 (1 MB) stay in the
+#: L2 cache between the product and the argmin, which measured 2–4× faster than one 20 MB matrix.
+CELLS_PER_BLOCK = 128
+
+
+def _worst_frames(axes: np.ndarray, unit_vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, the smallest cosine ``axes·v_t`` over frames and the (first) frame reaching it.
+
+    A (cells × 3) @ (3 × frames) product gives every cosine at once; the arccos is only taken
+    afterwards on the per-cell minima, which is valid because arccos is decreasing. The product is
+    taken over blocks of cells only for cache locality; each block is fully vectorised.
+    """
+    vectors_t = np.ascontiguousarray(unit_vectors.T)
+    n_cells = axes.shape[0]
+    min_cosine, worst = np.empty(n_cells), np.empty(n_cells, dtype=np.intp)
+    rows = np.arange(CELLS_PER_BLOCK)
+    for start in range(0, n_cells, CELLS_PER_BLOCK):
+        block = slice(start, min(start + CELLS_PER_BLOCK, n_cells))
+        cosines = axes[block] @ vectors_t
+        worst[block] = cosines.argmin(axis=1)
+        min_cosine[block] = cosines[rows[: cosines.shape[0]], worst[block]]
+    return min_cosine, worst
+
+
+@dataclass(frozen=True)
+class IndexGrids:
+    """Minimum AID/AED (deg) over frames per grid cell, and which frame limits each cell.
+
+    Arrays are (n_anteversion, n_inclination). ``*_activity`` indexes the result's ``activities``;
+    AED cells are NaN (activity −1, time NaN) where no frame counts for edge loading.
+    """
+
+    min_aid_deg: np.ndarray
+    min_aed_deg: np.ndarray
+    aid_activity: np.ndarray
+    aid_time_s: np.ndarray
+    aed_activity: np.ndarray
+    aed_time_s: np.ndarray
+
+    @property
+    def min_both_deg(self) -> np.ndarray:
+        """``min(min AID, min AED)``; AID alone where no frame counts for AED."""
+        return np.fmin(self.min_aid_deg, self.min_aed_deg)
+
+    @property
+    def _aid_limits_both(self) -> np.ndarray:
+        return ~(self.min_aed_deg < self.min_aid_deg)
+
+    @property
+    def both_activity(self) -> np.ndarray:
+        return np.where(self._aid_limits_both, self.aid_activity, self.aed_activity)
+
+    @property
+    def both_time_s(self) -> np.ndarray:
+        return np.where(self._aid_limits_both, self.aid_time_s, self.aed_time_s)
+
+    @classmethod
+    def combine(cls, grids: Sequence[IndexGrids]) -> IndexGrids:
+        """The grids of several activities taken together (their frames concatenated)."""
+        aid = np.stack([g.min_aid_deg for g in grids])
+        # NaN AED (no counted frame) must never win the minimum: treat it as +inf while choosing.
+        aed = np.stack([np.where(np.isnan(g.min_aed_deg), np.inf, g.min_aed_deg) for g in grids])
+        aid_k, aed_k = np.argmin(aid, axis=0)[None], np.argmin(aed, axis=0)[None]
+
+        def pick(name: str, k: np.ndarray) -> np.ndarray:
+            return np.take_along_axis(np.stack([getattr(g, name) for g in grids]), k, axis=0)[0]
+
+        min_aed = np.take_along_axis(aed, aed_k, axis=0)[0]
+        return cls(
+            min_aid_deg=np.take_along_axis(aid, aid_k, axis=0)[0],
+            min_aed_deg=np.where(np.isinf(min_aed), np.nan, min_aed),
+            aid_activity=pick("aid_activity", aid_k),
+            aid_time_s=pick("aid_time_s", aid_k),
+            aed_activity=pick("aed_activity", aed_k),
+            aed_time_s=pick("aed_time_s", aed_k),
+        )
+
+
+@dataclass(frozen=True)
+class MotionSummary:
+    """What an optimisation used of one motion: frames, frames counted for AED, body weight (N)."""
+
+    activity: str
+    n_frames: int
+    n_frames_aed: int
+    body_weight_N: float | None
+
+
+@dataclass(frozen=True)
+class LimitingFrame:
+    activity: str
+    time_s: float
+
+    def to_json(self) -> dict:
+        return {"activity": self.activity, "time": self.time_s}
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """The best grid cell of one criterion, with its minimum AID/AED (deg) and limiting frames."""
+
+    criterion: int
+    anteversion_deg: float
+    inclination_deg: float
+    aid_deg: float
+    aed_deg: float | None
+    objective_deg: float
+    in_lewinnek_zone: bool
+    aid_limited_by: LimitingFrame
+    aed_limited_by: LimitingFrame | None
+
+    def to_json(self) -> dict:
+        return {
+            "anteversion": self.anteversion_deg,
+            "inclination": self.inclination_deg,
+            "aid": self.aid_deg,
+            "aed": self.aed_deg,
+            "objective": self.objective_deg,
+            "in_lewinnek_zone": self.in_lewinnek_zone,
+            "limiting_frames": {
+                "aid": self.aid_limited_by.to_json(),
+                "aed": self.aed_limited_by.to_json() if self.aed_limited_by else None,
+            },
+        }
+
+
+def _criterion_objective(
+    grids: IndexGrids, criterion: int, thresholds_deg: tuple[float, float]
+) -> np.ndarray:
+    """Objective per cell (deg), NaN where the criterion's constraint fails (eqs. 3.20–3.22)."""
+    threshold_aid_deg, threshold_aed_deg = thresholds_deg
+    aid, aed = grids.min_aid_deg, grids.min_aed_deg
+    if criterion == 1:
+        return grids.min_both_deg
+    if criterion == 2:
+        # With no frame counting for AED the edge-loading constraint holds vacuously.
+        return np.where(np.isnan(aed) | (aed >= threshold_aed_deg), aid, np.nan)
+    if criterion == 3:
+        return np.where(aid >= threshold_aid_deg, aed, np.nan)
+    raise ValueError(f"criterion must be 1, 2 or 3, got {criterion}")
+
+
+def _best_cell(objective: np.ndarray, grid: CupGrid) -> tuple[int, int] | None:
+    """Argmax with ties to the cell nearest the Lewinnek centre, then the first in grid order."""
+    if not np.any(np.isfinite(objective)):
+        return None
+    best = np.nanmax(objective)
+    tied = np.isfinite(objective) & (objective >= best - TIE_TOLERANCE_DEG)
+    ra, ri = np.meshgrid(grid.anteversion_deg, grid.inclination_deg, indexing="ij")
+    distance = np.hypot(ra - LEWINNEK_ANTEVERSION_DEG[0], ri - LEWINNEK_INCLINATION_DEG[0])
+    flat = int(np.argmin(np.where(tied, distance, np.inf)))
+    i, j = np.unravel_index(flat, objective.shape)
+    return int(i), int(j)
+
+
+def find_optimum(
+    grids: IndexGrids,
+    grid: CupGrid,
+    criterion: int,
+    thresholds_deg: tuple[float, float],
+    activities: Sequence[str],
+) -> Optimum | None:
+    """The optimum of one criterion on the grid, or ``None`` when no cell satisfies its constraint."""
+    objective = _criterion_objective(grids, criterion, thresholds_deg)
+    cell = _best_cell(objective, grid)
+    if cell is None:
+        return None
+    ra, ri = float(grid.anteversion_deg[cell[0]]), float(grid.inclination_deg[cell[1]])
+    aed = float(grids.min_aed_deg[cell])
+    has_aed = np.isfinite(aed)
+    return Optimum(
+        criterion=criterion,
+        anteversion_deg=ra,
+        inclination_deg=ri,
+        aid_deg=float(grids.min_aid_deg[cell]),
+        aed_deg=aed if has_aed else None,
+        objective_deg=float(objective[cell]),
+        in_lewinnek_zone=in_lewinnek_zone(ra, ri),
+        aid_limited_by=LimitingFrame(activities[grids.aid_activity[cell]], float(grids.aid_time_s[cell])),
+        aed_limited_by=(
+            LimitingFrame(activities[grids.aed_activity[cell]], float(grids.aed_time_s[cell]))
+            if has_aed
+            else None
+        ),
+    )
+
+
+def _json_grid(values: np.ndarray) -> list[list[float | None]]:
+    """Nested lists with NaN as ``None`` (JSON null)."""
+    return [[float(v) if np.isfinite(v) else None for v in row] for row in values]
+
+
+def _json_limits(grids: IndexGrids) -> dict:
+    def limits(activity: np.ndarray, time_s: np.ndarray) -> dict:
+        return {"activity": activity.astype(int).tolist(), "time": _json_grid(time_s)}
+
+    return {
+        "aid": limits(grids.aid_activity, grids.aid_time_s),
+        "aed": limits(grids.aed_activity, grids.aed_time_s),
+        "both": limits(grids.both_activity, grids.both_time_s),
+    }
+
+
+@dataclass(frozen=True)
+class OptimisationResult:
+    """Grids and optima of a cup optimisation (grids indexed [anteversion][inclination], degrees)."""
+
+    grid: CupGrid
+    activities: tuple[str, ...]
+    per_motion: tuple[IndexGrids, ...]
+    combined: IndexGrids
+    optima: dict[int, Optimum | None]
+    implant: Implant
+    thresholds_deg: tuple[float, float]
+    pelvic_tilt_deg: float
+    motion_summaries: tuple[MotionSummary, ...]
+
+    @property
+    def anteversion_deg(self) -> np.ndarray:
+        return self.grid.anteversion_deg
+
+    @property
+    def inclination_deg(self) -> np.ndarray:
+        return self.grid.inclination_deg
+
+    @property
+    def min_aid_deg(self) -> np.ndarray:
+        """Combined minimum AID grid [anteversion][inclination], deg."""
+        return self.combined.min_aid_deg
+
+    @property
+    def min_aed_deg(self) -> np.ndarray:
+        """Combined minimum AED grid [anteversion][inclination], deg (NaN: no frame counts)."""
+        return self.combined.min_aed_deg
+
+    @property
+    def min_both_deg(self) -> np.ndarray:
+        return self.combined.min_both_deg
+
+    def to_json(self) -> dict:
+        """JSON-ready dict: the CLI ``optimise --json`` keys first, then the extras (README.md)."""
+        combined = self.combined
+        return {
+            "anteversion": self.grid.anteversion_deg.tolist(),
+            "inclination": self.grid.inclination_deg.tolist(),
+            "min_aid": _json_grid(combined.min_aid_deg),
+            "min_aed": _json_grid(combined.min_aed_deg),
+            "optima": {str(c): (o.to_json() if o else None) for c, o in self.optima.items()},
+            "min_both": _json_grid(combined.min_both_deg),
+            "activities": list(self.activities),
+            "limiting_frames": _json_limits(combined),
+            "motions": [
+                {
+                    "activity": summary.activity,
+                    "n_frames": summary.n_frames,
+                    "n_frames_aed": summary.n_frames_aed,
+                    "body_weight": summary.body_weight_N,
+                    "min_aid": _json_grid(g.min_aid_deg),
+                    "min_aed": _json_grid(g.min_aed_deg),
+                    "min_both": _json_grid(g.min_both_deg),
+                    "limiting_time": {"aid": _json_grid(g.aid_time_s), "aed": _json_grid(g.aed_time_s)},
+                }
+                for summary, g in zip(self.motion_summaries, self.per_motion, strict=True)
+            ],
+            "thresholds": {"aid": self.thresholds_deg[0], "aed": self.thresholds_deg[1]},
+            "pelvic_tilt": self.pelvic_tilt_deg,
+            "lewinnek_zone": {
+                "anteversion": [
+                    LEWINNEK_ANTEVERSION_DEG[0] - LEWINNEK_ANTEVERSION_DEG[1],
+                    LEWINNEK_ANTEVERSION_DEG[0] + LEWINNEK_ANTEVERSION_DEG[1],
+                ],
+                "inclination": [
+                    LEWINNEK_INCLINATION_DEG[0] - LEWINNEK_INCLINATION_DEG[1],
+                    LEWINNEK_INCLINATION_DEG[0] + LEWINNEK_INCLINATION_DEG[1],
+                ],
+            },
+            "implant": self.implant.to_json(),
+        }
+
+
+class CupOptimiser:
+    """Motions prepared once (unit vectors per frame), evaluated for any grid and pelvic tilt."""
+
+    def __init__(self, motions: Sequence[Motion], implant: Implant, body_weight_N: float | None = None):
+        if not motions:
+            raise ValueError("at least one motion is needed")
+        self.implant = implant.validate()
+        self.motions = tuple(motions)
+        self.body_weight_N = body_weight_N
+        self._prepared = tuple(prepare(m, implant, body_weight_N) for m in self.motions)
+
+    def grids(self, grid: CupGrid, pelvic_tilt_deg: float = 0.0) -> tuple[tuple[IndexGrids, ...], IndexGrids]:
+        """Per-motion and combined minimum-index grids (vectorised over cells and frames)."""
+        axes = tilt_axes(grid.axes(), pelvic_tilt_deg)
+        per_motion = []
+        for k, prepared in enumerate(self._prepared):
+            time_s = prepared.motion.time_s
+            neck_cos, neck_frame = _worst_frames(axes, prepared.neck_axes)
+            # AED uses the pole p = −n; frames skipped by the 5% rule are simply not in the product.
+            if prepared.aed_frames.size:
+                force_cos, force_row = _worst_frames(-axes, prepared.cup_force_directions)
+                aed_activity = np.full(grid.shape, k)
+                aed_time_s = time_s[prepared.aed_frames[force_row]].reshape(grid.shape)
+            else:
+                force_cos = np.full(axes.shape[0], np.nan)
+                aed_activity, aed_time_s = np.full(grid.shape, -1), np.full(grid.shape, np.nan)
+            per_motion.append(
+                IndexGrids(
+                    min_aid_deg=aid_from_cosine_deg(self.implant, neck_cos).reshape(grid.shape),
+                    min_aed_deg=aed_from_cosine_deg(self.implant, force_cos).reshape(grid.shape),
+                    aid_activity=np.full(grid.shape, k),
+                    aid_time_s=time_s[neck_frame].reshape(grid.shape),
+                    aed_activity=aed_activity,
+                    aed_time_s=aed_time_s,
+                )
+            )
+        combined = per_motion[0] if len(per_motion) == 1 else IndexGrids.combine(per_motion)
+        return tuple(per_motion), combined
+
+    def optimise(
+        self,
+        grid: CupGrid,
+        thresholds_deg: tuple[float, float] = (10.0, 10.0),
+        pelvic_tilt_deg: float = 0.0,
+    ) -> OptimisationResult:
+        per_motion, combined = self.grids(grid, pelvic_tilt_deg)
+        activities = tuple(m.name for m in self.motions)
+        thresholds = (float(thresholds_deg[0]), float(thresholds_deg[1]))
+        return OptimisationResult(
+            grid=grid,
+            activities=activities,
+            per_motion=per_motion,
+            combined=combined,
+            optima={c: find_optimum(combined, grid, c, thresholds, activities) for c in CRITERIA},
+            implant=self.implant,
+            thresholds_deg=thresholds,
+            pelvic_tilt_deg=float(pelvic_tilt_deg),
+            motion_summaries=tuple(
+                MotionSummary(p.motion.name, p.motion.n_frames, int(p.aed_frames.size), p.body_weight_N)
+                for p in self._prepared
+            ),
+        )
+
+
+def optimise(
+    motions: Sequence[Motion] | Motion,
+    implant: Implant,
+    thresholds_deg: tuple[float, float] = (10.0, 10.0),
+    pelvic_tilt_deg: float = 0.0,
+    grid: CupGrid | tuple[np.ndarray, np.ndarray] | None = None,
+    body_weight_N: float | None = None,
+) -> OptimisationResult:
+    """Optimal cup orientation for one or more motions (criteria 1–3, eqs. 3.20–3.22).
+
+    ``thresholds_deg`` = (θ̃_AID, θ̃_AED) in degrees; ``pelvic_tilt_deg`` adds an anterior pelvic tilt
+    (femur fixed); ``grid`` defaults to RA 0–50° × RI 20–70° every 1°; ``body_weight_N`` overrides
+    each motion's body weight for the 5% rule. Grid values are exactly as computed (no refinement).
+    """
+    if isinstance(motions, Motion):
+        motions = [motions]
+    optimiser = CupOptimiser(motions, implant, body_weight_N)
+    return optimiser.optimise(as_grid(grid), thresholds_deg, pelvic_tilt_deg)

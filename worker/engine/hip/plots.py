@@ -1,0 +1,134 @@
+"""Contour maps of min AID / min AED / min of both (thesis Figs. 3.12–3.14) and the tilt sweep (Fig. 3.15).
+
+Figures are built on an object-oriented ``Figure`` with the Agg canvas, never through pyplot, so
+no global figure state leaks between jobs. The colour scale diverges around 0° (negative =
+impingement or edge loading) using 'PuOr', which does not rely on telling red from green.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from .optimise import CRITERIA, LEWINNEK_ANTEVERSION_DEG, LEWINNEK_INCLINATION_DEG, OptimisationResult
+from .tilt import TiltSweepResult
+
+COLOUR_MAP = "PuOr"
+#: marker per criterion, as in thesis Fig. 3.14 (▲ criterion 1, ● criterion 2, ■ criterion 3)
+CRITERION_MARKERS = {1: "^", 2: "o", 3: "s"}
+CRITERION_LABELS = {1: "1: max min(AID, AED)", 2: "2: max AID, AED ≥ θ", 3: "3: max AED, AID ≥ θ"}
+
+
+def _render(figure: Figure, fmt: str) -> bytes:
+    if fmt not in ("png", "svg"):
+        raise ValueError(f"fmt must be 'png' or 'svg', got {fmt!r}")
+    FigureCanvasAgg(figure)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format=fmt, dpi=120)
+    return buffer.getvalue()
+
+
+def _lewinnek_box(axes) -> None:
+    (ra0, dra), (ri0, dri) = LEWINNEK_ANTEVERSION_DEG, LEWINNEK_INCLINATION_DEG
+    axes.add_patch(
+        Rectangle(
+            (ri0 - dri, ra0 - dra),
+            2 * dri,
+            2 * dra,
+            fill=False,
+            edgecolor="black",
+            linestyle="--",
+            linewidth=1.2,
+            label="Lewinnek zone",
+        )
+    )
+
+
+def plot_contours(result: OptimisationResult, fmt: str = "png", activity: str | None = None) -> bytes:
+    """Three panels — min AID, min AED, min of both (deg) — for the combined motions or one activity.
+
+    Inclination on x, anteversion on y (degrees); each criterion's optimum marked; Lewinnek box dashed.
+    """
+    if activity is None:
+        grids, title = result.combined, "all activities"
+    else:
+        grids, title = result.per_motion[result.activities.index(activity)], activity
+    panels = (
+        ("min AID", grids.min_aid_deg),
+        ("min AED", grids.min_aed_deg),
+        ("min(AID, AED)", grids.min_both_deg),
+    )
+    finite = np.concatenate([v[np.isfinite(v)] for _, v in panels])
+    # Symmetric limits in whole 5° steps keep 0° at the centre of the scale with readable ticks.
+    limit = 5.0 * max(1.0, np.ceil(float(np.max(np.abs(finite))) / 5.0)) if finite.size else 5.0
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=-limit, vmax=limit)
+    levels = np.arange(-limit, limit + 2.5, 2.5)
+    figure = Figure(figsize=(15, 4.8), layout="constrained")
+    axes_row = figure.subplots(1, 3, sharey=True)
+    ri, ra = result.grid.inclination_deg, result.grid.anteversion_deg
+    for axes, (name, values) in zip(axes_row, panels, strict=True):
+        if np.any(np.isfinite(values)) and values.shape[0] > 1 and values.shape[1] > 1:
+            filled = axes.contourf(ri, ra, values, levels=levels, cmap=COLOUR_MAP, norm=norm)
+            axes.contour(ri, ra, values, levels=[0.0], colors="black", linewidths=1.0)
+        else:
+            filled = axes.pcolormesh(ri, ra, values, cmap=COLOUR_MAP, norm=norm, shading="nearest")
+        _lewinnek_box(axes)
+        for criterion in CRITERIA:
+            optimum = result.optima.get(criterion) if activity is None else None
+            if optimum is not None:
+                axes.plot(
+                    optimum.inclination_deg,
+                    optimum.anteversion_deg,
+                    CRITERION_MARKERS[criterion],
+                    color="white",
+                    markeredgecolor="black",
+                    markersize=9,
+                    clip_on=False,
+                    label=f"optimum {CRITERION_LABELS[criterion]}",
+                )
+        axes.set_title(f"{name} ({title})")
+        axes.set_xlabel("radiographic inclination (°)")
+        if ri[-1] > ri[0]:
+            axes.set_xlim(ri[0], ri[-1])
+        if ra[-1] > ra[0]:
+            axes.set_ylim(ra[0], ra[-1])
+    axes_row[0].set_ylabel("radiographic anteversion (°)")
+    axes_row[-1].legend(loc="upper right", fontsize=7, framealpha=0.85)
+    colourbar = figure.colorbar(filled, ax=list(axes_row), shrink=0.9)
+    colourbar.set_label("angular distance (°); < 0 impingement / edge loading")
+    return _render(figure, fmt)
+
+
+def plot_tilt_sweep(result: TiltSweepResult, fmt: str = "png") -> bytes:
+    """Optimal anteversion and inclination against anterior pelvic tilt offset (thesis Fig. 3.15 style)."""
+    figure = Figure(figsize=(10, 4.5), layout="constrained")
+    ante_axes, incl_axes = figure.subplots(1, 2, sharex=True)
+    offsets = result.offsets_deg
+    for criterion in CRITERIA:
+        optima = result.optima[criterion]
+        ante = np.array([o.anteversion_deg if o else np.nan for o in optima])
+        incl = np.array([o.inclination_deg if o else np.nan for o in optima])
+        slope = result.slopes[criterion]
+        for axes, values, value_slope in (
+            (ante_axes, ante, slope.anteversion_deg_per_deg),
+            (incl_axes, incl, slope.inclination_deg_per_deg),
+        ):
+            label = f"criterion {CRITERION_LABELS[criterion]}"
+            if value_slope is not None:
+                label += f" (slope {value_slope:+.2f}°/°)"
+            axes.plot(offsets, values, marker=CRITERION_MARKERS[criterion], markersize=4, label=label)
+    (ra0, dra), (ri0, dri) = LEWINNEK_ANTEVERSION_DEG, LEWINNEK_INCLINATION_DEG
+    ante_axes.axhspan(ra0 - dra, ra0 + dra, color="0.9", zorder=0, label="Lewinnek zone")
+    incl_axes.axhspan(ri0 - dri, ri0 + dri, color="0.9", zorder=0, label="Lewinnek zone")
+    ante_axes.set_ylabel("optimal radiographic anteversion (°)")
+    incl_axes.set_ylabel("optimal radiographic inclination (°)")
+    for axes in (ante_axes, incl_axes):
+        axes.set_xlabel("pelvic tilt offset (°), positive = anterior")
+        axes.grid(True, alpha=0.3)
+        axes.legend(fontsize=7)
+    return _render(figure, fmt)

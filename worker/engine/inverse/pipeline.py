@@ -1,0 +1,292 @@
+"""From a motion file to per-frame hip contact forces: the ``hip_forces`` entry point.
+
+Steps (thesis ch. 3): model (scaled §3.3.1 model or an OpenSim ``.osim``) → motion reader →
+zero-lag filter and smooth derivatives → ground reactions (measured ``.mot`` + ``.xml``, or
+estimated, §3.3.2) → inverse dynamics (eq. 3.1) → hip static optimisation (eqs. 3.13–3.15)
+→ hip contact force on the femoral head in the femur frame (eq. 3.16, HIP-CONVENTIONS.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .dynamics import ExternalWrench, inverse_dynamics
+from .filtering import DEFAULT_CUTOFF_HZ, smooth_and_differentiate
+from .grf import EstimatedGrf, GrfEstimationSettings, estimate_grf
+from .model import Model
+from .osim import read_osim
+from .readers import CoordinateMotion, MotionMappingError, read_external_loads, read_motion
+from .result import HipForcesResult
+from .scaled import FootGeometry, osim_foot_geometry, scaled_model
+from .static_optimisation import (
+    StaticOptimisationResult,
+    hip_contact_force_on_head,
+    solve_static_optimisation,
+)
+
+ProgressCallback = Callable[[float, str], None]
+
+#: femur length (hip centre to knee centre) of the Rajagopal model the muscle fit comes from
+RAJAGOPAL_FEMUR_LENGTH_M = 0.4096
+#: coordinates whose absence is an error; any other model coordinate missing defaults to 0
+CORE_COORDINATES = (
+    "pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz",
+    "hip_flexion_{s}", "hip_adduction_{s}", "hip_rotation_{s}", "knee_angle_{s}",
+)  # fmt: skip
+
+
+def load_model(
+    model_osim: str | Path | None, height_m: float | None, mass_kg: float | None
+) -> tuple[Model, dict[str, FootGeometry]]:
+    """The OpenSim model if given, else the §3.3.1 model scaled to height and mass."""
+    if model_osim is not None:
+        model = read_osim(model_osim)
+        return model, osim_foot_geometry(model)
+    if height_m is None or mass_kg is None:
+        raise ValueError("give either an OpenSim model or the patient's height and mass")
+    return scaled_model(height_m, mass_kg)
+
+
+def knee_flexion_sign(model: Model, side: str) -> float:
+    """+1 if the model's knee angle is positive in flexion (Rajagopal), −1 if negative (gait2392)."""
+    coordinate = model.coordinates.get(f"knee_angle_{side}")
+    return 1.0 if coordinate is not None and coordinate.range[1] > 1.0 else -1.0
+
+
+def femur_length_m(model: Model, side: str) -> float:
+    """Hip-to-knee-centre distance at zero knee angle, for scaling the muscle geometry."""
+    knee = next(j for j in model.joints if j.parent == model.body(f"femur_{side}"))
+    offset = np.asarray(knee.parent_offset_m, float).copy()
+    for ax in knee.axes:
+        if ax.kind == "translation":
+            offset += ax.function.evaluate(np.zeros(1))[0][0] * np.asarray(ax.axis)
+    return float(np.linalg.norm(offset))
+
+
+def map_motion(motion: CoordinateMotion, model: Model, side: str) -> tuple[np.ndarray, list[str]]:
+    """(n, n_coordinates) array in the model's coordinate order; notes on defaults."""
+    other = "l" if side == "r" else "r"
+    required = [c.format(s=side) for c in CORE_COORDINATES] + [
+        c.format(s=other) for c in CORE_COORDINATES[6:]
+    ]
+    required = [c for c in required if c in model.coordinates]
+    motion.require(required)
+    notes = []
+    columns = []
+    motion_knee_positive = _knee_positive_in_flexion(motion)
+    dependent = {c.dependent for c in model.couplers}  # set from their independent coordinate
+    for name, coordinate in model.coordinates.items():
+        if name in dependent:
+            columns.append(np.zeros(motion.n_frames))
+        elif name in motion.coordinates:
+            value = motion.coordinates[name]
+            if name.startswith("knee_angle") and motion_knee_positive != (
+                knee_flexion_sign(model, name[-1]) > 0
+            ):
+                value = -value
+            columns.append(value)
+        else:
+            columns.append(np.full(motion.n_frames, coordinate.default_value))
+            notes.append(name)
+    out = [f"coordinates absent from the motion, held at their default: {', '.join(notes)}"] if notes else []
+    values = np.stack(columns, axis=1)
+    gaps = [name for name, ok in zip(model.coordinates, np.isfinite(values).all(axis=0)) if not ok]
+    if gaps:
+        raise MotionMappingError(
+            f"{motion.source or 'motion'}: non-finite values in coordinates: " + ", ".join(gaps)
+        )
+    return values, out
+
+
+def _knee_positive_in_flexion(motion: CoordinateMotion) -> bool:
+    """Rajagopal files flex the knee positively, gait2392 files negatively."""
+    if any(name.endswith("_beta") for name in motion.coordinates):  # only Rajagopal has knee_angle_*_beta
+        return True
+    knees = [motion.coordinates[k] for k in ("knee_angle_r", "knee_angle_l") if k in motion.coordinates]
+    if not knees:
+        return False
+    return float(np.median(np.concatenate(knees))) > 0.0
+
+
+def _measured_loads(measured, time_s: np.ndarray) -> list[ExternalWrench]:
+    loads = []
+    for load in measured:
+        force, point, torque = load.at(time_s)
+        loads.append(ExternalWrench(load.body, force, point, torque))
+    return loads
+
+
+def hip_forces(
+    motion_path: str | Path,
+    *,
+    grf_mot: str | Path | None = None,
+    grf_xml: str | Path | None = None,
+    height_m: float | None = None,
+    mass_kg: float | None = None,
+    model_osim: str | Path | None = None,
+    side: str = "right",
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+    on_progress: ProgressCallback | None = None,
+    grf_settings: GrfEstimationSettings | None = None,
+    support: np.ndarray | None = None,
+) -> HipForcesResult:
+    """Per-frame hip angles and hip contact force (on the head, femur frame) of one hip.
+
+    ``model_osim``: an OpenSim model whose inertial parameters and joint centres are used as
+    they are (``height_m``/``mass_kg`` are then ignored); otherwise the §3.3.1 model is scaled to
+    ``height_m`` and ``mass_kg``. ``grf_mot`` + ``grf_xml``: measured external loads (OpenSim),
+    the result then covers only the frames inside their time range; without them the ground
+    reactions are estimated from the kinematics. ``support``: optional (n, 2) contact flags
+    (right, left) overriding the detection. ``side``: "right" or "left"; a left hip is
+    mirrored into the right-hip frame (Z negated) as HIP-CONVENTIONS.md requires.
+    """
+    s = {"right": "r", "left": "l", "r": "r", "l": "l"}.get(side)
+    if s is None:
+        raise ValueError(f"side must be 'right' or 'left', got {side!r}")
+    if (grf_mot is None) != (grf_xml is None):
+        raise ValueError("measured ground reactions need both the .mot data and the .xml setup")
+
+    def progress(fraction: float, message: str) -> None:
+        if on_progress is not None:
+            on_progress(fraction, message)
+
+    progress(0.0, "loading model")
+    model, feet = load_model(model_osim, height_m, mass_kg)
+    progress(0.1, "reading motion")
+    motion = read_motion(motion_path, thigh_length_m=femur_length_m(model, s))
+    values, notes = map_motion(motion, model, s)
+    notes = motion.notes + notes
+    names = list(model.coordinates)
+    progress(0.2, "filtering")
+    smooth = smooth_and_differentiate(motion.time_s, values, cutoff_hz)
+    q = {c: smooth.value[:, i] for i, c in enumerate(names)}
+    qd = {c: smooth.rate[:, i] for i, c in enumerate(names)}
+    qdd = {c: smooth.acceleration[:, i] for i, c in enumerate(names)}
+    progress(0.3, "ground reactions")
+    estimated: EstimatedGrf | None = None
+    time_s = motion.time_s
+    if grf_mot is not None:
+        measured = read_external_loads(grf_mot, grf_xml)
+        covered = (time_s >= max(m.time_s[0] for m in measured) - 1e-9) & (
+            time_s <= min(m.time_s[-1] for m in measured) + 1e-9
+        )
+        if not covered.any():
+            raise ValueError(f"{grf_mot}: ground reactions do not overlap the motion's time range")
+        if not covered.all():
+            # filtered over the whole trial (no edge effects), reported where forces were measured
+            notes.append(f"{int((~covered).sum())} frames outside the measured GRF time range dropped")
+            time_s = time_s[covered]
+            q, qd, qdd = ({c: v[covered] for c, v in d.items()} for d in (q, qd, qdd))
+        loads = _measured_loads(measured, time_s)
+        grf_source = "measured"
+    else:
+        estimated = estimate_grf(
+            model, feet, q, qd, qdd, time_s, grf_settings or GrfEstimationSettings(), support
+        )
+        loads = estimated.loads
+        grf_source = "estimated"
+        notes += estimated.notes
+    progress(0.5, "inverse dynamics")
+    dyn = inverse_dynamics(model, q, qd, qdd, loads)
+    progress(0.7, "static optimisation")
+    hip = _hip_contact(model, s, q, dyn, notes)
+    progress(0.9, "collecting results")
+    root = model.joints[0]
+    grf_force, grf_cop = _grf_by_side(model, loads, estimated, len(time_s))
+    result = HipForcesResult(
+        time_s=time_s,
+        side="right" if s == "r" else "left",
+        hip_flexion_deg=np.rad2deg(hip.angles_rad[:, 0]),
+        hip_adduction_deg=np.rad2deg(hip.angles_rad[:, 1]),
+        hip_rotation_deg=np.rad2deg(hip.angles_rad[:, 2]),
+        hip_force_on_head_femur_N=hip.force_on_head_femur_N,
+        hip_moment_Nm=hip.moment_Nm,
+        reserve_torques_Nm=hip.solution.reserve_torques_Nm,
+        muscle_names=hip.muscle_names,
+        muscle_forces_N=hip.solution.muscle_forces_N,
+        static_optimisation_converged=hip.solution.converged,
+        grf_source=grf_source,
+        grf_force_N=grf_force,
+        grf_cop_m=grf_cop,
+        support=None if estimated is None else estimated.support,
+        joint_torques={c: dyn.generalized_forces[c] for c in names if c in dyn.generalized_forces},
+        pelvis_residuals={c: dyn.generalized_forces[c] for c in root.coordinates},
+        coordinate_is_rotational={c: model.coordinates[c].rotational for c in names},
+        mass_kg=model.mass_kg,
+        body_weight_N=model.mass_kg * float(np.linalg.norm(model.gravity_m_s2)),
+        model=model,
+        cutoff_hz=cutoff_hz,
+        source=str(motion_path),
+        notes=notes,
+    )
+    progress(1.0, "done")
+    return result
+
+
+@dataclass(frozen=True)
+class _HipContact:
+    angles_rad: np.ndarray  # (n, 3) flexion, adduction, internal rotation
+    moment_Nm: np.ndarray  # (n, 3) about the same axes
+    muscle_names: tuple[str, ...]
+    solution: StaticOptimisationResult
+    force_on_head_femur_N: np.ndarray  # (n, 3), right-hip frame
+
+
+def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str]) -> _HipContact:
+    """Eqs. 3.13–3.16 for hip ``s`` with the engine's 21 hip muscles (Rajagopal geometry,
+    scaled by femur length, F_max by mass^(2/3)); notes what had to be clamped or reserved."""
+    from worker.engine import muscles  # loads the fitted muscle tables only when needed
+
+    angles = np.stack([q[f"hip_flexion_{s}"], q[f"hip_adduction_{s}"], q[f"hip_rotation_{s}"]], axis=1)
+    geometry_angles = np.column_stack([angles, knee_flexion_sign(model, s) * q[f"knee_angle_{s}"]])
+    fitted = np.deg2rad(np.asarray(muscles.FITTED_RANGE_DEG))
+    clipped = np.clip(geometry_angles, fitted[:, 0], fitted[:, 1])
+    outside = np.any(np.abs(clipped - geometry_angles) > np.deg2rad(1.0), axis=1)  # ignore filter ripple
+    if outside.any():
+        notes.append(
+            f"{int(outside.sum())} frames outside the muscle-geometry fit range {muscles.FITTED_RANGE_DEG} deg: clamped"
+        )
+    length_scale = femur_length_m(model, s) / RAJAGOPAL_FEMUR_LENGTH_M
+    units = muscles.scaled_muscles(muscles.MODEL_HEIGHT_M * length_scale, model.mass_kg)
+    arms = muscles.hip_moment_arms_m(*clipped.T, length_scale=length_scale)
+    directions = muscles.force_direction_on_femur(*clipped.T)
+    moment = np.stack(
+        [dyn.generalized_forces[f"hip_{k}_{s}"] for k in ("flexion", "adduction", "rotation")], 1
+    )
+    solution = solve_static_optimisation(arms, np.array([u.max_isometric_force_N for u in units]), moment)
+    femur = model.body(f"femur_{s}")
+    R = dyn.kinematics.bodies[femur].R_ground_body
+    net_femur = np.einsum("nji,nj->ni", R, dyn.joint_force_on_child_N[model.joint_of_child(femur).name])
+    if s == "l":
+        net_femur[:, 2] *= -1.0  # mirror into the right-hip frame
+    if not solution.converged.all():
+        notes.append(f"static optimisation did not converge on {int((~solution.converged).sum())} frames")
+    if (~solution.balanced).any():
+        notes.append(
+            f"muscles could not balance the hip moment on {int((~solution.balanced).sum())} frames: reserves used"
+        )
+    force = hip_contact_force_on_head(net_femur, solution.muscle_forces_N, directions)
+    return _HipContact(angles, moment, tuple(u.name for u in units), solution, force)
+
+
+def _grf_by_side(model: Model, loads: list[ExternalWrench], estimated: EstimatedGrf | None, n: int):
+    """Ground reaction force (N) and point (m) per side, ground frame."""
+    if estimated is not None:
+        return estimated.force_N, estimated.cop_m
+    force, point = (
+        {"r": np.zeros((n, 3)), "l": np.zeros((n, 3))},
+        {"r": np.zeros((n, 3)), "l": np.zeros((n, 3))},
+    )
+    for load in loads:
+        for side in ("r", "l"):
+            if model.body(f"calcn_{side}") == load.body or load.body.endswith(f"_{side}"):
+                force[side] = force[side] + load.force_ground_N
+                point[side] = load.point_ground_m
+    return force, point
+
+
+__all__ = ["MotionMappingError", "hip_forces", "load_model"]

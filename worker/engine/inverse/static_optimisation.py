@@ -1,0 +1,144 @@
+"""Hip muscle recruitment by static optimisation (thesis eqs. 3.13–3.15), all frames at once.
+
+Per frame:  min Σ (f_i/F_i)³  subject to  Ψ f = τ_hip,  f ≥ 0,
+with Ψ (3×21) the moment arms about the hip flexion, adduction and internal-rotation axes.
+Writing x_i = f_i/F_i and A = Ψ·diag(F), the KKT conditions give x_i = √(max(0, (Aᵀλ)_i)/3),
+so the problem reduces to three unknown multipliers λ per frame: the concave dual
+D(λ) = λ·τ − 2 Σ (max(0, Aᵀλ)/3)^{3/2} is maximised by a damped Newton method that runs on
+every frame simultaneously (batched 3×3 solves), instead of a general NLP solver per frame.
+
+Upper bound: eq. 3.15 only asks f ≥ 0; here also f ≤ F (activation ≤ 1, ``MAX_ACTIVATION``),
+otherwise a moment about an axis the muscles barely reach (e.g. internal rotation near full
+hip extension) is "balanced" by several times a muscle's maximal force and co-contraction,
+giving contact forces of 5–15 BW. Saturated muscles simply drop out of the Newton curvature.
+
+Reserve torques: six ideal actuators (±0.1 N·m per unit, about each hip axis) join the muscles
+with the same cubic cost, as OpenSim's reserve actuators do. They stay near zero whenever the
+muscles can balance the moment and take over what they cannot (e.g. a moment direction outside
+the cone of the muscles' moment arms), which also keeps every frame feasible. A frame is
+reported as balanced when the reserves carry less than ``RESERVE_TOLERANCE_NM``.
+
+Hip contact force (eq. 3.16): the net force the pelvis exerts on the leg through the hip
+(from inverse dynamics) minus the muscle forces acting on the leg, i.e.
+F_hip = Σ m(a − g) − Σ f_i û_i − F_ground, expressed in the femur frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+RESERVE_STRENGTH_NM = 0.1
+#: upper bound on f/F: a muscle cannot exceed its maximal isometric force (OpenSim's SO bounds
+#: activation by 1 likewise); beyond it the reserves take over and the frame is flagged
+MAX_ACTIVATION = 1.0
+RESERVE_TOLERANCE_NM = 1.0
+
+
+@dataclass(frozen=True)
+class StaticOptimisationResult:
+    """Per-frame muscle forces (N, (n, 21)), reserve torques (N·m, (n, 3), signed, about
+    [flexion, adduction, internal rotation]) and solver status."""
+
+    muscle_forces_N: np.ndarray
+    reserve_torques_Nm: np.ndarray
+    moment_residual_Nm: np.ndarray  # (n, 3): Ψf + reserve − τ after the solve
+    converged: np.ndarray  # (n,) bool
+    iterations: int
+
+    @property
+    def balanced(self) -> np.ndarray:
+        """Frames whose hip moment the muscles alone balance (reserves below tolerance)."""
+        return np.abs(self.reserve_torques_Nm).max(axis=1) < RESERVE_TOLERANCE_NM
+
+
+def solve_static_optimisation(
+    moment_arms_m: np.ndarray,
+    max_isometric_force_N: np.ndarray,
+    hip_moment_Nm: np.ndarray,
+    *,
+    max_activation: float | None = MAX_ACTIVATION,
+    max_iterations: int = 80,
+    tolerance_Nm: float = 1e-6,
+) -> StaticOptimisationResult:
+    """Solve eqs. 3.13–3.15 for every frame.
+
+    moment_arms_m: (n, m, 3) moment arm of each muscle about the 3 hip axes (m);
+    max_isometric_force_N: (m,); hip_moment_Nm: (n, 3) moment the muscles must produce;
+    max_activation: upper bound on f_i/F_i (None: eq. 3.15 alone, f ≥ 0 unbounded above).
+    """
+    arms = np.asarray(moment_arms_m, float)
+    tau = np.asarray(hip_moment_Nm, float)
+    F0 = np.asarray(max_isometric_force_N, float)
+    n, m, _ = arms.shape
+    reserves = RESERVE_STRENGTH_NM * np.concatenate([np.eye(3), -np.eye(3)], axis=0)  # (6, 3)
+    A = np.concatenate(
+        [arms * F0[None, :, None], np.broadcast_to(reserves, (n, 6, 3))], axis=1
+    )  # (n, m+6, 3)
+
+    # per-actuator upper bound on x: muscles at max_activation, reserves unbounded
+    upper = np.full(m + 6, np.inf)
+    if max_activation is not None:
+        upper[:m] = max_activation
+    s_cap = 3.0 * upper**2  # where x(s) = √(s/3) reaches the bound
+
+    def primal(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = (A @ lam[..., None])[..., 0]
+        return np.minimum(np.sqrt(np.maximum(s, 0.0) / 3.0), upper), s
+
+    def dual(lam: np.ndarray) -> np.ndarray:
+        # min over 0 ≤ x ≤ u of x³ − s·x: −2(s/3)^{3/2} below the cap, u³ − s·u above it
+        _, s = primal(lam)
+        sp = np.maximum(s, 0.0)
+        capped = sp >= s_cap
+        bound = np.where(np.isfinite(upper), upper, 0.0)
+        inner = np.where(capped, bound**3 - sp * bound, -2.0 * (np.minimum(sp, s_cap) / 3.0) ** 1.5)
+        return np.einsum("nj,nj->n", lam, tau) + np.sum(inner, axis=1)
+
+    # start from the multipliers of the minimum-Σx² problem: close, and a valid ascent start
+    At = np.transpose(A, (0, 2, 1))
+    AtA = At @ A
+    lam = np.linalg.solve(AtA + 1e-9 * np.eye(3), tau[..., None])[..., 0]
+    scale = 1.0 + np.abs(tau).max()
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):
+        x, s = primal(lam)
+        grad = tau - (At @ x[..., None])[..., 0]
+        if np.all(np.abs(grad).max(axis=1) < tolerance_Nm * scale):
+            break
+        active = (s > 0) & (s < s_cap)  # saturated muscles add no curvature
+        curvature = np.where(active, 1.0 / (2.0 * np.sqrt(3.0 * np.where(active, s, 1.0))), 0.0)
+        H = At @ (curvature[..., None] * A) + 1e-12 * scale * np.eye(3)
+        step = np.linalg.solve(H, grad[..., None])[..., 0]
+        # backtracking on the concave dual, frame by frame but in one array operation
+        base = dual(lam)
+        t = np.ones(n)
+        for _ in range(30):
+            trial = dual(lam + t[:, None] * step)
+            bad = trial < base - 1e-12 * np.abs(base)
+            if not bad.any():
+                break
+            t = np.where(bad, 0.5 * t, t)
+        lam = lam + t[:, None] * step
+    x, _ = primal(lam)
+    residual = (At @ x[..., None])[..., 0] - tau
+    forces = x[:, :m] * F0
+    reserve = RESERVE_STRENGTH_NM * (x[:, m : m + 3] - x[:, m + 3 :])
+    converged = np.abs(residual).max(axis=1) < 1e-4 * scale
+    return StaticOptimisationResult(forces, reserve, residual, converged, iterations)
+
+
+def hip_contact_force_on_head(
+    net_force_on_femur_femur_N: np.ndarray,
+    muscle_forces_N: np.ndarray,
+    muscle_directions_on_femur: np.ndarray,
+) -> np.ndarray:
+    """Eq. 3.16 in the femur frame: (n, 3) force the pelvis exerts on the femoral head.
+
+    net_force_on_femur_femur_N: (n, 3) net hip intersegmental force on the leg (inverse
+    dynamics); muscle_forces_N (n, m); muscle_directions_on_femur (n, m, 3) unit vectors of
+    each muscle's pull on the leg, femur frame.
+    """
+    muscle_pull = np.einsum("nk,nkj->nj", muscle_forces_N, muscle_directions_on_femur)
+    return np.asarray(net_force_on_femur_femur_N) - muscle_pull
