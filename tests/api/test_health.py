@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 from tests.conftest import activate
 
 
@@ -13,35 +15,22 @@ def test_health_ok(client):
     assert isinstance(body["workers"], int)
 
 
-def test_health_503_names_the_database(stack):
+@pytest.mark.parametrize(("variable", "url", "failing", "working"), [
+    ("DATABASE_URL", "postgresql+psycopg://nobody@127.0.0.1:1/none", "database", "broker"),
+    ("BROKER_URL", "redis://127.0.0.1:1/0", "broker", "database"),
+])
+def test_health_503_names_the_failing_component(stack, variable, url, failing, working):
     from fastapi.testclient import TestClient
 
     from backend.core.config import get_settings
     from backend.main import create_app
 
     activate(stack)
-    os.environ["DATABASE_URL"] = "postgresql+psycopg://nobody@127.0.0.1:1/none"
+    os.environ[variable] = url
     get_settings.cache_clear()
     try:
         response = TestClient(create_app()).get("/api/v1/health")
     finally:
         activate(stack)
     assert response.status_code == 503
-    assert response.json()["database"].startswith("unavailable") and response.json()["broker"] == "ok"
-
-
-def test_health_503_names_the_broker(stack):
-    from fastapi.testclient import TestClient
-
-    from backend.core.config import get_settings
-    from backend.main import create_app
-
-    activate(stack)
-    os.environ["BROKER_URL"] = "redis://127.0.0.1:1/0"
-    get_settings.cache_clear()
-    try:
-        response = TestClient(create_app()).get("/api/v1/health")
-    finally:
-        activate(stack)
-    assert response.status_code == 503
-    assert response.json()["broker"].startswith("unavailable") and response.json()["database"] == "ok"
+    assert response.json()[failing].startswith("unavailable") and response.json()[working] == "ok"
