@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 UI_STAMP := frontend/dist/index.html
 
-.PHONY: install run test test-fast bench lock openapi ui clean
+.PHONY: install run test test-fast bench lock openapi ui browser clean
 
 install: $(STAMP)
 
@@ -27,10 +27,15 @@ ui: $(UI_STAMP)
 $(UI_STAMP): $(shell find frontend/src frontend/index.html frontend/package.json -type f 2>/dev/null)
 	cd frontend && npm ci --no-audit --no-fund --loglevel=error && npm run build
 
+# Debian's Chromium for the browser tests (Playwright drives it; no browser download).
+browser:
+	@test -x /usr/bin/chromium || { echo "installing Debian chromium for the browser tests"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+
 run: install ui
 	$(BIN)/python -m backend.devserver
 
-test: install ui
+test: install ui browser
 	$(BIN)/python -m pytest -q
 
 # Quick loop while working: no browser, no PostgreSQL/Redis, no slow solves.
