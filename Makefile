@@ -24,7 +24,8 @@ lock:
 
 ui: $(UI_STAMP)
 
-$(UI_STAMP): $(shell find frontend/src frontend/index.html frontend/package.json -type f 2>/dev/null)
+$(UI_STAMP): $(shell find frontend/src frontend/index.html frontend/package.json frontend/package-lock.json \
+              frontend/vite.config.ts frontend/tsconfig.json -type f 2>/dev/null)
 	cd frontend && npm ci --no-audit --no-fund --loglevel=error && npm run build
 
 # Debian's Chromium for the browser tests (Playwright drives it; no browser download).
@@ -46,8 +47,10 @@ bench: install
 	$(BIN)/python -m pip install -q -r bench/requirements-bench.txt
 	$(BIN)/python bench/run.py
 
+# Regenerate the committed OpenAPI spec and the UI's TypeScript client from the app.
 openapi: install
 	$(BIN)/python -m backend.openapi_export openapi/openapi.json
+	cd frontend && { test -d node_modules || npm ci --no-audit --no-fund --loglevel=error; } && npm run gen:api
 
 clean:
 	rm -rf $(VENV) frontend/node_modules frontend/dist var

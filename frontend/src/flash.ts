@@ -1,0 +1,12 @@
+/** A one-shot message carried across a navigation ("Patient DEMO-0002 saved."). */
+let pending: string | null = null;
+
+export function setFlash(message: string): void {
+  pending = message;
+}
+
+export function takeFlash(): string | null {
+  const message = pending;
+  pending = null;
+  return message;
+}
