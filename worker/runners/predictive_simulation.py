@@ -35,6 +35,29 @@ def frames_of(solution) -> dict[str, list[float]]:  # noqa: ANN001
     }
 
 
+def stick_figure(solution) -> dict[str, Any]:  # noqa: ANN001
+    """Joint positions per frame (sagittal plane, m; x anterior of the ankle, y up) for the UI's
+    animation, from the engine's own kinematics, plus the foot and the seat."""
+    import casadi as ca
+    import numpy as np
+
+    from worker.engine.predictive.body import JOINTS, sagittal_body
+    from worker.engine.predictive.model import kinematics
+
+    body = sagittal_body(solution.body)
+    q = ca.SX.sym("q", len(JOINTS))
+    kin = kinematics(body, q)
+    names = list(kin.joints_m)
+    points = ca.Function("points", [q], [ca.vertcat(*kin.joints_m.values())])  # (2·joints, 1)
+    angles = np.radians(np.vstack([solution.joint_angles_deg[j] for j in JOINTS]))
+    xy = np.asarray(points.map(angles.shape[1])(angles)).reshape(len(names), 2, -1)
+    return {
+        "joints": names,
+        "points_m": {n: np.round(xy[i].T, 4).tolist() for i, n in enumerate(names)},
+        "heel_x_m": body.heel_x_m, "toe_x_m": body.toe_x_m, "ankle_height_m": body.ankle_height_m,
+    }
+
+
 def reference_seat_height_m(body) -> float:  # noqa: ANN001
     """Seat height of the model's reference seated posture for this body, m."""
     from worker.engine.predictive.body import sagittal_body
@@ -84,6 +107,7 @@ def run(params: PredictiveSimulationParameters, ctx: JobContext) -> dict[str, An
                            f"{solution.iterations} iterations); no motion is reported")
     result = json.loads(solution.to_json())
     result["frames"] = frames_of(solution)
+    result["stick_figure"] = stick_figure(solution)
     with tempfile.TemporaryDirectory() as tmp:
         mot = Path(tmp) / "motion.mot"
         solution.to_mot(mot)
