@@ -6,7 +6,7 @@ from __future__ import annotations
 import uuid
 from typing import Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 from sqlalchemy.orm import Session
 
 from backend.db.models import Patient
@@ -21,13 +21,16 @@ def condition_names() -> list[str]:
     return sorted(CONDITIONS)
 
 
+#: the engine's library of conditions (thesis §4.3.2), as an enum in the API schema
+ConditionName = Literal[tuple(condition_names())]  # type: ignore[valid-type]
+
+
 class PredictiveSimulationParameters(JobParameters):
     """Predict a motion for this body under these conditions (direct collocation, CasADi + IPOPT)."""
 
     activity: Literal["sit-to-stand", "stoop"]
-    conditions: list[str] = Field(default_factory=list, max_length=10,
-                                  description="Condition names from the library (GET /jobs/kinds lists them); "
-                                              "empty = healthy")
+    conditions: list[ConditionName] = Field(default_factory=list, max_length=10,
+                                            description="Conditions from the library, combined; empty = healthy")
     height_m: float | None = Field(None, ge=1.0, le=2.3, description="Default: the patient's height")
     mass_kg: float | None = Field(None, ge=25, le=250, description="Default: the patient's mass")
     chair_height_scale: float | None = Field(None, ge=0.5, le=1.6,
@@ -39,15 +42,6 @@ class PredictiveSimulationParameters(JobParameters):
     hip_rotation_deg: float = Field(0.0, ge=-40, le=40, description="Held constant (sagittal model)")
     warm_start: bool = True
     mesh_intervals: int = Field(25, ge=10, le=80, description="Mesh intervals per phase")
-
-    @field_validator("conditions")
-    @classmethod
-    def _known(cls, names: list[str]) -> list[str]:
-        known = condition_names()
-        unknown = [n for n in names if n not in known]
-        if unknown:
-            raise ValueError(f"unknown condition(s) {unknown}; known: {', '.join(known)}")
-        return names
 
 
     @model_validator(mode="after")

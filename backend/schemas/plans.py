@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from backend.db.models import PlanStatus
 from backend.jobs.cup_optimisation import ImplantValues
 from backend.jobs.inverse import HipInverseDynamicsParameters
+from backend.jobs.predictive import ConditionName
 from backend.jobs.motions import MotionInput
 from backend.schemas.common import ORMModel
 from backend.schemas.jobs import JobPublic
@@ -24,8 +25,8 @@ class PredictedActivity(BaseModel):
     type: Literal["predicted"] = "predicted"
     activity: Literal["sit-to-stand", "stoop"]
     name: str | None = Field(None, min_length=1, max_length=80, description="Default: the activity")
-    conditions: list[str] | None = Field(None, description="Library condition names; default: from the patient "
-                                                            "(lumbar fusion, hip pain, knee pain)")
+    conditions: list[ConditionName] | None = Field(None, description="Library conditions; default: from the "
+                                                                      "patient (lumbar fusion, hip pain, knee pain)")
     chair_height_m: float | None = Field(None, ge=0.30, le=0.70, description="Default: the patient's chair height")
     strength_scale: float | None = Field(None, ge=0.2, le=1.5)
 

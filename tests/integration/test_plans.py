@@ -130,7 +130,7 @@ def test_bad_plans_are_refused_and_store_nothing(live, tenant):
     condition = {**body, "activities": [{"type": "predicted", "activity": "sit-to-stand", "conditions": ["flying"]}]}
     response = live.post(URL, json=condition, headers=tenant.surgeon)
     assert response.status_code == 422 and response.json()["detail"][0]["loc"][:3] == ["body", "activities", 0]
-    assert "flying" in response.json()["detail"][0]["msg"]
+    assert "conditions" in response.json()["detail"][0]["loc"] and "hip-pain" in response.json()["detail"][0]["msg"]
     dup = {**body, "activities": [body["activities"][0], body["activities"][0]]}
     assert live.post(URL, json=dup, headers=tenant.surgeon).status_code == 422
     assert live.get(URL, headers=tenant.surgeon).json()["count"] == before

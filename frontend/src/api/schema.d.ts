@@ -1822,9 +1822,9 @@ export interface components {
             chair_height_m?: number | null;
             /**
              * Conditions
-             * @description Library condition names; default: from the patient (lumbar fusion, hip pain, knee pain)
+             * @description Library conditions; default: from the patient (lumbar fusion, hip pain, knee pain)
              */
-            conditions?: string[] | null;
+            conditions?: ("healthy" | "high-chair" | "hip-pain" | "knee-pain" | "low-chair" | "lumbar-fusion" | "weakness")[] | null;
             /**
              * Name
              * @description Default: the activity

@@ -1,12 +1,16 @@
 """End to end on the shared OpenSim walk: hip contact force against OpenSim SO + JointReaction,
 ground-reaction estimation against the force plates, mirroring, exports.
 
-Measured (issue 5 validation, right stance 0.633–1.400 s, 47 frames):
-- measured GRFs: first peak 2.75 BW vs OpenSim 2.75 BW; stance peak 2.75 vs 3.48 BW (−21 %);
-  RMS 0.65 BW; direction error mean 10.8°, max 15.9°.
+Measured (issue 5 validation, right stance 0.633–1.400 s, 47 frames), measured GRFs:
+- whole-leg balance (default, hip + knee + ankle, 36 muscles): first peak 2.74 vs OpenSim
+  2.75 BW; stance peak 2.87 vs 3.48 BW (−17 %); RMS 0.44 BW; direction error mean 7.9°, max 14.1°.
+- hip-only balance (thesis eq. 3.14, 21 units): first peak 2.75 BW; stance peak 2.75 BW (−21 %);
+  RMS 0.65 BW; direction error mean 10.8°, max 15.9°. Late stance there is carried by rectus
+  femoris (528 N at 1.25 s), whose knee-extension moment nobody balances; OpenSim's SO puts it on
+  psoas + iliacus (1141 N) and the whole-leg balance moves it there (739 N, rectus < 270 N).
 - estimated GRFs (40 detected double-support frames, 0.5–2.5 s): vertical GRF r = 0.970, RMS
-  0.105 BW; the hip force moves by RMS 0.60 BW (|F| r = 0.87) in double support, 0.54 BW over
-  all frames.
+  0.105 BW; the hip force moves by RMS 0.56 BW (|F| r = 0.86) in double support, 0.46 BW over
+  all frames (hip-only balance: 0.60 / 0.54 BW).
 """
 
 from __future__ import annotations
@@ -26,6 +30,15 @@ def measured(gait_dir):
     return hip_forces(
         gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
         grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def measured_hip_only(gait_dir):
+    return hip_forces(
+        gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
+        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
+        balance="hip",
     )  # fmt: skip
 
 
@@ -59,6 +72,16 @@ def _stance(time):
     return (time >= STANCE[0]) & (time <= STANCE[1])
 
 
+def _stance_errors(result, reference) -> tuple[float, np.ndarray]:
+    """(RMS vector error in BW, per-frame direction error in degrees) over right stance."""
+    time, F_ref = reference
+    stance = _stance(time)
+    F = _on_reference_times(result, time)[stance]
+    rms_bw = np.sqrt(np.mean(np.sum((F - F_ref[stance]) ** 2, axis=1))) / BW_N
+    cosine = np.sum(F * F_ref[stance], axis=1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref[stance], axis=1)
+    return rms_bw, np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+
+
 def test_first_stance_peak_matches_opensim_within_15_percent(measured, reference):
     time, F_ref = reference
     F = _on_reference_times(measured, time)
@@ -68,21 +91,41 @@ def test_first_stance_peak_matches_opensim_within_15_percent(measured, reference
 
 
 def test_stance_force_is_compressive_and_close_to_opensim(measured, reference):
-    time, F_ref = reference
-    stance = _stance(time)
-    F = _on_reference_times(measured, time)[stance]
+    time, _ = reference
+    F = _on_reference_times(measured, time)[_stance(time)]
     assert (F[:, 1] < 0).all() and (F[:, 2] > 0).all()  # README: inferior and lateral, every frame
-    rms_bw = np.sqrt(np.mean(np.sum((F - F_ref[stance]) ** 2, axis=1))) / BW_N
-    cosine = (
-        np.sum(F * F_ref[stance], axis=1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref[stance], axis=1)
-    )
-    assert rms_bw < 0.8
-    assert np.degrees(np.arccos(cosine)).mean() < 12.0
+    rms_bw, angle_deg = _stance_errors(measured, reference)
+    assert rms_bw < 0.5  # measured 0.44 BW
+    assert angle_deg.mean() < 9.0  # measured 7.9°
     assert measured.static_optimisation_converged.all()
+    assert measured.balance == "leg"
 
 
-@pytest.mark.xfail(strict=True, reason="measured: late-stance peak 2.75 vs 3.48 BW (−21 %); hip-only SO of "
-                   "eq. 3.13 with 21 units has no knee co-contraction that OpenSim's 92-muscle SO has")  # fmt: skip
+def test_whole_leg_balance_validates_better_than_hip_only(measured, measured_hip_only, reference):
+    """Balancing knee and ankle too (as OpenSim's SO does) reduces both the vector and the
+    direction error against OpenSim; the thesis-faithful hip-only mode stays available."""
+    rms_leg, angle_leg = _stance_errors(measured, reference)
+    rms_hip, angle_hip = _stance_errors(measured_hip_only, reference)
+    assert rms_leg < rms_hip - 0.1  # measured 0.44 vs 0.65 BW
+    assert angle_leg.mean() < angle_hip.mean() - 1.5  # measured 7.9° vs 10.8°
+    assert measured_hip_only.static_optimisation_converged.all()
+    assert len(measured_hip_only.muscle_names) == 21 and len(measured.muscle_names) == 36
+
+
+def test_late_stance_hip_flexion_goes_to_iliopsoas_not_rectus(measured, measured_hip_only):
+    """OpenSim's SO at 1.25 s: psoas + iliacus 1141 N, rectus femoris ~0 N (its knee-extension
+    moment would oppose the knee flexion moment of push-off)."""
+    def at(result, name):
+        i = np.argmin(np.abs(result.time_s - 1.25))
+        return result.muscle_forces_N[i, result.muscle_names.index(name)]
+
+    iliopsoas = at(measured, "psoas") + at(measured, "iliacus")
+    assert iliopsoas > 2.0 * at(measured, "recfem")
+    assert at(measured_hip_only, "recfem") > at(measured_hip_only, "psoas") + at(measured_hip_only, "iliacus")
+
+
+@pytest.mark.xfail(strict=True, reason="measured (whole-leg balance): late-stance peak 2.87 vs 3.48 BW (−17 %); "
+                   "hip-only balance 2.75 BW (−21 %); our iliopsoas 739 N vs OpenSim's 1141 N at 1.25 s")  # fmt: skip
 def test_stance_peak_within_15_percent_of_opensim(measured, reference):
     time, F_ref = reference
     stance = _stance(time)
@@ -90,15 +133,11 @@ def test_stance_peak_within_15_percent_of_opensim(measured, reference):
     assert ours == pytest.approx(np.linalg.norm(F_ref[stance], axis=1).max(), rel=0.15)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: mean direction error 10.8°, max 15.9° over stance")
+@pytest.mark.xfail(strict=True, reason="measured (whole-leg balance): direction error mean 7.9°, max 14.1° "
+                   "over stance (hip-only: 10.8° / 15.9°); the largest errors at toe-off and mid-stance")  # fmt: skip
 def test_stance_direction_within_10_degrees_of_opensim(measured, reference):
-    time, F_ref = reference
-    stance = _stance(time)
-    F = _on_reference_times(measured, time)[stance]
-    cosine = (
-        np.sum(F * F_ref[stance], axis=1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref[stance], axis=1)
-    )
-    assert np.degrees(np.arccos(cosine)).max() < 10.0
+    _, angle_deg = _stance_errors(measured, reference)
+    assert angle_deg.max() < 10.0
 
 
 def test_estimated_vertical_grf_tracks_the_force_plates(measured, estimated):

@@ -242,13 +242,7 @@ def test_rajagopal_names_and_knee_sign_drive_a_gait2392_model(gait_dir, gait_mod
     np.testing.assert_allclose(values, expected, atol=1e-9)
 
 
-def test_bvh_squat_end_to_end_gives_the_static_hip_load(tmp_path):
-    """Hips straight above the ankles (thigh +a, shank −a, foot flat), upright trunk: the hip
-    moment vanishes, the muscles stay silent, and each hip carries half the body weight minus
-    its own leg: (½ − m_leg/m) BW, with the de Leva leg mass fraction of the scaled model."""
-    from worker.engine.inverse import hip_forces
-    from worker.engine.inverse.scaled import scaled_model
-
+def _squat_bvh(tmp_path):
     n = 200
     a = 20.0 * (1 - np.cos(2 * np.pi * np.arange(n) / n)) / 2
     frames = []
@@ -261,7 +255,39 @@ def test_bvh_squat_end_to_end_gives_the_static_hip_load(tmp_path):
     path.write_text(
         BVH_HEADER + f"Frames: {n}\nFrame Time: 0.01\n" + "\n".join(" ".join(map(str, f)) for f in frames)
     )
-    result = hip_forces(path, height_m=1.75, mass_kg=75.0)
+    return path, a
+
+
+def test_bvh_squat_knee_moment_recruits_rectus_femoris_in_leg_balance(tmp_path):
+    """Same squat, whole-leg balance: the knee (in front of the hip-ankle line) needs an
+    extension moment, shared by the vasti and the biarticular rectus femoris, whose hip-flexion
+    moment the hamstrings/gluteals must then cancel, so the hip load rises above the static
+    value and grows with the squat depth."""
+    from worker.engine.inverse import hip_forces
+    from worker.engine.inverse.scaled import scaled_model
+
+    path, a = _squat_bvh(tmp_path)
+    result = hip_forces(path, height_m=1.75, mass_kg=75.0, balance="leg")
+    model, _ = scaled_model(1.75, 75.0)
+    leg_fraction = sum(model.bodies[b].mass_kg for b in ("femur_r", "tibia_r", "calcn_r")) / 75.0
+    bw = result.hip_force_magnitude_bw
+    assert (bw > 0.5 - leg_fraction - 0.01).all()
+    deep = a > 15.0
+    recfem = result.muscle_forces_N[:, result.muscle_names.index("recfem")]
+    assert (recfem[deep] > 10.0).all()
+    assert bw[np.argmax(a)] > bw[a < 1.0].max() + 0.05
+
+
+def test_bvh_squat_end_to_end_gives_the_static_hip_load(tmp_path):
+    """Hips straight above the ankles (thigh +a, shank −a, foot flat), upright trunk: the hip
+    moment vanishes, so with the hip-only balance of eq. 3.14 the muscles stay silent and each
+    hip carries half the body weight minus its own leg: (½ − m_leg/m) BW, with the de Leva leg
+    mass fraction of the scaled model."""
+    from worker.engine.inverse import hip_forces
+    from worker.engine.inverse.scaled import scaled_model
+
+    path, _ = _squat_bvh(tmp_path)
+    result = hip_forces(path, height_m=1.75, mass_kg=75.0, balance="hip")
     model, _ = scaled_model(1.75, 75.0)
     leg_fraction = sum(model.bodies[b].mass_kg for b in ("femur_r", "tibia_r", "calcn_r")) / 75.0
     assert result.support.all()

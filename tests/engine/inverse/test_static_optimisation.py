@@ -76,3 +76,21 @@ def test_contact_force_subtracts_the_muscle_pull():
     pull = np.array([[[0.0, 1.0, 0.0], [0.6, 0.8, 0.0]]])
     force = hip_contact_force_on_head(net, np.array([[100.0, 50.0]]), pull)
     np.testing.assert_allclose(force, [[-30.0, -640.0, 0.0]])
+
+
+def test_whole_leg_problem_with_five_axes_matches_a_general_solver():
+    """The same solver with 5 balanced moments (hip ×3, knee, ankle), muscles crossing several
+    of them: the KKT optimum equals SLSQP's (a feasible case: the reserves stay near zero)."""
+    rng = np.random.default_rng(3)
+    m = 12
+    arms = rng.normal(0, 0.03, (1, m, 5))
+    F0 = rng.uniform(300, 2000, m)
+    tau = np.array([[20.0, -15.0, 3.0, -25.0, -40.0]])
+    r = solve_static_optimisation(arms, F0, tau)
+    assert r.reserve_torques_Nm.shape == (1, 5)
+    cost = lambda f: np.sum((f / F0) ** 3)  # noqa: E731
+    cons = [{"type": "eq", "fun": lambda f: arms[0].T @ f + 0.0 - tau[0]}]
+    ref = minimize(cost, np.full(m, 100.0), constraints=cons, bounds=[(0, F) for F in F0], method="SLSQP",
+                   options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip
+    assert ref.success and r.balanced.all() and r.converged.all()
+    np.testing.assert_allclose(r.muscle_forces_N[0], ref.x, atol=1.0)  # measured 0.12 N

@@ -1,0 +1,81 @@
+"""Knee/ankle muscles of the whole-leg static optimisation (worker.engine.muscles.leg)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from worker.engine.muscles import HIP_MUSCLES, MODEL_MASS_KG
+from worker.engine.muscles.leg import leg_moment_arms_m, leg_muscles
+
+NAMES = [m.name for m in leg_muscles()]
+
+
+def _arm(name: str, knee_deg: float, ankle_deg: float) -> np.ndarray:
+    return leg_moment_arms_m(np.radians([knee_deg]), np.radians([ankle_deg]))[0, NAMES.index(name)]
+
+
+def test_no_leg_muscle_duplicates_a_hip_unit():
+    hip = {n for m in HIP_MUSCLES for n in m.opensim_names}
+    assert not hip & {f"{n}_r" for n in NAMES}
+    assert len(NAMES) == 15
+
+
+def test_anatomical_roles_and_magnitudes():
+    """Vasti extend the knee (2–5 cm at 0–60°), gastrocnemii flex the knee and plantarflex,
+    soleus only plantarflexes (3–5 cm, the largest ankle moment arm), tibialis anterior
+    dorsiflexes."""
+    for vastus in ("vasmed", "vasint", "vaslat"):
+        for knee in (0.0, 30.0, 60.0):
+            knee_arm, ankle_arm = _arm(vastus, knee, 0.0)
+            assert -0.05 < knee_arm < -0.02 and ankle_arm == 0.0
+    for gastrocnemius in ("gasmed", "gaslat"):
+        knee_arm, ankle_arm = _arm(gastrocnemius, 30.0, 0.0)
+        assert 0.01 < knee_arm < 0.04 and -0.06 < ankle_arm < -0.03
+    knee_arm, ankle_arm = _arm("soleus", 30.0, 0.0)
+    assert knee_arm == 0.0 and -0.05 < ankle_arm < -0.03
+    assert _arm("tibant", 30.0, 0.0)[1] > 0.02
+    crossing = {m.name: (m.crosses_knee, m.crosses_ankle) for m in leg_muscles()}
+    assert crossing["bfsh"] == (True, False) and crossing["gasmed"] == (True, True)
+    assert crossing["soleus"] == (False, True)
+
+
+def test_interpolation_is_continuous_and_clamped():
+    knee = np.radians(np.linspace(-10.0, 130.0, 281))
+    arms = leg_moment_arms_m(knee, np.zeros_like(knee))
+    assert np.abs(np.diff(arms, axis=0)).max() < 0.5e-3  # < 0.5 mm per 0.5°
+    np.testing.assert_allclose(arms[0], arms[20])  # −10° clamped to the 0° node
+
+
+def test_scaling_of_strength_and_moment_arms():
+    heavy = leg_muscles(2.0 * MODEL_MASS_KG)
+    base = leg_muscles()
+    assert heavy[0].max_isometric_force_N == pytest.approx(base[0].max_isometric_force_N * 2 ** (2 / 3))
+    q = np.radians([45.0])
+    np.testing.assert_allclose(leg_moment_arms_m(q, q, length_scale=1.1), 1.1 * leg_moment_arms_m(q, q))
+
+
+def test_matches_opensim_off_the_grid():
+    """Between the 5° nodes, against OpenSim 4.6 itself (bilinear error well below 0.5 mm)."""
+    osim = pytest.importorskip("opensim")
+    from pathlib import Path
+
+    model_path = Path("/work/shared/data/opensim-models/Rajagopal/RajagopalLaiUhlrich2023.osim")
+    if not model_path.is_file():
+        pytest.skip("Rajagopal model not available")
+    osim.Logger.setLevelString("error")
+    model = osim.Model(str(model_path))
+    state = model.initSystem()
+    knee, ankle = model.getCoordinateSet().get("knee_angle_r"), model.getCoordinateSet().get("ankle_angle_r")
+    worst = 0.0
+    for knee_deg, ankle_deg in ((12.5, -17.5), (47.5, 7.5), (92.5, 22.5)):
+        knee.setValue(state, np.radians(knee_deg), False)
+        ankle.setValue(state, np.radians(ankle_deg), False)
+        model.assemble(state)
+        model.realizePosition(state)
+        ours = leg_moment_arms_m(np.radians([knee_deg]), np.radians([ankle_deg]))[0]
+        for i, name in enumerate(NAMES):
+            muscle = model.getMuscles().get(f"{name}_r")
+            theirs = [muscle.computeMomentArm(state, knee), muscle.computeMomentArm(state, ankle)]
+            worst = max(worst, float(np.abs(ours[i] - np.where(np.abs(theirs) > 1e-4, theirs, 0.0)).max()))
+    assert worst < 0.5e-3

@@ -1,0 +1,211 @@
+"""Solves: physical checks of the healthy sit-to-stand, the directions the thesis reports,
+stooping, sealing of failed solves, progress and cancellation, exports.
+
+Each solve takes well under a second once its NLP is built (a few seconds per problem structure);
+module-scoped fixtures share the solutions between tests.
+"""
+
+import numpy as np
+import pytest
+
+from worker.engine.hip.implant import Implant
+from worker.engine.hip.indices import indices
+from worker.engine.hip.readers import read_frames_csv
+from worker.engine.predictive import (
+    CONDITIONS,
+    SolverSettings,
+    UnconvergedSolutionError,
+    solve_sit_to_stand,
+    solve_stoop,
+)
+from worker.engine.predictive.problems import STOOP_HAND_HEIGHT_FRACTION
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def sts():
+    """Sit-to-stand per condition, solved on first use."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = solve_sit_to_stand(condition=CONDITIONS[name])
+            assert cache[name].converged, f"{name}: {cache[name].ipopt_status}"
+        return cache[name]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def stoop():
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = solve_stoop(condition=CONDITIONS[name])
+            assert cache[name].converged, f"{name}: {cache[name].ipopt_status}"
+        return cache[name]
+
+    return get
+
+
+# --- physical checks of the healthy sit-to-stand ------------------------------------------------------
+def test_healthy_sit_to_stand_lasts_about_two_seconds(sts):
+    s = sts("healthy")
+    assert 1.7 <= s.duration_s <= 2.5  # thesis 2.1 s, healthy adults 1.7-2.3 s
+    assert 0.15 * s.duration_s < s.lift_off_s < 0.5 * s.duration_s  # lift-off in the first third or so
+
+
+def test_chair_carries_about_80_percent_at_the_start_and_nothing_after_lift_off(sts):
+    s = sts("healthy")
+    weight = s.body.weight_N
+    chair = s.chair_force_N[:, 1]
+    assert chair[0] / weight == pytest.approx(0.8, abs=0.05)
+    after = s.time_s >= s.lift_off_s
+    assert np.all(np.abs(chair[after]) < 0.01 * weight)
+    # feet + chair carry the body weight at rest
+    assert (chair[0] + s.foot_force_N[0, 1]) / weight == pytest.approx(1.0, abs=1e-3)
+
+
+def test_final_posture_is_quiet_standing(sts):
+    s = sts("healthy")
+    for joint, angles in s.joint_angles_deg.items():
+        assert abs(angles[-1]) < 0.5, joint
+    assert s.foot_force_N[-1, 1] / s.body.weight_N == pytest.approx(1.0, abs=1e-3)
+    cop = s.centre_of_pressure_m
+    assert np.all(cop > -0.06) and np.all(cop < 0.21)  # inside the foot (heel -5 cm, toe +19 cm)
+
+
+def test_hip_contact_force_is_physiological(sts):
+    """Measured sit-to-stand peaks (OrthoLoad, Bergmann 2001) are about 1.9-2.5 BW per hip."""
+    s = sts("healthy")
+    peak_bw = s.summary()["peak_hip_contact_force_bw"]
+    assert 1.2 < peak_bw < 4.0
+    # the force on the head points mostly down the femur (compression): negative femur-frame Y
+    f = s.hip_force_on_head_femur_N
+    k = int(np.argmax(np.linalg.norm(f, axis=1)))
+    assert f[k, 1] < -0.7 * np.linalg.norm(f[k])
+
+
+# --- directions reported by the thesis ------------------------------------------------------------------
+def _peak(s, joint):
+    return float(s.joint_angles_deg[joint].max())
+
+
+def test_lower_chair_flexes_the_hip_more(sts):
+    assert _peak(sts("low-chair"), "hip") > _peak(sts("healthy"), "hip") > _peak(sts("high-chair"), "hip")
+
+
+def test_lumbar_fusion_flexes_the_hip_more(sts):
+    fused = sts("lumbar-fusion")
+    assert np.all(np.abs(fused.joint_angles_deg["lumbar"]) < 1e-6)
+    assert _peak(fused, "hip") > _peak(sts("healthy"), "hip")
+
+
+def test_knee_pain_leans_the_trunk_further_forward(sts):
+    assert float(sts("knee-pain").trunk_lean_deg.max()) > float(sts("healthy").trunk_lean_deg.max()) + 3.0
+
+
+def test_hip_pain_flexes_the_hip_less(sts):
+    assert _peak(sts("hip-pain"), "hip") < _peak(sts("healthy"), "hip")
+
+
+def test_minimum_aid_and_aed_occur_near_lift_off(sts, tmp_path):
+    """Thesis §4.5 at the Lewinnek centre (RA 15, RI 40): the riskiest moment is lift-off.
+
+    AID: over the whole simulation. AED: over the movement (until ``duration_s``); in the quiet
+    standing that follows, the purely vertical double-stance force of this sagittal model gives an
+    AED a few degrees lower still (a known deviation, see the engine's report).
+    """
+    s = sts("healthy")
+    path = tmp_path / "frames.csv"
+    s.to_frames_csv(path)
+    motion = read_frames_csv(path, name="sit-to-stand")
+    frame = indices(motion, Implant(), 15.0, 40.0)
+    t_aid = frame.time_s[int(np.argmin(frame.aid_deg))]
+    moving = frame.time_s <= s.duration_s
+    aed = np.where(np.isfinite(frame.aed_deg) & moving, frame.aed_deg, np.inf)
+    t_aed = frame.time_s[int(np.argmin(aed))]
+    window = 0.25 * s.duration_s
+    assert abs(t_aid - s.lift_off_s) < window
+    assert abs(t_aed - s.lift_off_s) < window
+
+
+# --- stooping ------------------------------------------------------------------------------------------
+def test_stoop_reaches_the_target_and_returns_to_standing(stoop):
+    s = stoop("healthy")
+    hand_height = s.phases[0].hand_m[1, -1]
+    assert hand_height == pytest.approx(STOOP_HAND_HEIGHT_FRACTION * s.body.height_m, abs=1e-4)
+    for joint, angles in s.joint_angles_deg.items():
+        assert abs(angles[-1]) < 0.5 and abs(angles[0]) < 0.5, joint
+    assert s.lift_off_s is None
+
+
+def test_stoop_with_lumbar_fusion_flexes_the_hip_more(stoop):
+    assert _peak(stoop("lumbar-fusion"), "hip") > _peak(stoop("healthy"), "hip") + 5.0
+
+
+# --- solver plumbing -----------------------------------------------------------------------------------
+def test_unconverged_solution_is_sealed():
+    s = solve_sit_to_stand(warm_start=False, settings=SolverSettings(max_iterations=3))
+    assert not s.converged and s.ipopt_status == "Maximum_Iterations_Exceeded"
+    with pytest.raises(UnconvergedSolutionError):
+        _ = s.joint_angles_deg
+    with pytest.raises(UnconvergedSolutionError):
+        s.to_mot("never.mot")
+    summary = s.summary()
+    assert summary["converged"] is False and "peak_hip_flexion_deg" not in summary
+    assert "series" not in s.to_json()
+    assert s.unseal().joint_angles_deg["hip"].size > 0
+
+
+def test_progress_is_reported_and_cancellation_stops_the_solve():
+    seen = []
+    s = solve_sit_to_stand(warm_start=False, on_progress=lambda i, f, inf: seen.append((i, f, inf)),
+                           should_cancel=lambda: len(seen) >= 5)
+    assert s.ipopt_status == "Cancelled" and not s.converged
+    assert [i for i, _f, _inf in seen] == [0, 1, 2, 3, 4]
+    assert all(np.isfinite(f) and inf >= 0 for _i, f, inf in seen)
+
+
+def test_exports(sts, tmp_path):
+    s = sts("healthy")
+    mot = tmp_path / "sts.mot"
+    s.to_mot(mot)
+    lines = mot.read_text().splitlines()
+    assert "inDegrees=yes" in lines
+    header = lines[lines.index("endheader") + 1].split("\t")
+    assert header == ["time", "ankle_angle_r", "knee_angle_r", "hip_flexion_r", "lumbar_extension",
+                      "arm_flex_r", "elbow_flex_r"]
+    rows = np.array([[float(v) for v in line.split("\t")] for line in lines[lines.index("endheader") + 2:]])
+    assert rows.shape == (s.time_s.size, 7)
+    assert rows[:, 3] == pytest.approx(s.joint_angles_deg["hip"], abs=1e-5)
+    assert rows[:, 4] == pytest.approx(-s.joint_angles_deg["lumbar"], abs=1e-5)
+    frames = tmp_path / "sts.csv"
+    s.to_frames_csv(frames)
+    motion = read_frames_csv(frames)
+    direct = s.to_hip_motion()
+    assert direct.hip_flexion_deg == pytest.approx(motion.hip_flexion_deg, abs=1e-5)
+    assert motion.body_weight_N == pytest.approx(s.body.weight_N)
+    assert motion.force_on_head_femur_N == pytest.approx(s.hip_force_on_head_femur_N, abs=1e-5)
+    data = s.summary()
+    for key in ("converged", "duration_s", "lift_off_s", "solve_time_s", "iterations", "peak_hip_flexion_deg",
+                "peak_knee_flexion_deg", "peak_lumbar_flexion_deg", "peak_hip_contact_force_bw"):
+        assert key in data
+
+
+def test_cli_sit_to_stand(tmp_path):
+    import json
+
+    from worker.engine.cli import main
+
+    out = tmp_path / "o.json"
+    status = main(["predict", "sit-to-stand", "--condition", "healthy", "--chair-height-scale", "0.9",
+                   "--height", "1.68", "--mass", "70", "--json", str(out), "--mot", str(tmp_path / "o.mot"),
+                   "--frames", str(tmp_path / "o.csv"), "--quiet"])
+    data = json.loads(out.read_text())
+    assert status == 0 and data["converged"] is True
+    assert data["body"] == {"height_m": 1.68, "mass_kg": 70.0, "sex": None}
+    assert len(data["series"]["time_s"]) == len(data["series"]["joint_angles_deg"]["hip"])
+    assert (tmp_path / "o.mot").exists() and (tmp_path / "o.csv").exists()
