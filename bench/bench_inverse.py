@@ -3,7 +3,9 @@
 ``hip.forces.1000frames`` (s): the gait2392 walk of the shared data resampled to 1,000 frames
 (0.5–2.5 s, 500 Hz), written as an IK ``.mot`` and run through ``hip_forces`` (read, filter,
 inverse dynamics, static optimisation, contact force) with measured GRFs; ``..._estimated_grf``
-also estimates the ground reactions (double-support QP). Median of 5 runs after a warm-up.
+also estimates the ground reactions (double-support QP); both with the default whole-leg static
+optimisation (hip + knee + ankle, 36 muscles), ``..._hip_only`` with the thesis's hip-only one
+(eq. 3.14, 21 units). Median of 5 runs after a warm-up.
 Run on one core: set OMP/OPENBLAS/MKL_NUM_THREADS=1 before numpy is imported (done here when
 this module is imported first). Validation figures of issue 5 follow as extra lines.
 """
@@ -47,11 +49,13 @@ def _median_time(run, repeats: int = 5) -> float:
     return statistics.median(times)
 
 
-def _validation() -> list[tuple[str, float, str]]:
+def _validation(balance: str = "leg") -> list[tuple[str, float, str]]:
+    """Issue-5 validation figures; names carry ``_hip_only`` for the eq. 3.14 balance."""
     from worker.engine.inverse import hip_forces
     from worker.engine.inverse.readers import read_storage
 
-    kw = {"model_osim": SHARED / "subject01_simbody.osim"}
+    suffix = "" if balance == "leg" else "_hip_only"
+    kw = {"model_osim": SHARED / "subject01_simbody.osim", "balance": balance}
     measured = hip_forces(SHARED / "subject01_walk1_ik.mot", grf_mot=SHARED / "subject01_walk1_grf.mot",
                           grf_xml=SHARED / "subject01_walk1_grf.xml", **kw)  # fmt: skip
     estimated = hip_forces(SHARED / "subject01_walk1_ik.mot", **kw)
@@ -72,10 +76,12 @@ def _validation() -> list[tuple[str, float, str]]:
     )[stance]
     peak_error = np.linalg.norm(F, axis=1).max() / np.linalg.norm(F_ref, axis=1).max() - 1.0
     cosine = np.sum(F * F_ref, 1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref, axis=1)
+    angle = np.degrees(np.arccos(np.clip(cosine, -1, 1)))
     out += [
         ("hip.jr.stance_peak_error", 100.0 * float(peak_error), "%"),
         ("hip.jr.stance_rms", float(np.sqrt(np.mean(np.sum((F - F_ref) ** 2, 1))) / BW_N), "BW"),
-        ("hip.jr.stance_angle_mean", float(np.degrees(np.arccos(np.clip(cosine, -1, 1))).mean()), "deg"),
+        ("hip.jr.stance_angle_mean", float(angle.mean()), "deg"),
+        ("hip.jr.stance_angle_max", float(angle.max()), "deg"),
     ]
     keep = np.isin(estimated.time_s, measured.time_s)  # measured run: where the plates have data
     double = estimated.support[keep].all(axis=1)
@@ -86,7 +92,13 @@ def _validation() -> list[tuple[str, float, str]]:
     out.append(
         ("hip.grf.double_support_hip_force_rms", float(np.sqrt(np.mean(np.sum(dF**2, 1))) / BW_N), "BW")
     )
-    return out
+    if balance != "leg":  # inverse dynamics and GRF figures do not depend on the balance
+        out = [
+            (name, value, unit)
+            for name, value, unit in out
+            if name.startswith(("hip.jr", "hip.grf.double_support_hip"))
+        ]
+    return [(name + suffix, value, unit) for name, value, unit in out]
 
 
 def run() -> list[tuple[str, float, str]]:
@@ -101,11 +113,14 @@ def run() -> list[tuple[str, float, str]]:
         measured = _median_time(lambda: hip_forces(motion, grf_mot=SHARED / "subject01_walk1_grf.mot",
                                                    grf_xml=SHARED / "subject01_walk1_grf.xml", **kw))  # fmt: skip
         estimated = _median_time(lambda: hip_forces(motion, **kw))
+        hip_only = _median_time(lambda: hip_forces(motion, grf_mot=SHARED / "subject01_walk1_grf.mot",
+                                                   grf_xml=SHARED / "subject01_walk1_grf.xml", balance="hip", **kw))  # fmt: skip
     figures = [
         ("hip.forces.1000frames", measured, "s"),
         ("hip.forces.1000frames_estimated_grf", estimated, "s"),
+        ("hip.forces.1000frames_hip_only", hip_only, "s"),
     ]
-    figures += _validation()
+    figures += _validation() + _validation("hip")
     print(f"{'figure':45s} {'value':>10s} unit")
     for name, value, unit in figures:
         print(f"{name:45s} {value:10.4f} {unit}")

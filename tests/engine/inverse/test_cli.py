@@ -79,3 +79,21 @@ def test_unmappable_motion_exits_2_naming_coordinates(tmp_path, capsys):
     )
     assert status == 2
     assert "pelvis_tilt" in capsys.readouterr().err
+
+
+def test_balance_flag_selects_the_static_optimisation(gait_dir, tmp_path):
+    """--balance hip: thesis eq. 3.14 (21 units); default: hip + knee + ankle (36 muscles)."""
+    runs = {}
+    for balance in ("hip", "leg"):
+        out = tmp_path / f"{balance}.json"
+        status = main([
+            "hip", "forces", "--motion", str(gait_dir / "subject01_walk1_ik.mot"),
+            "--grf", str(gait_dir / "subject01_walk1_grf.mot"), "--grf-setup", str(gait_dir / "subject01_walk1_grf.xml"),
+            "--model", str(gait_dir / "subject01_simbody.osim"), "--balance", balance,
+            "--frames", str(tmp_path / f"{balance}.csv"), "--json", str(out),
+        ])  # fmt: skip
+        assert status == 0
+        runs[balance] = json.loads(out.read_text())
+    assert runs["hip"]["static_optimisation_balance"] == "hip" and len(runs["hip"]["muscle_names"]) == 21
+    assert runs["leg"]["static_optimisation_balance"] == "leg" and len(runs["leg"]["muscle_names"]) == 36
+    assert "vaslat" in runs["leg"]["muscle_names"]

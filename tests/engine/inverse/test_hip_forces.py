@@ -78,7 +78,9 @@ def _stance_errors(result, reference) -> tuple[float, np.ndarray]:
     stance = _stance(time)
     F = _on_reference_times(result, time)[stance]
     rms_bw = np.sqrt(np.mean(np.sum((F - F_ref[stance]) ** 2, axis=1))) / BW_N
-    cosine = np.sum(F * F_ref[stance], axis=1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref[stance], axis=1)
+    cosine = (
+        np.sum(F * F_ref[stance], axis=1) / np.linalg.norm(F, axis=1) / np.linalg.norm(F_ref[stance], axis=1)
+    )
     return rms_bw, np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
 
 
@@ -115,6 +117,7 @@ def test_whole_leg_balance_validates_better_than_hip_only(measured, measured_hip
 def test_late_stance_hip_flexion_goes_to_iliopsoas_not_rectus(measured, measured_hip_only):
     """OpenSim's SO at 1.25 s: psoas + iliacus 1141 N, rectus femoris ~0 N (its knee-extension
     moment would oppose the knee flexion moment of push-off)."""
+
     def at(result, name):
         i = np.argmin(np.abs(result.time_s - 1.25))
         return result.muscle_forces_N[i, result.muscle_names.index(name)]
@@ -155,7 +158,7 @@ def test_estimated_vertical_grf_tracks_the_force_plates(measured, estimated):
 def test_estimated_grf_keeps_the_single_support_hip_force(measured, estimated):
     """In single support the ground reaction comes straight from the dynamics; the hip force
     then differs only through the pelvis residuals of the measured data (OpenSim reports up to
-    29 N·m), measured: median |ΔF|/F = 10 % over 0.80–1.20 s."""
+    29 N·m), measured: median |ΔF|/F = 7.5 % over 0.80–1.20 s (hip-only balance 10 %)."""
     single = (measured.time_s >= 0.80) & (measured.time_s <= 1.20)
     assert not estimated.support[single, 1].any()
     a = np.linalg.norm(estimated.hip_force_on_head_femur_N[single], axis=1)
@@ -210,3 +213,12 @@ def test_progress_is_reported_in_order(gait_dir):
     hip_forces(gait_dir / "subject01_walk1_ik.mot", model_osim=gait_dir / "subject01_simbody.osim",
                on_progress=lambda fraction, message: seen.append(fraction))  # fmt: skip
     assert seen[0] == 0.0 and seen[-1] == 1.0 and seen == sorted(seen)
+
+
+def test_unknown_balance_is_refused(gait_dir):
+    with pytest.raises(ValueError, match="balance must be one of"):
+        hip_forces(
+            gait_dir / "subject01_walk1_ik.mot",
+            model_osim=gait_dir / "subject01_simbody.osim",
+            balance="knee",
+        )

@@ -88,7 +88,7 @@ def test_whole_leg_problem_with_five_axes_matches_a_general_solver():
     tau = np.array([[20.0, -15.0, 3.0, -25.0, -40.0]])
     r = solve_static_optimisation(arms, F0, tau)
     assert r.reserve_torques_Nm.shape == (1, 5)
-    cost = lambda f: np.sum((f / F0) ** 3)  # noqa: E731
+    cost = lambda f: np.sum((f / F0) ** 3)
     cons = [{"type": "eq", "fun": lambda f: arms[0].T @ f + 0.0 - tau[0]}]
     ref = minimize(cost, np.full(m, 100.0), constraints=cons, bounds=[(0, F) for F in F0], method="SLSQP",
                    options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip

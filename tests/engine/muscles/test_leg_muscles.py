@@ -55,27 +55,16 @@ def test_scaling_of_strength_and_moment_arms():
     np.testing.assert_allclose(leg_moment_arms_m(q, q, length_scale=1.1), 1.1 * leg_moment_arms_m(q, q))
 
 
-def test_matches_opensim_off_the_grid():
-    """Between the 5° nodes, against OpenSim 4.6 itself (bilinear error well below 0.5 mm)."""
-    osim = pytest.importorskip("opensim")
-    from pathlib import Path
+def test_matches_held_out_opensim_samples():
+    """At the centres of the 5° grid cells (sampled from OpenSim 4.6 with the grid, not used by
+    the interpolation): measured max 0.46 mm, RMS 0.04 mm over 15 muscles x 2 joints."""
+    from worker.engine.muscles.leg import LEG_FILE
 
-    model_path = Path("/work/shared/data/opensim-models/Rajagopal/RajagopalLaiUhlrich2023.osim")
-    if not model_path.is_file():
-        pytest.skip("Rajagopal model not available")
-    osim.Logger.setLevelString("error")
-    model = osim.Model(str(model_path))
-    state = model.initSystem()
-    knee, ankle = model.getCoordinateSet().get("knee_angle_r"), model.getCoordinateSet().get("ankle_angle_r")
-    worst = 0.0
-    for knee_deg, ankle_deg in ((12.5, -17.5), (47.5, 7.5), (92.5, 22.5)):
-        knee.setValue(state, np.radians(knee_deg), False)
-        ankle.setValue(state, np.radians(ankle_deg), False)
-        model.assemble(state)
-        model.realizePosition(state)
-        ours = leg_moment_arms_m(np.radians([knee_deg]), np.radians([ankle_deg]))[0]
-        for i, name in enumerate(NAMES):
-            muscle = model.getMuscles().get(f"{name}_r")
-            theirs = [muscle.computeMomentArm(state, knee), muscle.computeMomentArm(state, ankle)]
-            worst = max(worst, float(np.abs(ours[i] - np.where(np.abs(theirs) > 1e-4, theirs, 0.0)).max()))
-    assert worst < 0.5e-3
+    with np.load(LEG_FILE) as d:
+        knee, ankle = np.meshgrid(d["knee_test_deg"], d["ankle_test_deg"], indexing="ij")
+        theirs = np.asarray(d["moment_arm_test_m"], float).reshape(-1, len(NAMES), 2)
+    theirs = np.where(np.abs(theirs) > 1e-4, theirs, 0.0)
+    ours = leg_moment_arms_m(np.radians(knee.ravel()), np.radians(ankle.ravel()))
+    error = np.abs(ours - theirs)
+    assert error.max() < 0.7e-3
+    assert np.sqrt(np.mean(error**2)) < 0.1e-3

@@ -4,6 +4,9 @@
         [--height M --mass KG] [--model FILE.osim] [--side right|left]
         --frames OUT.csv [--json OUT.json]
 
+``--balance leg`` (default) balances the hip, knee and ankle moments of the analysed leg with 36
+muscles (as OpenSim's static optimisation does); ``--balance hip`` the hip alone with the 21 hip
+units, exactly thesis eq. 3.14.
 The frames CSV feeds ``arthroplan hip optimise --frames``. Optional exports of the same run:
 ``--mot OUT.mot`` (joint torques, hip force, reserves, GRFs) and ``--osim OUT.osim`` (the model).
 """
@@ -34,6 +37,10 @@ def register(subparsers) -> None:
         "--side", choices=("right", "left"), default="right", help="hip to analyse (default right)"
     )
     p.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF_HZ, help="low-pass cut-off, Hz (default 6)")
+    p.add_argument(
+        "--balance", choices=("leg", "hip"), default="leg",
+        help="joints the static optimisation balances: leg = hip+knee+ankle (default), hip = eq. 3.14",
+    )  # fmt: skip
     p.add_argument("--frames", required=True, help="output frames CSV (HIP-CONVENTIONS.md)")
     p.add_argument("--json", help="output JSON with every per-frame array")
     p.add_argument("--mot", help="output OpenSim .mot of torques and forces")
@@ -77,6 +84,7 @@ def handle_forces(args: argparse.Namespace) -> int:
             model_osim=args.model,
             side=args.side,
             cutoff_hz=args.cutoff,
+            balance=args.balance,
         )
     except MotionMappingError as exc:
         raise UsageError(str(exc)) from exc

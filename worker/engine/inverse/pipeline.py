@@ -2,8 +2,17 @@
 
 Steps (thesis ch. 3): model (scaled §3.3.1 model or an OpenSim ``.osim``) → motion reader →
 zero-lag filter and smooth derivatives → ground reactions (measured ``.mot`` + ``.xml``, or
-estimated, §3.3.2) → inverse dynamics (eq. 3.1) → hip static optimisation (eqs. 3.13–3.15)
-→ hip contact force on the femoral head in the femur frame (eq. 3.16, HIP-CONVENTIONS.md).
+estimated, §3.3.2) → inverse dynamics (eq. 3.1) → static optimisation (eqs. 3.13–3.15) →
+hip contact force on the femoral head in the femur frame (eq. 3.16, HIP-CONVENTIONS.md).
+
+Static optimisation, ``balance``: by default ("leg") the cubic cost of eq. 3.13 is minimised
+subject to the hip (3), knee and ankle moments of the analysed leg, with the 21 hip units plus the
+15 knee/ankle muscles of the same Rajagopal model, as OpenSim's SO balances every coordinate.
+Against OpenSim's SO + JointReaction on the shared walk this cuts the stance RMS error by a third:
+the hip-only problem of eq. 3.14 ("hip", thesis-faithful) lets rectus femoris carry the
+late-stance hip flexion moment without paying for its knee-extension moment, while OpenSim (and
+the "leg" problem) put it on psoas and iliacus (tests/engine/inverse/test_hip_forces.py). Only
+the 21 hip units enter eq. 3.16: the knee/ankle muscles are internal to the leg's free body.
 """
 
 from __future__ import annotations
@@ -33,6 +42,12 @@ ProgressCallback = Callable[[float, str], None]
 #: femur length (hip centre to knee centre) of the Rajagopal model the muscle fit comes from
 RAJAGOPAL_FEMUR_LENGTH_M = 0.4096
 #: coordinates whose absence is an error; any other model coordinate missing defaults to 0
+#: "leg": hip (3) + knee + ankle moments with the 21 hip units and 15 knee/ankle muscles;
+#: "hip": thesis eq. 3.14, the three hip moments with the 21 hip units. "leg" is the default
+#: because it validates better against OpenSim (tests/engine/inverse/test_hip_forces.py): with the
+#: hip alone, rectus femoris is a "free" hip flexor whose knee-extension moment nobody balances.
+BALANCE_MODES = ("leg", "hip")
+DEFAULT_BALANCE = "leg"
 CORE_COORDINATES = (
     "pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz",
     "hip_flexion_{s}", "hip_adduction_{s}", "hip_rotation_{s}", "knee_angle_{s}",
@@ -133,6 +148,7 @@ def hip_forces(
     on_progress: ProgressCallback | None = None,
     grf_settings: GrfEstimationSettings | None = None,
     support: np.ndarray | None = None,
+    balance: str = DEFAULT_BALANCE,
 ) -> HipForcesResult:
     """Per-frame hip angles and hip contact force (on the head, femur frame) of one hip.
 
@@ -143,7 +159,13 @@ def hip_forces(
     reactions are estimated from the kinematics. ``support``: optional (n, 2) contact flags
     (right, left) overriding the detection. ``side``: "right" or "left"; a left hip is
     mirrored into the right-hip frame (Z negated) as HIP-CONVENTIONS.md requires.
+    ``balance``: which joint moments the static optimisation balances (``BALANCE_MODES``):
+    ``"leg"`` (default) the hip, knee and ankle of the analysed leg with 36 muscles, as OpenSim's
+    static optimisation does; ``"hip"`` the three hip moments with the 21 hip units only, exactly
+    thesis eq. 3.14.
     """
+    if balance not in BALANCE_MODES:
+        raise ValueError(f"balance must be one of {BALANCE_MODES}, got {balance!r}")
     s = {"right": "r", "left": "l", "r": "r", "l": "l"}.get(side)
     if s is None:
         raise ValueError(f"side must be 'right' or 'left', got {side!r}")
@@ -193,7 +215,7 @@ def hip_forces(
     progress(0.5, "inverse dynamics")
     dyn = inverse_dynamics(model, q, qd, qdd, loads)
     progress(0.7, "static optimisation")
-    hip = _hip_contact(model, s, q, dyn, notes)
+    hip = _hip_contact(model, s, q, dyn, notes, balance)
     progress(0.9, "collecting results")
     root = model.joints[0]
     grf_force, grf_cop = _grf_by_side(model, loads, estimated, len(time_s))
@@ -205,7 +227,7 @@ def hip_forces(
         hip_rotation_deg=np.rad2deg(hip.angles_rad[:, 2]),
         hip_force_on_head_femur_N=hip.force_on_head_femur_N,
         hip_moment_Nm=hip.moment_Nm,
-        reserve_torques_Nm=hip.solution.reserve_torques_Nm,
+        reserve_torques_Nm=hip.solution.reserve_torques_Nm[:, :3],
         muscle_names=hip.muscle_names,
         muscle_forces_N=hip.solution.muscle_forces_N,
         static_optimisation_converged=hip.solution.converged,
@@ -222,6 +244,7 @@ def hip_forces(
         cutoff_hz=cutoff_hz,
         source=str(motion_path),
         notes=notes,
+        balance=balance,
     )
     progress(1.0, "done")
     return result
@@ -236,13 +259,15 @@ class _HipContact:
     force_on_head_femur_N: np.ndarray  # (n, 3), right-hip frame
 
 
-def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str]) -> _HipContact:
+def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str], balance: str) -> _HipContact:
     """Eqs. 3.13–3.16 for hip ``s`` with the engine's 21 hip muscles (Rajagopal geometry,
-    scaled by femur length, F_max by mass^(2/3)); notes what had to be clamped or reserved."""
+    scaled by femur length, F_max by mass^(2/3)), plus, for ``balance="leg"``, the knee and ankle
+    moments with the 15 knee/ankle muscles; notes what had to be clamped or reserved."""
     from worker.engine import muscles  # loads the fitted muscle tables only when needed
 
     angles = np.stack([q[f"hip_flexion_{s}"], q[f"hip_adduction_{s}"], q[f"hip_rotation_{s}"]], axis=1)
-    geometry_angles = np.column_stack([angles, knee_flexion_sign(model, s) * q[f"knee_angle_{s}"]])
+    knee_sign = knee_flexion_sign(model, s)
+    geometry_angles = np.column_stack([angles, knee_sign * q[f"knee_angle_{s}"]])
     fitted = np.deg2rad(np.asarray(muscles.FITTED_RANGE_DEG))
     clipped = np.clip(geometry_angles, fitted[:, 0], fitted[:, 1])
     outside = np.any(np.abs(clipped - geometry_angles) > np.deg2rad(1.0), axis=1)  # ignore filter ripple
@@ -252,12 +277,18 @@ def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str]) -> _HipCo
         )
     length_scale = femur_length_m(model, s) / RAJAGOPAL_FEMUR_LENGTH_M
     units = muscles.scaled_muscles(muscles.MODEL_HEIGHT_M * length_scale, model.mass_kg)
-    arms = muscles.hip_moment_arms_m(*clipped.T, length_scale=length_scale)
+    hip_units_arms = muscles.moment_arms_m(*clipped.T, length_scale=length_scale)  # (n, 21, 4)
     directions = muscles.force_direction_on_femur(*clipped.T)
-    moment = np.stack(
+    hip_moment = np.stack(
         [dyn.generalized_forces[f"hip_{k}_{s}"] for k in ("flexion", "adduction", "rotation")], 1
     )
-    solution = solve_static_optimisation(arms, np.array([u.max_isometric_force_N for u in units]), moment)
+    max_force = np.array([u.max_isometric_force_N for u in units])
+    if balance == "hip":
+        arms, moment = hip_units_arms[:, :, :3], hip_moment
+    else:
+        arms, moment, leg_force = _leg_problem(model, s, q, dyn, hip_units_arms, knee_sign, length_scale)
+        max_force = np.concatenate([max_force, leg_force])
+    solution = solve_static_optimisation(arms, max_force, moment)
     femur = model.body(f"femur_{s}")
     R = dyn.kinematics.bodies[femur].R_ground_body
     net_femur = np.einsum("nji,nj->ni", R, dyn.joint_force_on_child_N[model.joint_of_child(femur).name])
@@ -266,11 +297,48 @@ def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str]) -> _HipCo
     if not solution.converged.all():
         notes.append(f"static optimisation did not converge on {int((~solution.converged).sum())} frames")
     if (~solution.balanced).any():
+        joints = "hip" if balance == "hip" else "hip/knee/ankle"
         notes.append(
-            f"muscles could not balance the hip moment on {int((~solution.balanced).sum())} frames: reserves used"
+            f"muscles could not balance the {joints} moments on {int((~solution.balanced).sum())} frames: reserves used"
         )
-    force = hip_contact_force_on_head(net_femur, solution.muscle_forces_N, directions)
-    return _HipContact(angles, moment, tuple(u.name for u in units), solution, force)
+    # only the 21 hip units cross the hip: the knee/ankle muscles are internal to the leg (eq. 3.16)
+    hip_forces_N = solution.muscle_forces_N[:, : len(units)]
+    force = hip_contact_force_on_head(net_femur, hip_forces_N, directions)
+    names = tuple(u.name for u in units)
+    if balance == "leg":
+        from worker.engine.muscles import leg
+
+        names += tuple(m.name for m in leg.leg_muscles())
+    return _HipContact(angles, hip_moment, names, solution, force)
+
+
+def _leg_problem(
+    model: Model, s: str, q: dict, dyn, hip_units_arms: np.ndarray, knee_sign: float, length_scale: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Moment arms (n, 36, 5), moments (n, 5) about [hip flexion, adduction, internal rotation,
+    knee flexion, ankle dorsiflexion] and F_max (15,) of the knee/ankle muscles, for the
+    whole-leg static optimisation (the hip units do not cross the ankle)."""
+    from worker.engine.muscles import leg
+
+    knee_flexion = knee_sign * q[f"knee_angle_{s}"]
+    ankle = q.get(f"ankle_angle_{s}", np.zeros_like(knee_flexion))
+    leg_arms = leg.leg_moment_arms_m(knee_flexion, ankle, length_scale=length_scale)  # (n, 15, 2)
+    n, m_hip = hip_units_arms.shape[:2]
+    arms = np.zeros((n, m_hip + leg_arms.shape[1], 5))
+    arms[:, :m_hip, :4] = hip_units_arms
+    arms[:, m_hip:, 3:] = leg_arms
+    zero = np.zeros(n)
+    moment = np.column_stack(
+        [
+            dyn.generalized_forces[f"hip_flexion_{s}"],
+            dyn.generalized_forces[f"hip_adduction_{s}"],
+            dyn.generalized_forces[f"hip_rotation_{s}"],
+            knee_sign * dyn.generalized_forces.get(f"knee_angle_{s}", zero),
+            dyn.generalized_forces.get(f"ankle_angle_{s}", zero),
+        ]
+    )
+    leg_force = np.array([m.max_isometric_force_N for m in leg.leg_muscles(model.mass_kg)])
+    return arms, moment, leg_force
 
 
 def _grf_by_side(model: Model, loads: list[ExternalWrench], estimated: EstimatedGrf | None, n: int):

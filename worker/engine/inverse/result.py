@@ -24,6 +24,9 @@ class HipForcesResult:
     hip_force_on_head_femur_N: (n, 3) eq. 3.16 force on the femoral head, femur frame.
     hip_moment_Nm: (n, 3) net hip moment about [flexion, adduction, internal rotation].
     reserve_torques_Nm: (n, 3) part of it the muscles could not produce (same axes).
+    muscle_names / muscle_forces_N: every muscle of the static optimisation, (n, len(names)):
+    the 21 hip units first, then (``balance="leg"``) the 15 knee/ankle muscles.
+    balance: joints the static optimisation balanced ("leg": hip + knee + ankle; "hip": eq. 3.14).
     grf_force_N / grf_cop_m: per side ``r``/``l`` (n, 3), ground frame (OpenSim: Y up).
     joint_torques: coordinate -> (n,) generalized force (N·m, or N for translations).
     support: (n, 2) contact flags (right, left) when the ground reactions were estimated.
@@ -55,6 +58,7 @@ class HipForcesResult:
     cutoff_hz: float
     source: str = ""
     notes: list[str] = field(default_factory=list)
+    balance: str = "leg"
 
     @property
     def n_frames(self) -> int:
@@ -108,6 +112,7 @@ class HipForcesResult:
             "body_weight_N": self.body_weight_N,
             "cutoff_hz": self.cutoff_hz,
             "grf_source": self.grf_source,
+            "static_optimisation_balance": self.balance,
             "frame": "force on the femoral head, femur frame (HIP-CONVENTIONS.md); GRF in ground (Y up)",
             "summary": self.summary(),
             "notes": list(self.notes),

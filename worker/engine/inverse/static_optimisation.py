@@ -1,18 +1,21 @@
 """Hip muscle recruitment by static optimisation (thesis eqs. 3.13–3.15), all frames at once.
 
-Per frame:  min Σ (f_i/F_i)³  subject to  Ψ f = τ_hip,  f ≥ 0,
-with Ψ (3×21) the moment arms about the hip flexion, adduction and internal-rotation axes.
-Writing x_i = f_i/F_i and A = Ψ·diag(F), the KKT conditions give x_i = √(max(0, (Aᵀλ)_i)/3),
-so the problem reduces to three unknown multipliers λ per frame: the concave dual
+Per frame:  min Σ (f_i/F_i)³  subject to  Ψ f = τ,  f ≥ 0,
+with Ψ (k×m) the moment arms about the k balanced axes. Thesis eq. 3.14 balances the hip
+alone (k = 3: flexion, adduction, internal rotation; m = 21 hip units); the pipeline's default
+whole-leg problem adds knee flexion and ankle dorsiflexion (k = 5, m = 36), as OpenSim's static
+optimisation balances every coordinate. Writing x_i = f_i/F_i and A = Ψ·diag(F), the KKT
+conditions give x_i = √(max(0, (Aᵀλ)_i)/3), so the problem reduces to k unknown multipliers λ
+per frame: the concave dual
 D(λ) = λ·τ − 2 Σ (max(0, Aᵀλ)/3)^{3/2} is maximised by a damped Newton method that runs on
-every frame simultaneously (batched 3×3 solves), instead of a general NLP solver per frame.
+every frame simultaneously (batched k×k solves), instead of a general NLP solver per frame.
 
 Upper bound: eq. 3.15 only asks f ≥ 0; here also f ≤ F (activation ≤ 1, ``MAX_ACTIVATION``),
 otherwise a moment about an axis the muscles barely reach (e.g. internal rotation near full
 hip extension) is "balanced" by several times a muscle's maximal force and co-contraction,
 giving contact forces of 5–15 BW. Saturated muscles simply drop out of the Newton curvature.
 
-Reserve torques: six ideal actuators (±0.1 N·m per unit, about each hip axis) join the muscles
+Reserve torques: 2k ideal actuators (±0.1 N·m per unit, about each balanced axis) join the muscles
 with the same cubic cost, as OpenSim's reserve actuators do. They stay near zero whenever the
 muscles can balance the moment and take over what they cannot (e.g. a moment direction outside
 the cone of the muscles' moment arms), which also keeps every frame feasible. A frame is
@@ -38,12 +41,12 @@ RESERVE_TOLERANCE_NM = 1.0
 
 @dataclass(frozen=True)
 class StaticOptimisationResult:
-    """Per-frame muscle forces (N, (n, 21)), reserve torques (N·m, (n, 3), signed, about
-    [flexion, adduction, internal rotation]) and solver status."""
+    """Per-frame muscle forces (N, (n, m)), reserve torques (N·m, (n, k), signed, about the
+    balanced axes, the hip's [flexion, adduction, internal rotation] first) and solver status."""
 
     muscle_forces_N: np.ndarray
     reserve_torques_Nm: np.ndarray
-    moment_residual_Nm: np.ndarray  # (n, 3): Ψf + reserve − τ after the solve
+    moment_residual_Nm: np.ndarray  # (n, k): Ψf + reserve − τ after the solve
     converged: np.ndarray  # (n,) bool
     iterations: int
 
@@ -64,21 +67,22 @@ def solve_static_optimisation(
 ) -> StaticOptimisationResult:
     """Solve eqs. 3.13–3.15 for every frame.
 
-    moment_arms_m: (n, m, 3) moment arm of each muscle about the 3 hip axes (m);
-    max_isometric_force_N: (m,); hip_moment_Nm: (n, 3) moment the muscles must produce;
+    moment_arms_m: (n, m, k) moment arm of each muscle about the k balanced axes (m; k = 3 for
+    the hip of eq. 3.14); max_isometric_force_N: (m,); hip_moment_Nm: (n, k) net joint moments
+    the muscles must produce about the same axes (N·m);
     max_activation: upper bound on f_i/F_i (None: eq. 3.15 alone, f ≥ 0 unbounded above).
     """
     arms = np.asarray(moment_arms_m, float)
     tau = np.asarray(hip_moment_Nm, float)
     F0 = np.asarray(max_isometric_force_N, float)
-    n, m, _ = arms.shape
-    reserves = RESERVE_STRENGTH_NM * np.concatenate([np.eye(3), -np.eye(3)], axis=0)  # (6, 3)
+    n, m, k = arms.shape
+    reserves = RESERVE_STRENGTH_NM * np.concatenate([np.eye(k), -np.eye(k)], axis=0)  # (2k, k)
     A = np.concatenate(
-        [arms * F0[None, :, None], np.broadcast_to(reserves, (n, 6, 3))], axis=1
-    )  # (n, m+6, 3)
+        [arms * F0[None, :, None], np.broadcast_to(reserves, (n, 2 * k, k))], axis=1
+    )  # (n, m+2k, k)
 
     # per-actuator upper bound on x: muscles at max_activation, reserves unbounded
-    upper = np.full(m + 6, np.inf)
+    upper = np.full(m + 2 * k, np.inf)
     if max_activation is not None:
         upper[:m] = max_activation
     s_cap = 3.0 * upper**2  # where x(s) = √(s/3) reaches the bound
@@ -99,7 +103,7 @@ def solve_static_optimisation(
     # start from the multipliers of the minimum-Σx² problem: close, and a valid ascent start
     At = np.transpose(A, (0, 2, 1))
     AtA = At @ A
-    lam = np.linalg.solve(AtA + 1e-9 * np.eye(3), tau[..., None])[..., 0]
+    lam = np.linalg.solve(AtA + 1e-9 * np.eye(k), tau[..., None])[..., 0]
     scale = 1.0 + np.abs(tau).max()
     iterations = 0
     for iterations in range(1, max_iterations + 1):
@@ -109,7 +113,7 @@ def solve_static_optimisation(
             break
         active = (s > 0) & (s < s_cap)  # saturated muscles add no curvature
         curvature = np.where(active, 1.0 / (2.0 * np.sqrt(3.0 * np.where(active, s, 1.0))), 0.0)
-        H = At @ (curvature[..., None] * A) + 1e-12 * scale * np.eye(3)
+        H = At @ (curvature[..., None] * A) + 1e-12 * scale * np.eye(k)
         step = np.linalg.solve(H, grad[..., None])[..., 0]
         # backtracking on the concave dual, frame by frame but in one array operation
         base = dual(lam)
@@ -124,7 +128,7 @@ def solve_static_optimisation(
     x, _ = primal(lam)
     residual = (At @ x[..., None])[..., 0] - tau
     forces = x[:, :m] * F0
-    reserve = RESERVE_STRENGTH_NM * (x[:, m : m + 3] - x[:, m + 3 :])
+    reserve = RESERVE_STRENGTH_NM * (x[:, m : m + k] - x[:, m + k :])
     converged = np.abs(residual).max(axis=1) < 1e-4 * scale
     return StaticOptimisationResult(forces, reserve, residual, converged, iterations)
 

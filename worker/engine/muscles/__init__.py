@@ -39,7 +39,10 @@ path point (identical). Valid in ``FITTED_RANGE_DEG``.
 Modules: ``hill`` (normalised curves), ``mtu`` (rigid-tendon fibre state and force, eq. 4.2),
 ``geometry`` (the polynomial tables; ``hip_muscle_geometry`` returns everything in one call;
 ``sagittal_*`` accept casadi symbols, ``sagittal_geometry_function()`` is a ready casadi.Function),
-``fit_from_opensim`` (offline; the only user of ``opensim``).
+``fit_from_opensim`` (offline; the only user of ``opensim``). ``leg`` (import it explicitly):
+the 15 knee/ankle-only muscles of the same model (vasti, biceps short head, gastrocnemii, soleus,
+tibialis, peronei, toe flexors/extensors) with knee and ankle moment arms, for a whole-leg static
+optimisation; sampled offline by ``fit_leg_from_opensim.py``. They never cross the hip.
 
 Patient scaling: by default everything is the model's (unscaled). ``scaled_muscles(height_m,
 mass_kg)`` scales optimal fibre and tendon slack lengths by height / 1.70 m and F_max by
