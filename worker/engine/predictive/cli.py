@@ -1,0 +1,101 @@
+"""``arthroplan predict sit-to-stand|stoop``: predictive simulations from the command line.
+
+    arthroplan predict sit-to-stand --condition hip-pain --height 1.68 --mass 72 \
+        --json out.json --mot out.mot --frames out.csv
+
+Exit status 0 for a converged solve, 1 for a solve that did not converge (the JSON then says so
+and carries no motion), 2 for invalid input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .body import REFERENCE_BODY, PatientBody
+from .conditions import CONDITIONS, combine
+from .problems import solve_sit_to_stand, solve_stoop
+
+#: the conditions the command offers by name (chair height and strength are options)
+CLI_CONDITIONS = ("healthy", "lumbar-fusion", "hip-pain", "knee-pain")
+
+
+def register(subparsers) -> None:
+    for name, solve, help_text in (
+        ("sit-to-stand", solve_sit_to_stand, "predict a sit-to-stand (thesis §4.3)"),
+        ("stoop", solve_stoop, "predict a stoop-and-lift with 5 kg per hand (thesis §4.4)"),
+    ):
+        p = subparsers.add_parser(name, help=help_text, description=help_text)
+        p.add_argument("--condition", default="healthy", help="|".join(CLI_CONDITIONS)
+                       + " (comma-separated to combine, e.g. hip-pain,lumbar-fusion)")
+        p.add_argument("--chair-height-scale", type=float, default=None, metavar="S",
+                       help="seat height relative to the reference (0.75 = 25%% lower)")
+        p.add_argument("--strength-scale", type=float, default=None, metavar="S",
+                       help="scale of every muscle's strength (0.85 per decade after 50)")
+        p.add_argument("--height", type=float, default=None, metavar="M", help="body height (m)")
+        p.add_argument("--mass", type=float, default=None, metavar="KG", help="body mass (kg)")
+        p.add_argument("--mesh", type=int, default=25, help="mesh intervals per phase (default 25)")
+        p.add_argument("--cold", action="store_true", help="ignore the stored initial guesses")
+        p.add_argument("--json", required=True, type=Path, metavar="OUT.json")
+        p.add_argument("--mot", type=Path, default=None, metavar="OUT.mot")
+        p.add_argument("--frames", type=Path, default=None, metavar="OUT.csv")
+        p.add_argument("--quiet", action="store_true", help="no per-iteration progress on stderr")
+        p.set_defaults(func=_handler(solve))
+
+
+def _handler(solve):
+    def run(args: argparse.Namespace) -> int:
+        from worker.engine.cli import UsageError
+
+        names = [n.strip() for n in args.condition.split(",") if n.strip()]
+        for n in names:
+            if n not in CLI_CONDITIONS:
+                raise UsageError(f"--condition {n!r}: choose from {', '.join(CLI_CONDITIONS)}")
+        condition = combine(*(CONDITIONS[n] for n in names)) if len(names) > 1 else CONDITIONS[names[0]]
+        changes = {}
+        if args.chair_height_scale is not None:
+            if not 0.5 <= args.chair_height_scale <= 1.6:
+                raise UsageError(f"--chair-height-scale {args.chair_height_scale}: must be within 0.5-1.6")
+            changes["chair_height_scale"] = args.chair_height_scale
+        if args.strength_scale is not None:
+            if not 0.2 <= args.strength_scale <= 1.5:
+                raise UsageError(f"--strength-scale {args.strength_scale}: must be within 0.2-1.5")
+            changes["strength_scale"] = args.strength_scale
+        if changes:
+            condition = condition.with_(**changes)
+        if (args.height is None) != (args.mass is None):
+            raise UsageError("--height and --mass go together")
+        body = REFERENCE_BODY
+        if args.height is not None:
+            try:
+                body = PatientBody(args.height, args.mass)
+            except ValueError as exc:
+                raise UsageError(f"--height/--mass: {exc}") from exc
+        if not 8 <= args.mesh <= 80:
+            raise UsageError(f"--mesh {args.mesh}: must be within 8-80")
+
+        def progress(iteration: int, objective: float, inf_pr: float) -> None:
+            print(f"iter {iteration:4d}  objective {objective:12.6g}  inf_pr {inf_pr:9.2e}", file=sys.stderr)
+
+        try:
+            solution = solve(body, condition, warm_start=not args.cold, mesh_intervals=args.mesh,
+                             on_progress=None if args.quiet else progress)
+        except ValueError as exc:  # e.g. a seat too low or too high for any seated posture
+            raise UsageError(str(exc)) from exc
+        args.json.write_text(solution.to_json())
+        if not solution.converged:
+            print(f"arthroplan: solve did not converge: {solution.ipopt_status}", file=sys.stderr)
+            return 1
+        if args.mot is not None:
+            solution.to_mot(args.mot)
+        if args.frames is not None:
+            solution.to_frames_csv(args.frames)
+        s = solution.summary()
+        print(f"{solution.activity} {condition.name}: converged in {s['iterations']} iterations, "
+              f"{s['solve_time_s']:.2f} s; duration {s['duration_s']:.2f} s, "
+              f"peak hip flexion {s['peak_hip_flexion_deg']:.1f} deg, "
+              f"peak hip force {s['peak_hip_contact_force_bw']:.2f} BW")
+        return 0
+
+    return run

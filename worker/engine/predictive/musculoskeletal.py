@@ -1,0 +1,242 @@
+"""One mesh node of the musculoskeletal model: dynamics residual, constraints, cost and outputs.
+
+Combines the multibody dynamics (``model``), the MTGs of eq. 4.1 at ankle, knee, lumbar, shoulder
+and elbow, the 21 Hill-type hip muscles of eqs. 4.2-4.4 (``hip_muscles``; an MTG pair at the hip
+while the muscle tables are unavailable), the buttocks-chair contact of eqs. 4.6-4.7 and the
+condition's cost terms of eqs. 4.10-4.13 into CasADi SX functions of one node, which the
+transcription maps over the mesh.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from . import hip_muscles
+from .actuators import BUTTOCK_CONTACT, TORQUE_GENERATORS, TorqueGenerator
+from .body import JOINTS, SagittalBody
+from .conditions import Condition
+from .model import N_DOF, build_dynamics
+
+JOINT_INDEX = {name: i for i, name in enumerate(JOINTS)}
+
+
+@dataclass(frozen=True)
+class PhaseCost:
+    """Which terms of eqs. 4.10-4.13 a phase integrates."""
+
+    ankle_knee_speed: bool  # the alpha term of J1
+    posture: bool  # the beta term of J2 (else the condition's seated_posture_weight)
+    pain: bool  # the hip/knee pain terms of eqs. 4.12/4.13
+
+
+@dataclass(frozen=True)
+class ActuatorLayout:
+    """Names of the activations (the controls), in the order of the control vector."""
+
+    names: tuple[str, ...]
+    generators: tuple[TorqueGenerator, ...]
+    muscle_names: tuple[str, ...]
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    def joint_of(self, index: int) -> str:
+        if index < len(self.generators):
+            return self.generators[index].joint
+        return "hip"
+
+
+def actuator_layout(use_hip_muscles: bool) -> ActuatorLayout:
+    generators = tuple(g for g in TORQUE_GENERATORS if g.joint != "hip" or not use_hip_muscles)
+    gen_names = tuple(f"{g.joint}_{'flexor' if g.direction > 0 else 'extensor'}" for g in generators)
+    muscles = hip_muscles.muscle_names() if use_hip_muscles else ()
+    return ActuatorLayout(gen_names + muscles, generators, muscles)
+
+
+@dataclass(frozen=True)
+class NodeFunctions:
+    """CasADi functions of one node.
+
+    Inputs of every function: q (6, rad), qd (6, rad/s), qdd (6, rad/s^2), a (activations),
+    fx (buttock friction force / body weight, used only in contact), hip_force_bw (3, the lifted
+    hip contact force in BW, used only when ``lifts_hip_force``), p (``NODE_PARAMETERS``).
+    ``constraints`` -> residual (6, scaled by m g H), cop_heel, cop_toe, ground_fy (all >= 0,
+    scaled by BW, BW m), buttock_x (m), strain (-), hip force gap (3, BW; = 0 when lifted).
+    ``cost`` -> integrand (per s).
+    ``outputs`` -> chair force (2, N), ground force (2, N), cop x (m), hip force on one femoral
+    head in the femur frame (3, N), muscle forces (N), torques (6, N m), cost terms (5), hand (2, m),
+    net knee force (2, N), whole-body centre of mass (2, m).
+    """
+
+    constraints: ca.Function
+    cost: ca.Function
+    outputs: ca.Function
+    lifts_hip_force: bool = False
+
+
+COST_TERMS = ("effort", "ankle_knee_speed", "speed", "posture", "pain")
+
+#: condition-dependent numbers that enter a node as parameters, so one built NLP serves every
+#: condition (a what-if re-solve does not rebuild): names of ``Condition`` fields plus the seat
+NODE_PARAMETERS = ("effort_weight", "ankle_knee_speed_weight_s2", "speed_weight_s2", "posture_weight",
+                   "seated_posture_weight", "hip_force_weight_per_bw2", "knee_load_weight_per_bw2", "knee_torque_lever_m",
+                   "strength_scale", "seat_height_m")
+
+
+def node_parameter_values(condition: Condition, seat_height_m: float) -> np.ndarray:
+    values = {name: getattr(condition, name) for name in NODE_PARAMETERS if name != "seat_height_m"}
+    values["seat_height_m"] = seat_height_m
+    return np.array([values[name] for name in NODE_PARAMETERS], dtype=float)
+
+
+def build_node_functions(body: SagittalBody, *, contact: bool,
+                         phase_cost: PhaseCost, final_posture_rad: np.ndarray,
+                         hand_load_kg: float, layout: ActuatorLayout,
+                         hip_adduction_rad: float, hip_rotation_rad: float,
+                         hip_pain: bool, knee_pain: bool) -> NodeFunctions:
+    """The node functions; ``hip_pain``/``knee_pain`` put the terms of eqs. 4.12/4.13 in the cost.
+
+    The pain terms are left out of the graph when their weight is zero: the hip contact force is
+    the largest part of the exact Hessian, and a healthy solve need not pay for it. With hip pain
+    the force enters as the lifted variable ``hip_force_bw`` tied by the ``hip_force_gap``
+    constraint (half the build time of the squared expression, measured).
+    """
+    dyn = build_dynamics(body, hand_load_kg=hand_load_kg)
+    weight_N = body.body.weight_N
+    mass, height = body.body.mass_kg, body.body.height_m
+    p = ca.SX.sym("p", len(NODE_PARAMETERS))
+    condition = _Weights(**{name: p[i] for i, name in enumerate(NODE_PARAMETERS)})
+    strength = condition.strength_scale
+    seat_height_m = condition.seat_height_m
+
+    q = ca.SX.sym("q", N_DOF)
+    qd = ca.SX.sym("qd", N_DOF)
+    qdd = ca.SX.sym("qdd", N_DOF)
+    a = ca.SX.sym("a", layout.size)
+    fx = ca.SX.sym("fx_bw")
+    # the hip contact force (BW) as a lifted variable: with its own equality constraint the pain
+    # term is a plain sum of squares, and the exact Hessian stays several times smaller than that
+    # of the squared force expression
+    fh = ca.SX.sym("hip_force_bw", 3)
+
+    # --- actuation -------------------------------------------------------------------------------
+    tau = [ca.SX(0.0) for _ in range(N_DOF)]
+    for i, g in enumerate(layout.generators):
+        j = JOINT_INDEX[g.joint]
+        tau[j] = tau[j] + g.torque_Nm(a[i], q[j], qd[j], mass, strength)
+    n_gen = len(layout.generators)
+    hip, knee = JOINT_INDEX["hip"], JOINT_INDEX["knee"]
+    if layout.muscle_names:
+        muscles = hip_muscles.hip_muscle_outputs(a[n_gen:], q[hip], q[knee], qd[hip], qd[knee], strength,
+                                                 height, mass)
+        tau[hip] = tau[hip] + muscles.hip_torque_both_Nm
+        tau[knee] = tau[knee] + muscles.knee_torque_both_Nm
+        muscle_forces = muscles.forces_N
+    else:
+        muscle_forces = ca.SX.zeros(0)
+    tau_sx = ca.vertcat(*tau)
+
+    # --- chair contact (eqs. 4.6-4.7) ---------------------------------------------------------------
+    buttock, hand, _hip_point, com = dyn.points(q)
+    tissue = buttock[1] - seat_height_m
+    reference = body.buttock_tissue_m
+    contact_model = BUTTOCK_CONTACT.for_body_mass(mass)
+    strain = contact_model.strain(tissue, reference)
+    strain_rate = -ca.jtimes(buttock[1], q, qd) / reference
+    if contact:
+        f_buttock = ca.vertcat(fx * weight_N, contact_model.normal_force_N(strain, strain_rate, reference))
+    else:
+        f_buttock = ca.SX.zeros(2)
+
+    residual = dyn.residual(q, qd, qdd, tau_sx, f_buttock) / (weight_N * height)
+    ground_force, ground_moment, knee_force, hip_force = dyn.loads(q, qd, qdd, f_buttock)
+    cop_heel = (ground_moment - body.heel_x_m * ground_force[1]) / (weight_N * height)
+    cop_toe = (body.toe_x_m * ground_force[1] - ground_moment) / (weight_N * height)
+    cop_x = ground_moment / ca.fmax(ground_force[1], 1e-3 * weight_N)
+
+    # --- hip contact force on one femoral head, femur frame (HIP-CONVENTIONS, eq. 3.16) ------------
+    # the net force of both legs on the upper body (pelvis and above), halved, in the femur frame;
+    # the leg's free body: F_head + sum F_i u_i = -net (u_i: muscle pull on the leg, eq. 3.16)
+    phi = dyn.segment_angles(q)
+    pelvis_tilt = phi[2]
+    net_world = ca.vertcat(hip_force[0], hip_force[1], 0.0) / 2.0
+    r_world_pelvis = _rot_z(-pelvis_tilt)
+    r_pelvis_femur = ca.mtimes(ca.mtimes(_rot_z(q[hip]), _rot_x(hip_adduction_rad)), _rot_y(hip_rotation_rad))
+    net_on_pelvis_femur = ca.mtimes(r_pelvis_femur.T, ca.mtimes(r_world_pelvis.T, net_world))
+    # the leg pushes the upper body with -(F_head + sum F_i u_i), so F_head = -net - sum F_i u_i
+    hip_force_head = -net_on_pelvis_femur
+    if layout.muscle_names:
+        directions = hip_muscles.force_directions_on_femur(q[hip], q[knee], hip_adduction_rad,
+                                                           hip_rotation_rad)
+        hip_force_head = hip_force_head - ca.mtimes(directions.T, muscle_forces)
+
+    # --- cost integrand (eqs. 4.10-4.13) -----------------------------------------------------------
+    effort = condition.effort_weight * ca.sumsqr(a)
+    ankle_knee = (condition.ankle_knee_speed_weight_s2 * (qd[JOINT_INDEX["ankle"]] ** 2 + qd[knee] ** 2)
+                  if phase_cost.ankle_knee_speed else ca.SX(0.0))
+    speed = condition.speed_weight_s2 * ca.sumsqr(qd)
+    posture_weight = condition.posture_weight if phase_cost.posture else condition.seated_posture_weight
+    posture = posture_weight * ca.sumsqr(q - ca.DM(final_posture_rad))
+    pain = ca.SX(0.0)
+    lifts_hip_force = phase_cost.pain and hip_pain
+    if lifts_hip_force:
+        pain += condition.hip_force_weight_per_bw2 * ca.sumsqr(fh)
+    if phase_cost.pain and knee_pain:
+        knee_torque_one_leg = tau[knee] / 2.0
+        pain += condition.knee_load_weight_per_bw2 * (
+            ca.sumsqr(knee_force / (2.0 * weight_N))
+            + (knee_torque_one_leg / (condition.knee_torque_lever_m * weight_N)) ** 2)
+    terms = ca.vertcat(effort, ankle_knee, speed, posture, pain)
+
+    inputs = [q, qd, qdd, a, fx, fh, p]
+    names = ["q", "qd", "qdd", "a", "fx_bw", "hip_force_bw", "p"]
+    hip_force_gap = fh - hip_force_head / weight_N if lifts_hip_force else ca.SX.zeros(3)
+    return NodeFunctions(
+        constraints=ca.Function("node_constraints", inputs,
+                                [residual, ca.vertcat(cop_heel, cop_toe, ground_force[1] / weight_N),
+                                 buttock[0], strain, hip_force_gap], names,
+                                ["residual", "cop", "buttock_x", "strain", "hip_force_gap"]),
+        cost=ca.Function("node_cost", inputs, [ca.sum1(terms)], names, ["integrand"]),
+        outputs=ca.Function("node_outputs", inputs,
+                            [f_buttock, ground_force, cop_x, hip_force_head, muscle_forces, tau_sx, terms,
+                             hand, knee_force, com],
+                            names, ["chair_force", "ground_force", "cop_x", "hip_force_head_femur",
+                                    "muscle_forces", "torques", "cost_terms", "hand", "knee_force",
+                                    "com"]),
+        lifts_hip_force=lifts_hip_force,
+    )
+
+
+@dataclass(frozen=True)
+class _Weights:
+    """The node parameters as symbols, named like the ``Condition`` fields."""
+
+    effort_weight: ca.SX
+    ankle_knee_speed_weight_s2: ca.SX
+    speed_weight_s2: ca.SX
+    posture_weight: ca.SX
+    seated_posture_weight: ca.SX
+    hip_force_weight_per_bw2: ca.SX
+    knee_load_weight_per_bw2: ca.SX
+    knee_torque_lever_m: ca.SX
+    strength_scale: ca.SX
+    seat_height_m: ca.SX
+
+
+def _rot_x(t):
+    c, s = ca.cos(t), ca.sin(t)
+    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+
+
+def _rot_y(t):
+    c, s = ca.cos(t), ca.sin(t)
+    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+def _rot_z(t):
+    c, s = ca.cos(t), ca.sin(t)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))

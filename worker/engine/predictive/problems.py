@@ -1,0 +1,467 @@
+"""The predictive problems: sit-to-stand (eqs. 4.8-4.11) and stooping/lifting (eqs. 4.14-4.15).
+
+Sit-to-stand, two phases (thesis Fig. 4.3), the first of free duration:
+  1. seated (eqs. 4.6-4.7 at the seat point under the proximal thighs; no slip: its horizontal
+     position is fixed), from the seated posture at rest (zero speeds and accelerations) until
+     lift-off, where the chair force reaches zero (tissue strain delta = 0); cost J1 (eq. 4.10)
+     plus the condition's ``seated_posture_weight`` term (see ``conditions``);
+  2. free of the chair (delta <= 0) until quiet standing: the standing posture at rest with zero
+     accelerations; cost J2 (eq. 4.11) plus the condition's pain terms (eqs. 4.12-4.13).
+As in the thesis the second stage ends at t_f = 6 s, late enough not to force the duration. The
+movement's duration is reported as the time the centre of mass completes 98 % of its rise
+(``Solution.duration_s``), the time speeds fall below 5 deg/s as ``settling_time_s``. The second
+stage's mesh is graded (each interval 8 % longer than the previous one) so that the nodes are
+where the motion is. The seat height follows from the seated posture with the tissue compressed
+to carry 80 % of body weight (thesis §4.2.1); ``chair_height_scale`` then moves the seat and the
+knee angle of the seated posture (thesis §4.3.2).
+
+Stooping/lifting: standing at rest -> bend down until the hands reach h_target (eq. 4.14, the hand
+height of the chain with the angles of eq. 4.15) -> rise to standing at rest; 5 kg in each hand;
+both phases cost J2 with the pain terms; the bending duration is free and the rise ends at 6 s.
+
+Everywhere: joint limits, activations in [0, 1], the centre of pressure within the foot and a
+non-negative vertical ground force (eq. 4.9).
+
+Solving: the NLP of a problem structure (activity, body, mesh, locked joints, which pain terms) is
+built once per process and cached; every other condition field is a parameter value, so a what-if
+re-solve skips the build (a few seconds) and costs only IPOPT's iterations (under a second).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import guesses as guess_library
+from . import hip_muscles
+from .actuators import BUTTOCK_CONTACT
+from .body import JOINTS, REFERENCE_BODY, PatientBody, SagittalBody, sagittal_body
+from .conditions import HEALTHY, Condition
+from .model import N_DOF, build_dynamics
+from .musculoskeletal import (
+    JOINT_INDEX,
+    NODE_PARAMETERS,
+    ActuatorLayout,
+    NodeFunctions,
+    PhaseCost,
+    actuator_layout,
+    build_node_functions,
+    node_parameter_values,
+)
+from .progress import CancelFn, IterationMonitor, ProgressFn
+from .solution import PhaseResult, Solution, evaluate_phase
+from .transcription import PhaseDefinition, Transcription, VariableBounds
+
+MODEL_VERSION = "sagittal-6dof-21hip-1"
+#: end of the problem (thesis: t_f = 6 s, "sufficiently large" not to force the duration)
+QUIET_STANDING_UNTIL_S = 6.0
+LAST_PHASE_MESH_GROWTH = 1.08
+#: the motion is over once every joint is slower than this (thesis: "joint speeds negligible")
+NEGLIGIBLE_SPEED_DEG_S = 5.0
+#: a library guess that has not converged after this many iterations is abandoned for the cold
+#: guess (cold solves take 25-50 iterations; one library guess took 500 and failed, measured)
+WARM_START_ITERATION_LIMIT = 120
+#: fraction of body weight on the chair when seated still (thesis §4.2.1, ref. [187])
+SEATED_CHAIR_LOAD_BW = 0.8
+STANDING_DEG = {"ankle": 0.0, "knee": 0.0, "hip": 0.0, "lumbar": 0.0, "shoulder": 0.0, "elbow": 0.0}
+#: seated reference posture: the average initial posture of the thesis's healthy sit-to-stand
+SEATED_REFERENCE_DEG = {"ankle": 12.0, "knee": 100.0, "hip": 75.0, "lumbar": 0.0, "shoulder": 0.0, "elbow": 20.0}
+JOINT_LIMITS_DEG = {"ankle": (-30.0, 40.0), "knee": (-5.0, 120.0), "hip": (-30.0, 120.0),
+                        "lumbar": (-30.0, 70.0), "shoulder": (-60.0, 170.0), "elbow": (-10.0, 150.0)}
+MAX_SPEED_RAD_S = 15.0
+MAX_ACCELERATION_RAD_S2 = 400.0
+#: the stooping task: hands to this fraction of body height above the ground, 5 kg per hand
+STOOP_HAND_HEIGHT_FRACTION = 0.15
+STOOP_LOAD_PER_HAND_KG = 5.0
+#: default patient hip adduction and rotation (deg) for the hip contact force in the femur frame
+DEFAULT_HIP_ADDUCTION_DEG = 0.0
+DEFAULT_HIP_ROTATION_DEG = 0.0
+
+
+def _rad(pose_deg: dict[str, float]) -> np.ndarray:
+    return np.radians([pose_deg[j] for j in JOINTS])
+
+
+@dataclass(frozen=True)
+class SeatedStart:
+    """Seated posture (rad), seat height (m) and the buttock point's horizontal position (m)."""
+
+    posture_rad: np.ndarray
+    seat_height_m: float
+    buttock_x_m: float
+
+
+def seated_start(body: SagittalBody, chair_height_scale: float, locked: dict[str, float]) -> SeatedStart:
+    """Seated posture for a seat ``chair_height_scale`` times the reference seat height.
+
+    The feet, the ankle angle and the pelvis/trunk orientation stay those of the reference posture;
+    the knee flexes (a lower seat) or extends (a higher seat) until the buttocks, compressed to
+    carry ``SEATED_CHAIR_LOAD_BW`` of body weight, rest on the seat (thesis §4.3.2: chair height
+    changes the initial joint angles).
+    """
+    points = build_dynamics(body).points
+    contact = BUTTOCK_CONTACT.for_body_mass(body.body.mass_kg)
+    strain0 = contact.strain_for_force(SEATED_CHAIR_LOAD_BW * body.body.weight_N)
+    compressed_m = body.buttock_tissue_m * (1.0 - strain0)
+    reference = _rad(SEATED_REFERENCE_DEG)
+    for joint, angle_deg in locked.items():
+        reference[JOINT_INDEX[joint]] = math.radians(angle_deg)
+
+    def seat_for(knee_rad: float) -> tuple[float, np.ndarray]:
+        q = reference.copy()
+        shift = knee_rad - reference[JOINT_INDEX["knee"]]
+        q[JOINT_INDEX["knee"]] = knee_rad
+        q[JOINT_INDEX["hip"]] += shift  # keeps the pelvis orientation
+        buttock = np.asarray(points(q)[0]).ravel()
+        return float(buttock[1] - compressed_m), q
+
+    target = chair_height_scale * seat_for(reference[JOINT_INDEX["knee"]])[0]
+    lo, hi = math.radians(40.0), math.radians(120.0)  # the seat lowers as the knee flexes
+    if not seat_for(hi)[0] <= target <= seat_for(lo)[0]:
+        raise ValueError(f"chair_height_scale={chair_height_scale} gives no seated posture")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if seat_for(mid)[0] > target else (lo, mid)
+    seat, q0 = seat_for(0.5 * (lo + hi))
+    return SeatedStart(q0, seat, float(np.asarray(points(q0)[0]).ravel()[0]))
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """IPOPT settings (mumps, exact Hessian; the adaptive barrier update converged the cases the
+    monotone one did not, e.g. a low chair with weakness for 1.95 m / 120 kg, measured)."""
+
+    max_iterations: int = 500
+    tolerance: float = 1e-6
+    constraint_tolerance: float = 1e-6
+    #: a flat optimum (seen with knee pain for a 1.95 m / 120 kg body: feasible to 1e-8, objective
+    #: changing by 1e-8 per 50 iterations) is accepted once optimal to ``acceptable_tolerance`` for
+    #: ``acceptable_iterations`` iterations, feasibility still to ``constraint_tolerance``
+    acceptable_tolerance: float = 1e-4
+    acceptable_iterations: int = 10
+    mu_strategy: str = "adaptive"
+
+
+@dataclass
+class _BuiltProblem:
+    """A built NLP with its solver, reusable for every condition with the same structure."""
+
+    activity: str
+    transcription: Transcription
+    solver_factory: object
+    nlp: dict
+    layout: ActuatorLayout
+    nodes: list[NodeFunctions]
+    definitions: list[PhaseDefinition]
+    body: SagittalBody
+    n_p: int
+    build_time_s: float
+    final_posture_rad: np.ndarray
+    hand_load_kg: float
+    hip_adduction_rad: float
+    hip_rotation_rad: float
+
+
+def _bounds(layout: ActuatorLayout, locked: dict[str, float]) -> VariableBounds:
+    q_min = np.radians([JOINT_LIMITS_DEG[j][0] for j in JOINTS])
+    q_max = np.radians([JOINT_LIMITS_DEG[j][1] for j in JOINTS])
+    mask = np.zeros(N_DOF, dtype=bool)
+    a_max = np.ones(layout.size)
+    for joint, angle_deg in locked.items():
+        i = JOINT_INDEX[joint]
+        q_min[i] = q_max[i] = math.radians(angle_deg)
+        mask[i] = True
+        for k in range(layout.size):
+            if layout.joint_of(k) == joint:
+                a_max[k] = 0.0
+    return VariableBounds(q_min, q_max, MAX_SPEED_RAD_S, MAX_ACCELERATION_RAD_S2,
+                          np.zeros(layout.size), a_max, mask)
+
+
+# --- building --------------------------------------------------------------------------------------
+# Symbols of the problem-level parameters, after the node parameters in the NLP's p vector.
+_START_POSTURE = slice(len(NODE_PARAMETERS), len(NODE_PARAMETERS) + N_DOF)
+_BUTTOCK_X = len(NODE_PARAMETERS) + N_DOF
+_HAND_TARGET = _BUTTOCK_X + 1
+_N_PARAMETERS = _HAND_TARGET + 1
+
+
+@lru_cache(maxsize=8)
+def _build(activity: str, body: PatientBody, intervals: tuple[int, int], locked: tuple[tuple[str, float], ...],
+           hip_adduction_deg: float, hip_rotation_deg: float, use_hip_muscles: bool,
+           pain_terms: tuple[bool, bool] = (False, False)) -> _BuiltProblem:
+    """Build (and cache) the NLP of ``activity``; conditions enter only as parameter values."""
+    started = time.perf_counter()
+    sbody = sagittal_body(body)
+    layout = actuator_layout(use_hip_muscles)
+    locked_map = dict(locked)
+    bounds = _bounds(layout, locked_map)
+    final = _rad(STANDING_DEG)
+    hand_load = 2.0 * STOOP_LOAD_PER_HAND_KG if activity == "stoop" else 0.0
+    add, rot = math.radians(hip_adduction_deg), math.radians(hip_rotation_deg)
+    p = ca.MX.sym("p", _N_PARAMETERS)
+    node_p = p[: len(NODE_PARAMETERS)]
+    # the last phase ends at QUIET_STANDING_UNTIL_S on a graded mesh: dense while moving, sparse
+    # in the quiet standing at its end
+    if activity == "sit_to_stand":
+        definitions = [
+            PhaseDefinition("seated", intervals[0], True, PhaseCost(True, False, False), (0.15, 3.0)),
+            PhaseDefinition("rising", intervals[1], False, PhaseCost(False, True, True), (2.0, 5.85),
+                            mesh_growth=LAST_PHASE_MESH_GROWTH),
+        ]
+    else:
+        definitions = [
+            PhaseDefinition("bending", intervals[0], False, PhaseCost(False, True, True), (0.3, 3.0)),
+            PhaseDefinition("rising", intervals[1], False, PhaseCost(False, True, True), (2.0, 5.7),
+                            mesh_growth=LAST_PHASE_MESH_GROWTH),
+        ]
+    nodes = [build_node_functions(sbody, contact=d.contact, phase_cost=d.cost, final_posture_rad=final,
+                                  hand_load_kg=hand_load, layout=layout, hip_adduction_rad=add,
+                                  hip_rotation_rad=rot, hip_pain=pain_terms[0], knee_pain=pain_terms[1])
+             for d in definitions]
+    tr = Transcription()
+    phases = [tr.add_phase(d, n, bounds, layout.size, node_p) for d, n in zip(definitions, nodes)]
+    first, last = phases[0], phases[-1]
+    free = tr.free_dof
+    tr.add_constraint("start.posture", first.q[free, 0] - p[_START_POSTURE][free], 0.0, 0.0)
+    tr.add_constraint("start.rest", ca.vertcat(first.qd[free, 0], first.qdd[free, 0]), 0.0, 0.0)
+    tr.add_constraint("end.posture", last.q[free, -1] - final[free], 0.0, 0.0)
+    tr.add_constraint("end.rest", ca.vertcat(last.qd[free, -1], last.qdd[free, -1]), 0.0, 0.0)
+    if activity == "sit_to_stand":
+        # node 0 is fixed by the start posture already: a repeated equality is a singular KKT row
+        tr.add_constraint("seated.no_slip", first.buttock_x_m[1:] - p[_BUTTOCK_X], 0.0, 0.0)
+        tr.add_constraint("seated.contact", first.strain[:-1], 0.0, np.inf)
+        tr.add_constraint("lift_off.chair_force_zero", first.strain[-1], 0.0, 0.0)
+        tr.add_constraint("rising.clear_of_chair", last.strain, -np.inf, 0.0)
+    else:
+        hand_height = build_dynamics(sbody, hand_load).points(first.q[:, -1])[1][1]
+        tr.add_constraint("bending.hand_at_target", hand_height - p[_HAND_TARGET], 0.0, 0.0)
+    tr.add_constraint("end.time", sum(ph.duration for ph in phases), QUIET_STANDING_UNTIL_S,
+                      QUIET_STANDING_UNTIL_S)
+    nlp = tr.nlp(p)
+    built = _BuiltProblem(activity, tr, None, nlp, layout, nodes, definitions, sbody, _N_PARAMETERS,
+                          0.0, final, hand_load, add, rot)
+    built.solver_factory = _solver_cache(nlp, nlp["x"].shape[0], nlp["g"].shape[0])
+    built.build_time_s = time.perf_counter() - started
+    return built
+
+
+def _solver_cache(nlp: dict, n_x: int, n_g: int):
+    """Callable settings -> (nlpsol, monitor, seconds spent building now); built once per settings.
+
+    One ``IterationMonitor`` stays attached to the solver; each solve hands it its own progress
+    and cancellation callbacks, so a what-if re-solve reuses the expanded solver.
+    """
+    cache: dict = {}
+
+    def make(settings: SolverSettings):
+        if settings in cache:
+            solver, monitor = cache[settings]
+            return solver, monitor, 0.0
+        started = time.perf_counter()
+        monitor = IterationMonitor(n_x, n_g)
+        opts = {
+            "expand": True,
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.linear_solver": "mumps",
+            "ipopt.max_iter": settings.max_iterations,
+            "ipopt.tol": settings.tolerance,
+            "ipopt.constr_viol_tol": settings.constraint_tolerance,
+            "ipopt.hessian_approximation": "exact",
+            "ipopt.mu_strategy": settings.mu_strategy,
+            "ipopt.acceptable_tol": settings.acceptable_tolerance,
+            "ipopt.acceptable_iter": settings.acceptable_iterations,
+            "ipopt.acceptable_constr_viol_tol": settings.constraint_tolerance,
+            "iteration_callback": monitor,
+        }
+        if len(cache) >= 2:  # a couple of live solvers per problem keeps memory flat
+            cache.pop(next(iter(cache)))
+        cache[settings] = (ca.nlpsol("predictive", "ipopt", nlp, opts), monitor)
+        return cache[settings][0], monitor, time.perf_counter() - started
+
+    return make
+
+
+# --- initial guesses -----------------------------------------------------------------------------------
+def _cold_guess(built: _BuiltProblem, start_rad: np.ndarray, fx_bw: float) -> dict[str, np.ndarray]:
+    """A straight path in joint space: sitting (or standing) -> the middle posture -> standing."""
+    if built.activity == "sit_to_stand":
+        middle = start_rad.copy()
+        middle[JOINT_INDEX["hip"]] += math.radians(15.0)  # lean forward before lift-off
+        waypoints, durations = [start_rad, middle, built.final_posture_rad], (0.6, 5.4)
+    else:
+        middle = np.radians([15.0, 60.0, 90.0, 20.0, 10.0, 0.0])
+        waypoints, durations = [built.final_posture_rad, middle, built.final_posture_rad], (1.0, 5.0)
+    values: dict[str, np.ndarray] = {}
+    for k, (d, T) in enumerate(zip(built.definitions, durations)):
+        # reach the next waypoint within ~1.5 s of the phase start, then hold it
+        t = T * d.node_fractions
+        s = np.clip(t / min(T, 1.5), 0.0, 1.0)
+        q = waypoints[k][:, None] + (waypoints[k + 1] - waypoints[k])[:, None] * s[None, :]
+        tag = d.name
+        values[f"{tag}_q"] = q
+        values[f"{tag}_qd"] = np.gradient(q, t, axis=1)
+        values[f"{tag}_qdd"] = np.zeros_like(q)
+        values[f"{tag}_a"] = np.full((built.layout.size, d.intervals + 1), 0.1)
+        values[f"{tag}_fx"] = np.full((1, d.intervals + 1), fx_bw if d.contact else 0.0)
+        values[f"{tag}_T"] = np.array([[T]])
+    return values
+
+
+def _shift_to_start(values: dict[str, np.ndarray], definitions: list[PhaseDefinition],
+                    start_rad: np.ndarray) -> None:
+    """Move a stored solution onto this problem's start posture (another chair, a locked joint):
+    the offset applies in full before lift-off and fades out linearly to the common final posture."""
+    first = definitions[0].name
+    offset = start_rad - values[f"{first}_q"][:, 0]
+    total = sum(float(values[f"{d.name}_T"][0, 0]) for d in definitions)
+    t0 = 0.0
+    for d in definitions:
+        T = float(values[f"{d.name}_T"][0, 0])
+        t = t0 + T * d.node_fractions
+        fade = np.ones_like(t) if d is definitions[0] else np.clip((total - t) / (total - t0), 0.0, 1.0)
+        values[f"{d.name}_q"] = values[f"{d.name}_q"] + offset[:, None] * fade[None, :]
+        t0 += T
+
+
+def _run_ipopt(solver, monitor: IterationMonitor, x0: np.ndarray, lbx, ubx, lbg, ubg, p, on_progress,
+               should_cancel, iteration_limit: int | None = None) -> tuple[dict, str, bool, int]:
+    monitor.start(lbg, ubg, on_progress, should_cancel, iteration_limit)
+    try:
+        result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=p)
+    finally:
+        monitor.stop()
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    converged = bool(stats.get("success", False))
+    if monitor.cancelled:
+        status, converged = "Cancelled", False
+    elif monitor.limited:
+        status, converged = f"Stopped_After_{iteration_limit}_Iterations", False
+    return result, status, converged, int(stats.get("iter_count", -1))
+
+
+# --- solving ---------------------------------------------------------------------------------------
+def _solve(activity: str, body: PatientBody, condition: Condition, *, on_progress: ProgressFn | None,
+           should_cancel: CancelFn | None, warm_start: bool, mesh_intervals: int,
+           hip_adduction_deg: float, hip_rotation_deg: float, settings: SolverSettings,
+           use_hip_muscles: bool | None) -> Solution:
+    use_muscles = hip_muscles.available() if use_hip_muscles is None else use_hip_muscles
+    build_key = (activity, body, (mesh_intervals, mesh_intervals), tuple(sorted(condition.locked_joints)),
+                 float(hip_adduction_deg), float(hip_rotation_deg), use_muscles,
+                 (condition.hip_force_weight_per_bw2 > 0, condition.knee_load_weight_per_bw2 > 0))
+    build_started = time.perf_counter()
+    cache_hits = _build.cache_info().hits
+    built = _build(*build_key)
+    build_time = (time.perf_counter() - build_started) if _build.cache_info().hits == cache_hits else 0.0
+    locked = condition.locked
+    if activity == "sit_to_stand":
+        start = seated_start(built.body, condition.chair_height_scale, locked)
+        start_rad, seat_h, buttock_x = start.posture_rad, start.seat_height_m, start.buttock_x_m
+    else:
+        start_rad = built.final_posture_rad.copy()
+        seat_h, buttock_x = -10.0, 0.0  # no chair
+    hand_target = STOOP_HAND_HEIGHT_FRACTION * body.height_m
+    p = np.concatenate([node_parameter_values(condition, seat_h), start_rad, [buttock_x, hand_target]])
+
+    tr = built.transcription
+    lbx, ubx, lbg, ubg = tr.bounds()
+    guess_source = "cold"
+    values = None
+    if warm_start:
+        values = guess_library.load(activity, [d.name for d in built.definitions],
+                                    [d.node_fractions for d in built.definitions], built.layout.names)
+        if values is not None:
+            guess_source = "library"
+    if values is None:
+        values = _cold_guess(built, start_rad, 0.0)
+    else:
+        _shift_to_start(values, built.definitions, start_rad)
+    solver, monitor, solver_build_time = built.solver_factory(settings)
+    started = time.perf_counter()
+    cpu_started = time.process_time()
+    warm_limit = WARM_START_ITERATION_LIMIT if guess_source == "library" else None
+    result, status, converged, iterations = _run_ipopt(solver, monitor, tr.pack(values), lbx, ubx, lbg, ubg, p,
+                                                        on_progress, should_cancel, warm_limit)
+    if guess_source == "library" and not converged and not monitor.cancelled:
+        # a stored case far from this problem can lead IPOPT astray: fall back to the cold guess
+        guess_source = f"library ({status}), then cold"
+        result, status, converged, more = _run_ipopt(solver, monitor, tr.pack(_cold_guess(built, start_rad, 0.0)),
+                                                     lbx, ubx, lbg, ubg, p, on_progress, should_cancel)
+        iterations += more
+    solve_time = time.perf_counter() - started
+    solve_cpu_time = time.process_time() - cpu_started
+    x = np.asarray(result["x"]).ravel()
+    blocks = tr.unpack(x)
+    phases: list[PhaseResult] = []
+    t0 = 0.0
+    for d, node in zip(built.definitions, built.nodes):
+        ph = evaluate_phase(d, node, blocks, p[: len(NODE_PARAMETERS)], t0, built.layout)
+        phases.append(ph)
+        t0 = ph.time_s[-1]
+    return Solution(
+        activity=activity,
+        condition=condition,
+        body=body,
+        converged=converged,
+        ipopt_status=status,
+        iterations=iterations,
+        solve_time_s=solve_time,
+        build_time_s=build_time + solver_build_time,
+        solve_cpu_time_s=solve_cpu_time,
+        objective=float(result["f"]),
+        phases=phases,
+        activation_names=built.layout.names,
+        muscle_names=built.layout.muscle_names,
+        hip_adduction_deg=hip_adduction_deg,
+        hip_rotation_deg=hip_rotation_deg,
+        guess_source=guess_source,
+        model_version=MODEL_VERSION,
+        decision_blocks=blocks,
+        lift_off=activity == "sit_to_stand",
+        negligible_speed_deg_s=NEGLIGIBLE_SPEED_DEG_S,
+    )
+
+
+def solve_sit_to_stand(body: PatientBody = REFERENCE_BODY, condition: Condition = HEALTHY, *,
+                       on_progress: ProgressFn | None = None, should_cancel: CancelFn | None = None,
+                       warm_start: bool = True, mesh_intervals: int = 25,
+                       hip_adduction_deg: float = DEFAULT_HIP_ADDUCTION_DEG,
+                       hip_rotation_deg: float = DEFAULT_HIP_ROTATION_DEG,
+                       settings: SolverSettings = SolverSettings(),
+                       use_hip_muscles: bool | None = None) -> Solution:
+    """Predict a sit-to-stand (thesis §4.3) for ``body`` under ``condition``.
+
+    ``mesh_intervals`` per phase; ``warm_start`` uses the stored library of solved cases as the
+    initial guess (a straight joint-space path otherwise); ``on_progress(iteration, objective,
+    inf_pr)`` is called per IPOPT iteration and ``should_cancel()`` polled there (True stops the
+    solve, reported as status "Cancelled"). The hip muscles are used when ``worker.engine.muscles``
+    is available (``use_hip_muscles=None``).
+    """
+    return _solve("sit_to_stand", body, condition, on_progress=on_progress, should_cancel=should_cancel,
+                  warm_start=warm_start, mesh_intervals=mesh_intervals, hip_adduction_deg=hip_adduction_deg,
+                  hip_rotation_deg=hip_rotation_deg, settings=settings, use_hip_muscles=use_hip_muscles)
+
+
+def solve_stoop(body: PatientBody = REFERENCE_BODY, condition: Condition = HEALTHY, *,
+                on_progress: ProgressFn | None = None, should_cancel: CancelFn | None = None,
+                warm_start: bool = True, mesh_intervals: int = 25,
+                hip_adduction_deg: float = DEFAULT_HIP_ADDUCTION_DEG,
+                hip_rotation_deg: float = DEFAULT_HIP_ROTATION_DEG,
+                settings: SolverSettings = SolverSettings(),
+                use_hip_muscles: bool | None = None) -> Solution:
+    """Predict a stoop-and-lift (thesis §4.4, 5 kg per hand); arguments as ``solve_sit_to_stand``.
+
+    The chair height of the condition plays no role here.
+    """
+    return _solve("stoop", body, condition, on_progress=on_progress, should_cancel=should_cancel,
+                  warm_start=warm_start, mesh_intervals=mesh_intervals, hip_adduction_deg=hip_adduction_deg,
+                  hip_rotation_deg=hip_rotation_deg, settings=settings, use_hip_muscles=use_hip_muscles)
+
