@@ -8,8 +8,9 @@ wall-clock seconds on one core (BLAS pinned to one thread), medians of REPEATS r
 
 The peer (../shared/peers/moco-sit-to-stand, README): a torque-driven 6-DoF planar sit-to-stand
 with a chair in Moco, ``run_sts.py --chair --implicit --w-acc 1e-3 --mesh 50``, run once by
-subprocess with the Python that has ``opensim`` (bench/requirements-bench.txt). The ratio is our
-muscle-driven healthy sit-to-stand, cold including the build, over the peer's solve wall time.
+subprocess with the Python that has ``opensim`` (bench/requirements-bench.txt). The ratio
+``peer_moco`` is our muscle-driven healthy sit-to-stand, cold including the build, over the peer's
+solve wall time; ``peer_moco_solve_only`` leaves our build (cached per process) out.
 """
 
 from __future__ import annotations
@@ -103,14 +104,17 @@ def run() -> list[tuple[str, float, str]]:
               f"{ok!s:>9s} {THESIS_SECONDS / max(cold, 1e-9):13.0f} x")
 
     ours = next(r[2] for r in rows if r[0] == "sit_to_stand" and r[1] == "healthy")
+    ours_solve = next(r[3] for r in rows if r[0] == "sit_to_stand" and r[1] == "healthy")
     peer = _peer()
     if peer is not None:
         figures += [("predict.sit_to_stand.peer_moco_wall", peer["wall_s"], "s"),
                     ("predict.sit_to_stand.peer_moco_iterations", peer["iterations"], "iter"),
-                    ("predict.sit_to_stand.peer_moco", ours / peer["wall_s"], "ratio")]
+                    ("predict.sit_to_stand.peer_moco", ours / peer["wall_s"], "ratio"),
+                    ("predict.sit_to_stand.peer_moco_solve_only", ours_solve / peer["wall_s"], "ratio")]
         print(f"\npeer Moco torque-driven 6-DoF + chair (50 intervals): {peer['wall_s']:.1f} s solve, "
               f"{peer['iterations']} iterations, success={peer['success']}; ours (21 muscles + MTGs, "
-              f"2 phases) cold incl. build {ours:.2f} s -> ratio {ours / peer['wall_s']:.3f}")
+              f"2 phases) cold incl. build {ours:.2f} s -> ratio {ours / peer['wall_s']:.3f}; "
+              f"solve only (NLP already built) {ours_solve:.2f} s -> {ours_solve / peer['wall_s']:.3f}")
     return figures
 
 

@@ -247,6 +247,8 @@ class Solution:
             "build_time_s": self.build_time_s,
             "solve_cpu_time_s": self.solve_cpu_time_s,
             "initial_guess": self.guess_source,
+            # 0: the hip was driven by a torque-generator pair and the contact force lacks muscles
+            "hip_muscle_count": len(self.muscle_names),
             "model_version": self.model_version,
             "code_version": self.code_version,
         }
