@@ -22,7 +22,7 @@ SIMULATION_QUEUE = "simulations"
 
 #: (validated parameters, session, organisation id, patient id) -> None; raises ``MotionInputError``
 #: (with ``loc``) or ``LookupError("field: message")`` when a referenced record or file is unusable
-ReferenceCheck = Callable[[JobParameters, Session, uuid.UUID, "uuid.UUID | None"], None]
+ReferenceCheck = Callable[[JobParameters, Session, uuid.UUID, uuid.UUID | None], None]
 
 
 class DiagnosticParameters(JobParameters):

@@ -53,7 +53,6 @@ def test_admin_creates_and_deactivates_a_user(client, tenant):
 
 
 def test_api_key_is_shown_once_stored_hashed_scoped_and_revocable(client, tenant, make_tenant):
-    from sqlalchemy import select
 
     from backend.db.models import ApiKey
     from backend.db.session import session_scope

@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-from backend.db.session import session_scope
 from backend.jobs.predictive import PredictiveSimulationParameters
 from worker.runners.context import JobCancelled, JobContext
 
