@@ -35,7 +35,7 @@ services:
   api:
     build: {context: ., dockerfile: backend/Dockerfile}
     environment: *app-env
-    command: ["sh", "-c", "python -m backend.db.migrate && python -m backend.seed && uvicorn backend.main:app --host 0.0.0.0 --port 8000"]
+    command: ["sh", "-c", "python -m backend.db.migrate && python -m backend.seed --no-demo && uvicorn backend.main:app --host 0.0.0.0 --port 8000"]
     ports: ["8000:8000"]
     depends_on:
       postgres: {condition: service_healthy}

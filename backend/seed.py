@@ -68,4 +68,8 @@ def seed(demo: bool = True) -> None:
 
 
 if __name__ == "__main__":
-    seed()
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m backend.seed", description=__doc__.splitlines()[0])
+    parser.add_argument("--no-demo", action="store_true", help="only the admin from the environment")
+    seed(demo=not parser.parse_args().no_demo)
