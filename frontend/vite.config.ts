@@ -4,6 +4,8 @@ import { defineConfig } from "vite";
 // `npm run dev` proxies /api to a locally running `make run` for fast UI iteration.
 export default defineConfig({
   base: "/",
-  build: { outDir: "dist", emptyOutDir: true, sourcemap: true },
+  // Plotly (~4.8 MB) is its own lazily loaded chunk (src/plans/plotly.ts), so the size warning is
+  // raised above it rather than silenced for the app's own code.
+  build: { outDir: "dist", emptyOutDir: true, sourcemap: true, chunkSizeWarningLimit: 5000 },
   server: { proxy: { "/api": "http://127.0.0.1:8000" } },
 });

@@ -7,7 +7,15 @@ import "./styles.css";
 import { onExpiredSession } from "./api/client";
 import { describeError } from "./api/errors";
 import { h, replaceChildren } from "./dom";
+import { adminAuditPage } from "./pages/admin-audit";
+import { adminJobsPage } from "./pages/admin-jobs";
+import { apiKeysPage } from "./pages/admin-keys";
+import { usersPage } from "./pages/admin-users";
+import { implantsPage } from "./pages/implants";
 import { notFoundPage } from "./pages/not-found";
+import { patientDetailPage } from "./pages/patient-detail";
+import { planPage } from "./pages/plan";
+import { newPlanPage } from "./pages/plan-new";
 import { editPatientPage, newPatientPage } from "./pages/patient-form";
 import { patientsPage } from "./pages/patients";
 import { signInPage } from "./pages/sign-in";
@@ -38,6 +46,14 @@ const routes: Route[] = [
   { pattern: /^\/(?:patients\/?)?$/, render: patientsPage },
   { pattern: /^\/patients\/new\/?$/, render: newPatientPage },
   { pattern: /^\/patients\/([0-9a-fA-F-]{36})\/edit\/?$/, render: editPatientPage },
+  { pattern: /^\/patients\/([0-9a-fA-F-]{36})\/?$/, render: patientDetailPage },
+  { pattern: /^\/implants\/?$/, render: implantsPage },
+  { pattern: /^\/plans\/new\/?$/, render: newPlanPage },
+  { pattern: /^\/plans\/([0-9a-fA-F-]{36})\/?$/, render: planPage },
+  { pattern: /^\/admin\/jobs\/?$/, render: adminJobsPage },
+  { pattern: /^\/admin\/users\/?$/, render: usersPage },
+  { pattern: /^\/admin\/api-keys\/?$/, render: apiKeysPage },
+  { pattern: /^\/admin\/audit\/?$/, render: adminAuditPage },
   { pattern: /^\/system-check\/?$/, render: systemCheckPage },
 ];
 

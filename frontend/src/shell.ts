@@ -15,6 +15,11 @@ export interface NavItem {
 
 export const NAV_ITEMS: NavItem[] = [
   { href: "/patients", label: "Patients" },
+  { href: "/implants", label: "Implants" },
+  { href: "/admin/jobs", label: "Jobs", roles: ["admin"] },
+  { href: "/admin/users", label: "Users", roles: ["admin"] },
+  { href: "/admin/api-keys", label: "API keys", roles: ["admin"] },
+  { href: "/admin/audit", label: "Audit log", roles: ["admin"] },
   { href: "/system-check", label: "System check" },
 ];
 

@@ -122,3 +122,22 @@ export function describeError(error: unknown): string {
   if (error instanceof TypeError) return UNREACHABLE;
   return "Something unexpected went wrong in the page. Please reload it and try again.";
 }
+
+/**
+ * A worker's failure message, fit for a surgeon: the last line of a traceback, without the
+ * exception class name, and file paths of the worker's scratch folders shortened to the file name
+ * ("ValueError: /tmp/x/motion_upload_id/bad.mot: no 'endheader' line" → "bad.mot: no 'endheader' line").
+ */
+export function plainWorkerError(error: string | null | undefined): string {
+  if (!error || !error.trim()) return "the worker did not say why.";
+  const lines = error
+    .trim()
+    .split("\n")
+    .filter((line) => line.trim() !== "");
+  let text = lines[lines.length - 1].trim();
+  text = text.replace(/^(?:[A-Za-z_][\w.]*(?:Error|Exception|Failure)):\s*/, "");
+  text = text.replace(/(?:\/[\w.@+-]+)+\/([\w.@+-]+)/g, "$1");
+  // A leading file name keeps its spelling ("walking.mot"); a leading word gets a capital.
+  const startsWithFile = /^[\w@+-]+\.\w+/.test(text);
+  return ensureSentence(startsWithFile ? text : capitalise(text));
+}

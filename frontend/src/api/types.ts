@@ -19,3 +19,26 @@ export type JobResult = Schemas["JobResult"];
 export type HealthPublic = Schemas["Health"];
 
 export const TERMINAL_JOB_STATUSES: readonly JobStatus[] = ["succeeded", "failed", "cancelled"];
+
+export type HipImplantCreate = Schemas["HipImplantCreate"];
+export type HipImplantUpdate = Schemas["HipImplantUpdate"];
+export type HipImplantPublic = Schemas["HipImplantPublic"];
+export type PlanCreate = Schemas["PlanCreate"];
+export type PlanPublic = Schemas["PlanPublic"];
+export type PlanStatus = Schemas["PlanStatus"];
+export type PlanResult = Schemas["PlanResult"];
+export type PredictedActivity = Schemas["PredictedActivity"];
+export type UploadedActivity = Schemas["UploadedActivity"];
+export type RecordedActivity = Schemas["RecordedActivity"];
+export type UploadPublic = Schemas["UploadPublic"];
+export type WorkerPublic = Schemas["WorkerPublic"];
+export type UserCreate = Schemas["UserCreate"];
+export type UserUpdate = Schemas["UserUpdate"];
+export type Role = Schemas["Role"];
+export type ApiKeyPublic = Schemas["ApiKeyPublic"];
+export type ApiKeyCreated = Schemas["ApiKeyCreated"];
+export type OrganisationPublic = Schemas["OrganisationPublic"];
+export type AuditEventPublic = Schemas["AuditEventPublic"];
+export type JobKindPublic = Schemas["JobKindPublic"];
+
+export const TERMINAL_PLAN_STATUSES: readonly PlanStatus[] = ["succeeded", "failed", "cancelled"];

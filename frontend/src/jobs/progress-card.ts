@@ -2,6 +2,7 @@
  * A job's live state: status badge (symbol + word), progress bar with percentage, the worker's
  * progress message, and the outcome in words once it ends.
  */
+import { plainWorkerError } from "../api/errors";
 import type { JobPublic } from "../api/types";
 import { h, replaceChildren, uniqueId } from "../dom";
 import { errorNotice, formatDateTime, statusBadge } from "../ui";
@@ -60,7 +61,7 @@ export function progressCard(text: ProgressCardText): ProgressCard {
         ),
       );
     } else if (job.status === "failed") {
-      replaceChildren(outcome, errorNotice(`${text.failed}: ${job.error || "the worker did not say why."}`));
+      replaceChildren(outcome, errorNotice(`${text.failed}: ${plainWorkerError(job.error)}`));
     } else if (job.status === "cancelled") {
       replaceChildren(
         outcome,

@@ -163,11 +163,7 @@ function patientTable(patients: PatientPublic[]): HTMLElement {
           h(
             "tr",
             { "data-patient-id": patient.id },
-            h(
-              "th",
-              { scope: "row" },
-              h("a", { href: editHref(patient), tabindex: "-1" }, patient.external_id),
-            ),
+            h("th", { scope: "row" }, h("a", { href: `/patients/${patient.id}` }, patient.external_id)),
             COLUMNS.map((column) => h("td", { class: cellClass(column) }, column.cell(patient))),
             h(
               "td",

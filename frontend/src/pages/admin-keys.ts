@@ -1,0 +1,231 @@
+/**
+ * Admin: API keys for hospital systems — create (the full key is shown once, with a copy button),
+ * list (prefix, last use, revoked or not) and revoke.
+ */
+import { api, unwrap } from "../api/client";
+import { ApiProblem, describeError } from "../api/errors";
+import type { ApiKeyCreated, ApiKeyPublic, OrganisationPublic } from "../api/types";
+import { h, replaceChildren } from "../dom";
+import { type Field, field, showFieldErrors } from "../forms";
+import type { Page, RouteContext } from "../router";
+import { errorNotice, formatDateTime, pageHeading } from "../ui";
+
+export async function apiKeysPage(context: RouteContext): Promise<Page> {
+  const organisations = await unwrap(api.GET("/api/v1/organisations", { signal: context.signal }))
+    .then((p) => p.data)
+    .catch(() => [] as OrganisationPublic[]);
+  const organisationName = new Map(organisations.map((o) => [o.id, o.name]));
+  const listArea = h("div", {});
+  const feedback = h("div", { class: "form-feedback" });
+  const revealed = h("div", { class: "key-reveal" });
+
+  async function refresh(): Promise<void> {
+    try {
+      const keys = await unwrap(api.GET("/api/v1/api-keys", { signal: context.signal }));
+      replaceChildren(
+        listArea,
+        keys.data.length > 0 ? keyTable(keys.data) : h("p", { class: "empty-state" }, "No API keys yet."),
+      );
+    } catch (error) {
+      if (context.signal.aborted) return;
+      replaceChildren(listArea, errorNotice(`The API keys could not be loaded. ${describeError(error)}`));
+    }
+  }
+
+  async function revoke(key: ApiKeyPublic): Promise<void> {
+    if (!window.confirm(`Revoke the key “${key.name}”? Systems using it will be refused from now on.`))
+      return;
+    try {
+      await unwrap(api.POST("/api/v1/api-keys/{key_id}/revoke", { params: { path: { key_id: key.id } } }));
+      replaceChildren(
+        feedback,
+        h("p", { class: "notice success", role: "status" }, `✓ Key “${key.name}” revoked.`),
+      );
+    } catch (error) {
+      replaceChildren(feedback, errorNotice(`The key was not revoked. ${describeError(error)}`));
+    }
+    await refresh();
+  }
+
+  function keyTable(keys: ApiKeyPublic[]): HTMLElement {
+    return h(
+      "div",
+      { class: "table-scroll", tabindex: "0", role: "region", "aria-label": "API keys" },
+      h(
+        "table",
+        { class: "data-table keys-table" },
+        h(
+          "thead",
+          {},
+          h(
+            "tr",
+            {},
+            ["Name", "Key prefix", "Organisation", "Created", "Last used", "Status", ""].map((l) =>
+              h("th", { scope: "col" }, l || h("span", { class: "visually-hidden" }, "Actions")),
+            ),
+          ),
+        ),
+        h(
+          "tbody",
+          {},
+          keys.map((key) =>
+            h(
+              "tr",
+              { "data-key": key.name },
+              h("th", { scope: "row" }, key.name),
+              h("td", {}, h("code", {}, `${key.prefix}…`)),
+              h("td", {}, organisationName.get(key.organisation_id) ?? "—"),
+              h("td", {}, formatDateTime(key.created_at)),
+              h("td", {}, formatDateTime(key.last_used_at)),
+              h(
+                "td",
+                { "data-revoked": key.revoked_at ? "true" : "false" },
+                key.revoked_at ? `■ Revoked ${formatDateTime(key.revoked_at)}` : "✓ Active",
+              ),
+              h(
+                "td",
+                {},
+                key.revoked_at
+                  ? null
+                  : h(
+                      "button",
+                      {
+                        type: "button",
+                        class: "button danger",
+                        "aria-label": `Revoke key ${key.name}`,
+                        onclick: () => void revoke(key),
+                      },
+                      "Revoke",
+                    ),
+              ),
+            ),
+          ),
+        ),
+      ),
+    );
+  }
+
+  function reveal(created: ApiKeyCreated): void {
+    const value = h("input", {
+      type: "text",
+      readonly: true,
+      value: created.key,
+      id: "new-api-key",
+      "data-testid": "new-api-key",
+      class: "key-value",
+    });
+    const copied = h("span", { role: "status", class: "muted" });
+    const copy = h("button", { type: "button", class: "button secondary" }, "Copy key");
+    copy.addEventListener("click", async () => {
+      try {
+        await navigator.clipboard.writeText(created.key);
+        copied.textContent = "✓ Copied to the clipboard.";
+      } catch {
+        // No clipboard permission (e.g. plain http): select it for Ctrl+C instead.
+        value.select();
+        copied.textContent = "Selected: press Ctrl+C (⌘C) to copy.";
+      }
+    });
+    replaceChildren(
+      revealed,
+      h(
+        "div",
+        { class: "notice success", role: "status" },
+        h("span", { class: "notice-icon", "aria-hidden": "true" }, "✓"),
+        h(
+          "div",
+          {},
+          h(
+            "p",
+            {},
+            `Key “${created.name}” created. Copy it now: it is shown only this once and cannot be recovered.`,
+          ),
+          h("label", { for: "new-api-key" }, "The new API key"),
+          h("div", { class: "search-row" }, value, copy),
+          copied,
+          h(
+            "button",
+            { type: "button", class: "button secondary", onclick: () => replaceChildren(revealed) },
+            "I have stored the key, hide it",
+          ),
+        ),
+      ),
+    );
+    value.focus();
+    value.select();
+  }
+
+  const name = field(
+    "Name (which system uses it)",
+    h("input", { type: "text", maxlength: 200, name: "name" }),
+  );
+  const organisation = field(
+    "Organisation",
+    h(
+      "select",
+      { name: "organisation_id" },
+      h("option", { value: "" }, "My organisation"),
+      organisations.map((o) => h("option", { value: o.id }, o.name)),
+    ),
+  );
+  const fields = new Map<string, Field>([
+    ["name", name],
+    ["organisation_id", organisation],
+  ]);
+  const formFeedback = h("div", { class: "form-feedback" });
+  const form = h(
+    "form",
+    {
+      class: "panel",
+      novalidate: true,
+      onsubmit: async (event: Event) => {
+        event.preventDefault();
+        replaceChildren(formFeedback);
+        try {
+          const created = await unwrap(
+            api.POST("/api/v1/api-keys", {
+              body: { name: name.input.value.trim(), organisation_id: organisation.input.value || null },
+            }),
+          );
+          form.reset();
+          for (const f of fields.values()) f.showError(null);
+          reveal(created);
+          await refresh();
+        } catch (error) {
+          const unclaimed = error instanceof ApiProblem ? showFieldErrors(error, fields) : [];
+          replaceChildren(
+            formFeedback,
+            errorNotice(
+              error instanceof ApiProblem && error.fieldErrors.size > 0
+                ? ["The key was not created.", ...unclaimed].join(" ")
+                : `The key was not created. ${describeError(error)}`,
+            ),
+          );
+        }
+      },
+    },
+    h("h2", {}, "New API key"),
+    formFeedback,
+    h("div", { class: "field-grid" }, name.element, organisation.element),
+    h(
+      "div",
+      { class: "form-actions" },
+      h("button", { type: "submit", class: "button primary" }, "Create key"),
+    ),
+  );
+
+  await refresh();
+  return {
+    title: "API keys",
+    content: h(
+      "section",
+      { class: "admin-keys-page" },
+      pageHeading("API keys"),
+      revealed,
+      feedback,
+      form,
+      h("h2", {}, "Keys"),
+      listArea,
+    ),
+  };
+}

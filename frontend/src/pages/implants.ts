@@ -1,0 +1,248 @@
+/**
+ * The organisation's hip implant library: list, add, change and delete implant specifications.
+ * New implants start from the thesis' Table 3.1 values (the API's defaults), so a surgeon only
+ * changes what differs for the product in hand.
+ */
+import { api, unwrap } from "../api/client";
+import { ApiProblem, describeError } from "../api/errors";
+import type { HipImplantCreate, HipImplantPublic } from "../api/types";
+import { h, replaceChildren } from "../dom";
+import { type Field, field, numberInput, readNumber, showFieldErrors } from "../forms";
+import type { Page, RouteContext } from "../router";
+import { errorNotice, pageHeading } from "../ui";
+
+type NumericImplantField = Exclude<keyof HipImplantCreate, "name" | "manufacturer">;
+
+interface ImplantNumber {
+  name: NumericImplantField;
+  label: string;
+  unit: string;
+  /** Thesis Table 3.1 (the API's default for a new implant). */
+  table31: number;
+}
+
+export const IMPLANT_NUMBERS: ImplantNumber[] = [
+  { name: "head_diameter_mm", label: "Head diameter", unit: "mm", table31: 28 },
+  { name: "neck_diameter_mm", label: "Neck diameter", unit: "mm", table31: 12 },
+  { name: "cup_opening_deg", label: "Cup opening angle", unit: "°", table31: 180 },
+  { name: "neck_shaft_angle_deg", label: "Neck–shaft angle", unit: "°", table31: 130 },
+  { name: "stem_antetorsion_deg", label: "Stem antetorsion", unit: "°", table31: 15 },
+  { name: "stem_flexion_deg", label: "Stem flexion", unit: "°", table31: 3 },
+  { name: "stem_adduction_deg", label: "Stem adduction", unit: "°", table31: 5 },
+];
+
+export function implantSummary(implant: Partial<HipImplantCreate>): string {
+  return IMPLANT_NUMBERS.map((n) => `${n.label} ${implant[n.name] ?? n.table31} ${n.unit}`).join(" · ");
+}
+
+export async function implantsPage(context: RouteContext): Promise<Page> {
+  const listArea = h("div", { class: "implant-list" });
+  const formArea = h("div", { class: "implant-form-area" });
+
+  async function refresh(): Promise<void> {
+    try {
+      const page = await unwrap(
+        api.GET("/api/v1/implants/hip", { params: { query: { limit: 200 } }, signal: context.signal }),
+      );
+      replaceChildren(listArea, implantTable(page.data));
+    } catch (error) {
+      if (context.signal.aborted) return;
+      replaceChildren(
+        listArea,
+        errorNotice(`The implant library could not be loaded. ${describeError(error)}`),
+      );
+    }
+  }
+
+  function implantTable(implants: HipImplantPublic[]): Node {
+    if (implants.length === 0) return h("p", { class: "empty-state" }, "No implants in the library yet.");
+    return h(
+      "div",
+      { class: "table-scroll", tabindex: "0", role: "region", "aria-label": "Hip implants" },
+      h(
+        "table",
+        { class: "data-table implants-table" },
+        h(
+          "thead",
+          {},
+          h(
+            "tr",
+            {},
+            h("th", { scope: "col" }, "Name"),
+            h("th", { scope: "col", class: "wide-only" }, "Manufacturer"),
+            IMPLANT_NUMBERS.map((n) =>
+              h("th", { scope: "col", class: "num wrap" }, `${n.label} (${n.unit})`),
+            ),
+            h("th", { scope: "col" }, h("span", { class: "visually-hidden" }, "Actions")),
+          ),
+        ),
+        h(
+          "tbody",
+          {},
+          implants.map((implant) =>
+            h(
+              "tr",
+              { "data-implant-id": implant.id },
+              h("th", { scope: "row" }, implant.name),
+              h("td", { class: "wide-only" }, implant.manufacturer || "—"),
+              IMPLANT_NUMBERS.map((n) => h("td", { class: "num" }, String(implant[n.name] ?? "—"))),
+              h(
+                "td",
+                {},
+                h(
+                  "div",
+                  { class: "row-actions" },
+                  h(
+                    "button",
+                    {
+                      type: "button",
+                      class: "button secondary",
+                      "aria-label": `Edit implant ${implant.name}`,
+                      onclick: () => showForm(implant),
+                    },
+                    "Edit",
+                  ),
+                  h(
+                    "button",
+                    {
+                      type: "button",
+                      class: "button danger",
+                      "aria-label": `Delete implant ${implant.name}`,
+                      onclick: () => void remove(implant),
+                    },
+                    "Delete",
+                  ),
+                ),
+              ),
+            ),
+          ),
+        ),
+      ),
+    );
+  }
+
+  async function remove(implant: HipImplantPublic): Promise<void> {
+    if (!window.confirm(`Delete the implant “${implant.name}” from the library?`)) return;
+    try {
+      await unwrap(
+        api.DELETE("/api/v1/implants/hip/{implant_id}", { params: { path: { implant_id: implant.id } } }),
+      );
+      await refresh();
+    } catch (error) {
+      replaceChildren(formArea, errorNotice(`The implant could not be deleted. ${describeError(error)}`));
+    }
+  }
+
+  function showForm(existing: HipImplantPublic | null): void {
+    replaceChildren(
+      formArea,
+      implantForm(existing, async () => {
+        replaceChildren(formArea);
+        await refresh();
+      }),
+    );
+    formArea.querySelector("input")?.focus();
+  }
+
+  await refresh();
+  return {
+    title: "Implant library",
+    content: h(
+      "section",
+      { class: "implants-page" },
+      pageHeading(
+        "Implant library",
+        h(
+          "button",
+          { type: "button", class: "button primary", onclick: () => showForm(null) },
+          "New implant",
+        ),
+      ),
+      h(
+        "p",
+        { class: "muted" },
+        "Hip implant specifications used by the cup orientation planning. New implants start from " +
+          "the reference design (thesis Table 3.1).",
+      ),
+      formArea,
+      listArea,
+    ),
+  };
+}
+
+function implantForm(existing: HipImplantPublic | null, onSaved: () => Promise<void>): HTMLElement {
+  const fields = new Map<string, Field>();
+  const name = field("Name", h("input", { type: "text", value: existing?.name ?? "", maxlength: 200 }));
+  const manufacturer = field(
+    "Manufacturer",
+    h("input", { type: "text", value: existing?.manufacturer ?? "", maxlength: 200 }),
+  );
+  fields.set("name", name);
+  fields.set("manufacturer", manufacturer);
+  const numbers = IMPLANT_NUMBERS.map((n) => {
+    const f = field(n.label, numberInput({ value: existing ? existing[n.name] : n.table31 }), {
+      unit: n.unit,
+    });
+    f.input.setAttribute("data-field", n.name);
+    fields.set(n.name, f);
+    return { spec: n, field: f };
+  });
+  name.input.setAttribute("data-field", "name");
+  const feedback = h("div", { class: "form-feedback" });
+
+  async function submit(event: Event): Promise<void> {
+    event.preventDefault();
+    const body: Record<string, unknown> = {
+      name: name.input.value.trim(),
+      manufacturer: manufacturer.input.value.trim(),
+    };
+    for (const { spec, field: f } of numbers) {
+      const value = readNumber(f.input as HTMLInputElement);
+      if (value !== undefined) body[spec.name] = Number.isNaN(value) ? f.input.value : value;
+    }
+    replaceChildren(feedback);
+    try {
+      if (existing) {
+        await unwrap(
+          api.PATCH("/api/v1/implants/hip/{implant_id}", {
+            params: { path: { implant_id: existing.id } },
+            body: body as never,
+          }),
+        );
+      } else {
+        await unwrap(api.POST("/api/v1/implants/hip", { body: body as unknown as HipImplantCreate }));
+      }
+      await onSaved();
+    } catch (error) {
+      const unclaimed = error instanceof ApiProblem ? showFieldErrors(error, fields) : [];
+      replaceChildren(
+        feedback,
+        errorNotice(
+          error instanceof ApiProblem && error.fieldErrors.size > 0
+            ? ["The implant was not saved. Correct the fields marked below.", ...unclaimed].join(" ")
+            : `The implant was not saved. ${describeError(error)}`,
+        ),
+      );
+    }
+  }
+
+  return h(
+    "form",
+    { class: "implant-form panel", novalidate: true, onsubmit: (e: Event) => void submit(e) },
+    h("h2", {}, existing ? `Edit implant ${existing.name}` : "New implant"),
+    feedback,
+    h(
+      "div",
+      { class: "field-grid" },
+      name.element,
+      manufacturer.element,
+      numbers.map((n) => n.field.element),
+    ),
+    h(
+      "div",
+      { class: "form-actions" },
+      h("button", { type: "submit", class: "button primary" }, existing ? "Save implant" : "Add implant"),
+      h("button", { type: "button", class: "button secondary", onclick: () => void onSaved() }, "Cancel"),
+    ),
+  );
+}

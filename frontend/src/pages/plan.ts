@@ -1,0 +1,279 @@
+/**
+ * A plan: while it runs, the overall progress and a live card per job (polled every second, until
+ * the plan ends or the user leaves); once it has succeeded, the contour maps, optima table, tilt
+ * study, predicted motions and the PDF report. A failed plan says which step failed and why.
+ */
+import { api, unwrap } from "../api/client";
+import { describeError, plainWorkerError } from "../api/errors";
+import { type JobPublic, type PlanPublic, TERMINAL_PLAN_STATUSES } from "../api/types";
+import { h, replaceChildren } from "../dom";
+import { progressCard, type ProgressCard } from "../jobs/progress-card";
+import { type CombinedCup, contourMaps } from "../plans/contour-maps";
+import { limitingInstants, motionView, type PredictedMotion } from "../plans/motion-view";
+import { loadPlotly } from "../plans/plotly";
+import { type OptimaRow, optimaTable, type TiltSweep, tiltPlot } from "../plans/result-views";
+import type { Page, RouteContext } from "../router";
+import { tokenStore } from "../api/token-store";
+import { errorNotice, formatDateTime, loadingNotice, pageHeading, statusBadge } from "../ui";
+
+export const PLAN_POLL_INTERVAL_MS = 1000;
+const MAX_POLL_FAILURES = 10;
+
+/** A plan step in words: "predict:sit-to-stand" → "Prediction of sit-to-stand". */
+export function stepTitle(step: string | null | undefined, kind: string): string {
+  if (!step) return kind.replace(/_/g, " ");
+  const [what, name] = [step.split(":")[0], step.split(":").slice(1).join(":")];
+  if (what === "predict") return `Motion prediction: ${name}`;
+  if (what === "inverse") return `Hip forces by inverse dynamics: ${name}`;
+  if (what === "cup") return "Cup orientation optimisation (all activities)";
+  return step;
+}
+
+export async function planPage(context: RouteContext): Promise<Page> {
+  const [planId] = context.params;
+  let plan: PlanPublic;
+  try {
+    plan = await unwrap(
+      api.GET("/api/v1/plans/{plan_id}", { params: { path: { plan_id: planId } }, signal: context.signal }),
+    );
+  } catch (error) {
+    if (context.signal.aborted) throw error;
+    return {
+      title: "Plan not available",
+      content: h("section", {}, pageHeading("Plan not available"), errorNotice(describeError(error))),
+    };
+  }
+
+  const overallBar = h("progress", {
+    max: "1",
+    value: "0",
+    "aria-label": "Overall progress",
+    "data-testid": "plan-progress",
+  });
+  const overallPercent = h("span", { class: "progress-percent", "data-testid": "plan-percent" });
+  const overallMessage = h("p", { class: "progress-message" });
+  const overallBadge = h("span", { "data-testid": "plan-status" });
+  const cancel = h("button", { type: "button", class: "button danger" }, "Cancel plan");
+  const jobList = h("div", { class: "plan-jobs" });
+  const outcome = h("div", { class: "plan-outcome" });
+  const results = h("div", { class: "plan-results" });
+  const cards = new Map<string, ProgressCard>();
+  const patientLink = h("a", { href: `/patients/${plan.patient_id}` }, "the patient's page");
+
+  cancel.addEventListener("click", async () => {
+    if (!window.confirm("Cancel this plan? Running calculations stop and no result is stored.")) return;
+    cancel.disabled = true;
+    try {
+      render(
+        await unwrap(api.POST("/api/v1/plans/{plan_id}/cancel", { params: { path: { plan_id: planId } } })),
+      );
+    } catch (error) {
+      replaceChildren(outcome, errorNotice(`The plan could not be cancelled. ${describeError(error)}`));
+      cancel.disabled = false;
+    }
+  });
+
+  const steps = h(
+    "details",
+    { class: "plan-steps", open: plan.status !== "succeeded" },
+    h("summary", {}, "Calculation steps"),
+    jobList,
+  );
+
+  function render(current: PlanPublic): void {
+    // Once the result is in, the steps fold away: the maps are what the surgeon came for.
+    if (current.status === "succeeded" && plan.status !== "succeeded") steps.open = false;
+    plan = current;
+    replaceChildren(overallBadge, statusBadge(current.status));
+    const fraction = Math.min(1, Math.max(0, current.progress));
+    overallBar.value = fraction;
+    overallPercent.textContent = `${Math.round(fraction * 100)} %`;
+    overallMessage.textContent = current.status === "running" ? current.progress_message : "";
+    overallMessage.hidden = overallMessage.textContent === "";
+    cancel.hidden = TERMINAL_PLAN_STATUSES.includes(current.status);
+    for (const job of current.jobs) {
+      let card = cards.get(job.id);
+      if (!card) {
+        const title = stepTitle(job.plan_step, job.kind);
+        card = progressCard({ title, succeeded: "Done.", failed: `${title} failed` });
+        card.element.dataset.planStep = job.plan_step ?? "";
+        cards.set(job.id, card);
+        jobList.append(card.element);
+      }
+      card.update(job);
+    }
+  }
+
+  function explainFailure(current: PlanPublic): void {
+    const failed = current.jobs.filter((job: JobPublic) => job.status === "failed");
+    if (current.status === "cancelled") {
+      replaceChildren(
+        outcome,
+        h("p", { class: "notice info", role: "status" }, "■ This plan was cancelled; it has no result."),
+      );
+      return;
+    }
+    replaceChildren(
+      outcome,
+      errorNotice(
+        failed.length > 0
+          ? `The plan failed at the step “${stepTitle(failed[0].plan_step, failed[0].kind)}”: ${plainWorkerError(failed[0].error)}`
+          : `The plan failed: ${current.progress_message || "no step reported a reason."}`,
+        h("p", {}, "You can start a new plan with changed settings from ", patientLink, "."),
+      ),
+    );
+  }
+
+  async function follow(): Promise<void> {
+    let failures = 0;
+    while (!TERMINAL_PLAN_STATUSES.includes(plan.status)) {
+      await sleep(PLAN_POLL_INTERVAL_MS, context.signal);
+      if (context.signal.aborted) return;
+      try {
+        render(
+          await unwrap(
+            api.GET("/api/v1/plans/{plan_id}", {
+              params: { path: { plan_id: planId } },
+              signal: context.signal,
+            }),
+          ),
+        );
+        failures = 0;
+      } catch (error) {
+        if (context.signal.aborted) return;
+        failures += 1;
+        if (failures >= MAX_POLL_FAILURES) {
+          replaceChildren(
+            outcome,
+            errorNotice(
+              `Lost contact with the server while following the plan. ${describeError(error)}`,
+              h(
+                "button",
+                { type: "button", class: "button secondary", onclick: () => location.reload() },
+                "Reload",
+              ),
+            ),
+          );
+          return;
+        }
+      }
+    }
+    if (plan.status === "succeeded") await showResults(planId, results, context.signal);
+    else explainFailure(plan);
+  }
+
+  render(plan);
+  void follow();
+
+  return {
+    title: plan.name ? `Plan ${plan.name}` : "Plan",
+    content: h(
+      "section",
+      { class: "plan-page" },
+      pageHeading(
+        plan.name ? `Plan ${plan.name}` : "Plan",
+        h("a", { class: "button secondary", href: `/patients/${plan.patient_id}` }, "Back to patient"),
+      ),
+      h(
+        "p",
+        { class: "muted" },
+        `Created ${formatDateTime(plan.created_at)}. `,
+        "Patient: ",
+        patientLink,
+        ".",
+      ),
+      h(
+        "div",
+        { class: "job-card plan-overall" },
+        h("p", { class: "job-title" }, h("span", {}, "Overall progress"), overallBadge),
+        h("div", { class: "progress-row" }, overallBar, overallPercent),
+        overallMessage,
+        cancel,
+      ),
+      steps,
+      outcome,
+      results,
+    ),
+  };
+}
+
+async function showResults(planId: string, container: HTMLElement, signal: AbortSignal): Promise<void> {
+  replaceChildren(container, loadingNotice("Loading the results…"));
+  let result;
+  let Plotly;
+  try {
+    [result, Plotly] = await Promise.all([
+      unwrap(api.GET("/api/v1/plans/{plan_id}/result", { params: { path: { plan_id: planId } }, signal })),
+      loadPlotly(),
+    ]);
+  } catch (error) {
+    if (signal.aborted) return;
+    replaceChildren(container, errorNotice(`The results could not be loaded. ${describeError(error)}`));
+    return;
+  }
+  if (signal.aborted) return;
+  const cup = result.cup as { combined: CombinedCup; tilt_sweep?: TiltSweep };
+  const rows = result.optima_table as unknown as OptimaRow[];
+  const motions = result.predicted_motions as unknown as Record<string, PredictedMotion>;
+  const maps = contourMaps(Plotly, cup.combined, signal);
+  const report = h("button", { type: "button", class: "button primary" }, "Download the PDF report");
+  const reportStatus = h("span", { class: "muted", role: "status" });
+  report.addEventListener("click", () => void downloadReport(planId, report, reportStatus));
+
+  replaceChildren(
+    container,
+    h("div", { class: "report-actions" }, report, reportStatus),
+    h("h2", {}, "Cup orientation maps"),
+    h("p", { class: "muted" }, `All activities combined: ${(cup.combined.activities ?? []).join(", ")}.`),
+    maps.element,
+    h("h2", {}, "Optima"),
+    optimaTable(rows, cup.combined.thresholds),
+    cup.tilt_sweep ? [h("h2", {}, "Pelvic tilt study"), tiltPlot(Plotly, cup.tilt_sweep, signal)] : null,
+    Object.keys(motions).length > 0
+      ? [
+          h("h2", {}, "Predicted motions"),
+          Object.entries(motions).map(([name, motion]) =>
+            motionView(Plotly, name, motion, limitingInstants(name, rows), signal),
+          ),
+        ]
+      : null,
+  );
+}
+
+/** The report needs the bearer token, so it is fetched and handed to the browser as a file. */
+async function downloadReport(planId: string, button: HTMLButtonElement, status: HTMLElement): Promise<void> {
+  button.disabled = true;
+  status.textContent = "Preparing the report…";
+  try {
+    const response = await fetch(`/api/v1/plans/${planId}/report.pdf`, {
+      headers: { Authorization: `Bearer ${tokenStore.get() ?? ""}` },
+    });
+    if (!response.ok) throw new Error(String(response.status));
+    const blob = await response.blob();
+    const url = URL.createObjectURL(blob);
+    const link = h("a", { href: url, download: `arthroplan-plan-${planId}.pdf` });
+    document.body.append(link);
+    link.click();
+    link.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10_000);
+    status.textContent = "Report downloaded.";
+  } catch {
+    status.textContent = "⚠ The report could not be downloaded. Please try again.";
+  } finally {
+    button.disabled = false;
+  }
+}
+
+function sleep(milliseconds: number, signal: AbortSignal): Promise<void> {
+  return new Promise((resolve) => {
+    const timer = setTimeout(resolve, milliseconds);
+    signal.addEventListener(
+      "abort",
+      () => {
+        clearTimeout(timer);
+        resolve();
+      },
+      { once: true },
+    );
+  });
+}

@@ -1,0 +1,343 @@
+/**
+ * The activity editors of the new-plan wizard. Each card is one entry of the plan's `activities`:
+ * a predicted motion (sit-to-stand or stoop, with library conditions pre-filled from the patient
+ * profile) or an uploaded one (a frames CSV, or an OpenSim .mot with its JointReaction .sto).
+ * Files are uploaded when the plan is submitted; the card then sends their upload ids.
+ */
+import { api, unwrap } from "../api/client";
+import { ApiProblem } from "../api/errors";
+import type { PatientPublic, PredictedActivity, RecordedActivity, UploadedActivity } from "../api/types";
+import { h } from "../dom";
+import { type Field, field, numberInput, readNumber } from "../forms";
+
+export type ConditionName = NonNullable<PredictedActivity["conditions"]>[number];
+
+/** Plain-language labels of the predictive library's conditions (names from GET /jobs/kinds). */
+export const CONDITION_LABELS: Record<string, string> = {
+  "lumbar-fusion": "Lumbar fusion (stiff lower back)",
+  "hip-pain": "Hip pain",
+  "knee-pain": "Knee pain",
+  "low-chair": "Low chair",
+  "high-chair": "High chair",
+  weakness: "Muscle weakness",
+};
+
+/** Which conditions the patient profile implies (the API's own default for `conditions`). */
+export function profileConditions(patient: PatientPublic): Set<string> {
+  const implied = new Set<string>();
+  if (patient.lumbar_fusion) implied.add("lumbar-fusion");
+  if (patient.hip_pain) implied.add("hip-pain");
+  if (patient.knee_pain) implied.add("knee-pain");
+  return implied;
+}
+
+export interface ActivityCard {
+  element: HTMLElement;
+  /** Field paths inside the activity ("name", "frames_upload_id", "" for the whole activity). */
+  fields: Map<string, Field>;
+  /** Uploads the card's files if needed, then returns the activity for the plan body. */
+  build(): Promise<PredictedActivity | UploadedActivity | RecordedActivity>;
+  setIndex(index: number): void;
+}
+
+interface CardContext {
+  patient: PatientPublic;
+  conditionNames: string[];
+  onRemove: (card: ActivityCard) => void;
+}
+
+function cardFrame(title: HTMLElement, body: Node[], onRemove: () => void): HTMLElement {
+  return h(
+    "fieldset",
+    { class: "activity-card" },
+    h("legend", {}, title),
+    body,
+    h(
+      "button",
+      { type: "button", class: "button secondary remove-activity", onclick: onRemove },
+      "Remove activity",
+    ),
+  );
+}
+
+export function predictedCard(activity: "sit-to-stand" | "stoop", context: CardContext): ActivityCard {
+  const fields = new Map<string, Field>();
+  const title = h("span", {});
+  const kind = field(
+    "Motion",
+    h(
+      "select",
+      { "data-field": "activity" },
+      h("option", { value: "sit-to-stand", selected: activity === "sit-to-stand" }, "Sit-to-stand"),
+      h("option", { value: "stoop", selected: activity === "stoop" }, "Stooping (picking something up)"),
+    ),
+  );
+  const name = field(
+    "Name in the report",
+    h("input", { type: "text", maxlength: 80, value: activity, "data-field": "name" }),
+    {
+      hint: "Must be unique in the plan.",
+    },
+  );
+  const implied = profileConditions(context.patient);
+  const boxes = context.conditionNames.map((condition) => {
+    const box = field(
+      CONDITION_LABELS[condition] ?? condition,
+      h("input", {
+        type: "checkbox",
+        value: condition,
+        checked: implied.has(condition),
+        "data-condition": condition,
+      }),
+    );
+    return box;
+  });
+  const conditions = h(
+    "fieldset",
+    { class: "conditions", "data-field": "conditions" },
+    h("legend", {}, "Conditions (pre-filled from the patient profile; none = healthy)"),
+    h(
+      "div",
+      { class: "condition-grid" },
+      boxes.map((b) => b.element),
+    ),
+  );
+  const chair = field(
+    "Chair height",
+    numberInput({ value: context.patient.chair_height_m ?? null, min: 0.3, max: 0.7, step: 0.01 }),
+    {
+      unit: "m",
+      hint: "0.30–0.70 m; empty: the patient's chair height.",
+    },
+  );
+  chair.input.setAttribute("data-field", "chair_height_m");
+  const strength = field("Strength scale", numberInput({ min: 0.2, max: 1.5, step: 0.05 }), {
+    hint: "0.2–1.5 × normal muscle strength; empty: normal (or the weakness condition).",
+  });
+  strength.input.setAttribute("data-field", "strength_scale");
+  fields.set("", kind);
+  fields.set("activity", kind);
+  fields.set("name", name);
+  fields.set("conditions", boxes[0] ?? kind);
+  fields.set("chair_height_m", chair);
+  fields.set("strength_scale", strength);
+
+  const syncTitle = (): void => {
+    title.textContent = `Predicted ${kind.input.value === "stoop" ? "stooping" : "sit-to-stand"}`;
+  };
+  kind.input.addEventListener("change", () => {
+    // Keep the default name following the motion unless the surgeon typed their own.
+    if (["sit-to-stand", "stoop"].includes(name.input.value)) name.input.value = kind.input.value;
+    syncTitle();
+  });
+  syncTitle();
+
+  const card: ActivityCard = {
+    element: cardFrame(
+      title,
+      [
+        h("div", { class: "field-grid" }, kind.element, name.element, chair.element, strength.element),
+        conditions,
+      ],
+      () => context.onRemove(card),
+    ),
+    fields,
+    async build() {
+      const body: Record<string, unknown> = {
+        type: "predicted",
+        activity: kind.input.value,
+        name: name.input.value.trim() || null,
+        conditions: boxes.filter((b) => (b.input as HTMLInputElement).checked).map((b) => b.input.value),
+      };
+      const chairValue = readNumber(chair.input as HTMLInputElement);
+      if (chairValue !== undefined)
+        body.chair_height_m = Number.isNaN(chairValue) ? chair.input.value : chairValue;
+      const strengthValue = readNumber(strength.input as HTMLInputElement);
+      if (strengthValue !== undefined)
+        body.strength_scale = Number.isNaN(strengthValue) ? strength.input.value : strengthValue;
+      return body as unknown as PredictedActivity;
+    },
+    setIndex(index) {
+      card.element.dataset.activityIndex = String(index);
+    },
+  };
+  return card;
+}
+
+/** A file chosen in the wizard, uploaded once (re-submitting after a fix does not upload again). */
+function fileSlot(
+  label: string,
+  accept: string,
+  hint: string,
+  dataField: string,
+): { field: Field<HTMLInputElement>; upload(): Promise<string | null> } {
+  const input = h("input", { type: "file", accept, "data-field": dataField });
+  const slot = field(label, input, { hint });
+  let uploaded: { file: File; id: string } | null = null;
+  return {
+    field: slot,
+    async upload() {
+      const file = input.files?.[0];
+      if (!file) return null;
+      if (uploaded?.file === file) return uploaded.id;
+      const form = new FormData();
+      form.append("file", file);
+      try {
+        const result = await unwrap(
+          api.POST("/api/v1/uploads", {
+            body: form as never,
+            bodySerializer: (body: unknown) => body as FormData,
+          }),
+        );
+        uploaded = { file, id: result.id };
+        return result.id;
+      } catch (error) {
+        // Say which file was refused, at its own control.
+        const message = error instanceof ApiProblem ? error.message : "The file could not be uploaded.";
+        throw new ApiProblem(
+          error instanceof ApiProblem ? error.status : 0,
+          `${file.name}: ${message}`,
+          new Map([[dataField, message]]),
+        );
+      }
+    },
+  };
+}
+
+export function uploadedCard(source: "frames" | "opensim", context: CardContext): ActivityCard {
+  const fields = new Map<string, Field>();
+  const name = field(
+    "Activity name",
+    h("input", { type: "text", maxlength: 80, value: "", "data-field": "name" }),
+    {
+      hint: "e.g. stair climbing; must be unique in the plan.",
+    },
+  );
+  fields.set("name", name);
+  const slots: Partial<Record<"frames" | "motion" | "forces", ReturnType<typeof fileSlot>>> =
+    source === "frames"
+      ? {
+          frames: fileSlot(
+            "Frames CSV",
+            ".csv",
+            "Hip angles and hip contact force per frame (HIP-CONVENTIONS.md).",
+            "frames_upload_id",
+          ),
+        }
+      : {
+          motion: fileSlot(
+            "OpenSim motion (.mot/.sto)",
+            ".mot,.sto",
+            "Coordinates from inverse kinematics.",
+            "motion_upload_id",
+          ),
+          forces: fileSlot(
+            "Joint reaction forces (.sto)",
+            ".sto",
+            "JointReaction analysis output for the same motion.",
+            "forces_upload_id",
+          ),
+        };
+  for (const slot of Object.values(slots)) fields.set(slot.field.input.dataset.field as string, slot.field);
+  fields.set("", Object.values(slots)[0]!.field);
+
+  const title = source === "frames" ? "Uploaded motion (frames CSV)" : "Uploaded motion (OpenSim files)";
+  const card: ActivityCard = {
+    element: cardFrame(
+      h("span", {}, title),
+      [
+        h(
+          "div",
+          { class: "field-grid" },
+          name.element,
+          Object.values(slots).map((s) => s.field.element),
+        ),
+      ],
+      () => context.onRemove(card),
+    ),
+    fields,
+    async build() {
+      const body: Record<string, unknown> = { type: "uploaded", name: name.input.value.trim() };
+      if (slots.frames) body.frames_upload_id = await slots.frames.upload();
+      else {
+        body.motion_upload_id = await slots.motion!.upload();
+        body.forces_upload_id = await slots.forces!.upload();
+      }
+      return body as unknown as UploadedActivity;
+    },
+    setIndex(index) {
+      card.element.dataset.activityIndex = String(index);
+    },
+  };
+  return card;
+}
+
+/**
+ * A recorded motion (OpenSim IK .mot/.sto, BVH or C3D) whose hip forces the plan first computes
+ * by inverse dynamics; measured ground reaction forces and a model file are optional.
+ */
+export function recordedCard(context: CardContext): ActivityCard {
+  const fields = new Map<string, Field>();
+  const name = field(
+    "Activity name",
+    h("input", { type: "text", maxlength: 80, value: "", "data-field": "name" }),
+    { hint: "e.g. walking; must be unique in the plan." },
+  );
+  fields.set("name", name);
+  const slots = {
+    motion_upload_id: fileSlot(
+      "Recorded motion",
+      ".mot,.sto,.bvh,.c3d",
+      "OpenSim inverse kinematics (.mot/.sto), BVH or C3D.",
+      "motion_upload_id",
+    ),
+    grf_mot_upload_id: fileSlot(
+      "Ground reaction forces (optional)",
+      ".mot",
+      "Measured external loads (.mot); without them the forces are estimated.",
+      "grf_mot_upload_id",
+    ),
+    grf_xml_upload_id: fileSlot(
+      "External loads description (optional)",
+      ".xml",
+      "OpenSim ExternalLoads .xml for the forces file.",
+      "grf_xml_upload_id",
+    ),
+    model_upload_id: fileSlot(
+      "OpenSim model (optional)",
+      ".osim",
+      "Instead of scaling the generic model to the patient.",
+      "model_upload_id",
+    ),
+  };
+  for (const [key, slot] of Object.entries(slots)) fields.set(key, slot.field);
+  fields.set("", slots.motion_upload_id.field);
+
+  const card: ActivityCard = {
+    element: cardFrame(
+      h("span", {}, "Recorded motion (hip forces by inverse dynamics)"),
+      [
+        h(
+          "div",
+          { class: "field-grid" },
+          name.element,
+          Object.values(slots).map((s) => s.field.element),
+        ),
+      ],
+      () => context.onRemove(card),
+    ),
+    fields,
+    async build() {
+      const body: Record<string, unknown> = { type: "recorded", name: name.input.value.trim() };
+      for (const [key, slot] of Object.entries(slots)) {
+        const id = await slot.upload();
+        if (id !== null || key === "motion_upload_id") body[key] = id;
+      }
+      return body as unknown as RecordedActivity;
+    },
+    setIndex(index) {
+      card.element.dataset.activityIndex = String(index);
+    },
+  };
+  return card;
+}

@@ -1,0 +1,286 @@
+/**
+ * The interactive AID, AED and min(AID, AED) contour maps of a plan (all activities combined),
+ * with the Lewinnek box, each criterion's optimum, and threshold controls that recompute
+ * criteria 2 and 3 in the browser (src/plans/criteria.ts) and say when they differ from the run.
+ */
+import type { Data, Layout, PlotlyStatic } from "plotly.js-dist-min";
+
+import { h, replaceChildren } from "../dom";
+import { field, numberInput } from "../forms";
+import { type CellOptimum, type CupGrids, type Grid, LEWINNEK, differsFrom, findOptimum } from "./criteria";
+import { CRITERION_STYLE, DIVERGING_SCALE, PLOT_CONFIG, whenAttached } from "./plotly";
+
+/** The stored optimum of one criterion (cup.combined.optima["1"|"2"|"3"]), as the API sends it. */
+export interface StoredOptimum {
+  anteversion: number;
+  inclination: number;
+  aid: number | null;
+  aed: number | null;
+  objective: number;
+  in_lewinnek_zone: boolean;
+}
+
+export interface CombinedCup {
+  anteversion: number[];
+  inclination: number[];
+  min_aid: Grid;
+  min_aed: Grid;
+  min_both: Grid;
+  optima: Record<string, StoredOptimum | null>;
+  thresholds: { aid: number; aed: number };
+  activities?: string[];
+}
+
+const MAPS = [
+  { key: "min_aid", title: "AID: impingement distance (min over frames)", testid: "map-aid" },
+  { key: "min_aed", title: "AED: edge-loading distance (min over frames)", testid: "map-aed" },
+  { key: "min_both", title: "min(AID, AED)", testid: "map-min" },
+] as const;
+
+const CRITERIA = [1, 2, 3] as const;
+
+function degrees(value: number | null | undefined): string {
+  return typeof value === "number" && Number.isFinite(value) ? `${value.toFixed(1)}°` : "undefined";
+}
+
+export function toGrids(cup: CombinedCup): CupGrids {
+  return {
+    anteversion_deg: cup.anteversion,
+    inclination_deg: cup.inclination,
+    min_aid: cup.min_aid,
+    min_aed: cup.min_aed,
+    min_both: cup.min_both,
+  };
+}
+
+/** Largest |value| of all three maps, so they share one symmetric colour range around 0. */
+function symmetricRange(cup: CombinedCup): number {
+  let largest = 1;
+  for (const grid of [cup.min_aid, cup.min_aed, cup.min_both])
+    for (const row of grid)
+      for (const v of row) if (typeof v === "number") largest = Math.max(largest, Math.abs(v));
+  return Math.ceil(largest);
+}
+
+function mapTraces(
+  cup: CombinedCup,
+  key: (typeof MAPS)[number]["key"],
+  optima: (CellOptimum | null)[],
+  range: number,
+): Data[] {
+  // Both indices at every cell, pre-formatted, so hovering any map shows AID and AED together.
+  const hover = cup.anteversion.map((_, i) =>
+    cup.inclination.map((_, j) => [degrees(cup.min_aid[i][j]), degrees(cup.min_aed[i][j])]),
+  );
+  const contour: Data = {
+    type: "contour",
+    x: cup.inclination,
+    y: cup.anteversion,
+    z: cup[key],
+    customdata: hover,
+    zmin: -range,
+    zmax: range,
+    zmid: 0,
+    colorscale: DIVERGING_SCALE,
+    contours: { coloring: "heatmap", showlabels: true, labelfont: { size: 10, color: "#1a1f24" } },
+    line: { color: "rgba(26,31,36,0.45)", width: 0.5 },
+    colorbar: { title: { text: "deg", side: "right" }, thickness: 12, len: 0.9 },
+    connectgaps: false,
+    hovertemplate:
+      "anteversion %{y}°, inclination %{x}°<br>AID %{customdata[0]}<br>AED %{customdata[1]}<extra></extra>",
+    name: key,
+  };
+  const markers: Data[] = optima.map((optimum, index) => {
+    const criterion = CRITERIA[index];
+    const style = CRITERION_STYLE[criterion];
+    return {
+      type: "scatter",
+      mode: "markers",
+      x: optimum ? [optimum.inclination_deg] : [],
+      y: optimum ? [optimum.anteversion_deg] : [],
+      marker: { symbol: style.symbol, size: 14, color: style.colour, line: { color: "#ffffff", width: 1.5 } },
+      name: `Criterion ${criterion}`,
+      hovertemplate: optimum
+        ? `${style.label}<br>anteversion %{y}°, inclination %{x}°<br>AID ${degrees(optimum.aid_deg)}<br>AED ${degrees(optimum.aed_deg)}<extra></extra>`
+        : undefined,
+      showlegend: true,
+    };
+  });
+  return [contour, ...markers];
+}
+
+function mapLayout(title: string): Layout {
+  const [ra0, dra] = LEWINNEK.anteversion_deg;
+  const [ri0, dri] = LEWINNEK.inclination_deg;
+  return {
+    title: { text: title, font: { size: 14 } },
+    margin: { l: 56, r: 12, t: 40, b: 44 },
+    height: 360,
+    xaxis: { title: { text: "Inclination (°)" }, ticksuffix: "°", constrain: "domain" },
+    yaxis: { title: { text: "Anteversion (°)" }, ticksuffix: "°", scaleanchor: "x", constrain: "domain" },
+    legend: { orientation: "h", y: -0.22, font: { size: 11 } },
+    shapes: [
+      {
+        type: "rect",
+        x0: ri0 - dri,
+        x1: ri0 + dri,
+        y0: ra0 - dra,
+        y1: ra0 + dra,
+        line: { color: "#000000", width: 2, dash: "dash" },
+        fillcolor: "rgba(0,0,0,0)",
+      },
+    ],
+    annotations: [
+      {
+        x: ri0 - dri,
+        y: ra0 + dra,
+        xanchor: "left",
+        yanchor: "bottom",
+        text: "Lewinnek zone",
+        showarrow: false,
+        font: { size: 10 },
+        bgcolor: "rgba(255,255,255,0.8)",
+      },
+    ],
+    paper_bgcolor: "#ffffff",
+    plot_bgcolor: "#ffffff",
+  };
+}
+
+export interface ContourMaps {
+  element: HTMLElement;
+  /** The current thresholds and recomputed optima (for the optima panel and tests). */
+  current(): { thresholds: { aid_deg: number; aed_deg: number }; optima: (CellOptimum | null)[] };
+}
+
+export function contourMaps(Plotly: PlotlyStatic, cup: CombinedCup, signal: AbortSignal): ContourMaps {
+  const grids = toGrids(cup);
+  const range = symmetricRange(cup);
+  const plots = MAPS.map((m) =>
+    h("div", { class: "contour-plot", "data-testid": m.testid, role: "img", "aria-label": m.title }),
+  );
+  const aidInput = numberInput({ value: cup.thresholds.aid, min: 0, max: 90, step: 1 });
+  const aedInput = numberInput({ value: cup.thresholds.aed, min: 0, max: 90, step: 1 });
+  aidInput.setAttribute("data-threshold", "aid");
+  aedInput.setAttribute("data-threshold", "aed");
+  const aid = field("θ AID (criterion 3)", aidInput, { unit: "°" });
+  const aed = field("θ AED (criterion 2)", aedInput, { unit: "°" });
+  const reset = h("button", { type: "button", class: "button secondary" }, "Back to the run's thresholds");
+  const summary = h("div", {
+    class: "recomputed",
+    "aria-live": "polite",
+    "data-testid": "recomputed-optima",
+  });
+  let state = {
+    thresholds: { aid_deg: cup.thresholds.aid, aed_deg: cup.thresholds.aed },
+    optima: [] as (CellOptimum | null)[],
+  };
+
+  function readThreshold(input: HTMLInputElement, f: typeof aid, stored: number): number | null {
+    const value = input.value.trim() === "" ? stored : Number(input.value);
+    if (!Number.isFinite(value) || value < 0 || value > 90) {
+      f.showError("Enter an angle from 0 to 90°.");
+      return null;
+    }
+    f.showError(null);
+    return value;
+  }
+
+  function recompute(): void {
+    const aidDeg = readThreshold(aidInput, aid, cup.thresholds.aid);
+    const aedDeg = readThreshold(aedInput, aed, cup.thresholds.aed);
+    if (aidDeg === null || aedDeg === null) return;
+    const thresholds = { aid_deg: aidDeg, aed_deg: aedDeg };
+    const optima = CRITERIA.map((c) => findOptimum(grids, c, thresholds));
+    state = { thresholds, optima };
+    describe(thresholds, optima);
+    MAPS.forEach((m, index) =>
+      whenAttached(
+        plots[index],
+        () =>
+          void Plotly.react(
+            plots[index],
+            mapTraces(cup, m.key, optima, range),
+            mapLayout(m.title),
+            PLOT_CONFIG,
+          ),
+        signal,
+      ),
+    );
+  }
+
+  function describe(thresholds: { aid_deg: number; aed_deg: number }, optima: (CellOptimum | null)[]): void {
+    const same = thresholds.aid_deg === cup.thresholds.aid && thresholds.aed_deg === cup.thresholds.aed;
+    const rows = optima.map((optimum, index) => {
+      const criterion = CRITERIA[index];
+      const stored = cup.optima[String(criterion)];
+      const changed = differsFrom(optimum, stored);
+      return h(
+        "li",
+        { "data-criterion": criterion, "data-changed": changed ? "true" : "false" },
+        h(
+          "span",
+          { class: "marker-key", "aria-hidden": "true", style: `color:${CRITERION_STYLE[criterion].colour}` },
+          markerGlyph(criterion),
+        ),
+        ` Criterion ${criterion}: `,
+        optimum
+          ? `anteversion ${optimum.anteversion_deg}°, inclination ${optimum.inclination_deg}° (AID ${degrees(optimum.aid_deg)}, AED ${degrees(optimum.aed_deg)})`
+          : "no orientation on the grid meets this threshold",
+        changed
+          ? h(
+              "strong",
+              { class: "differs" },
+              ` — differs from the stored run (${stored ? `${stored.anteversion}°, ${stored.inclination}°` : "none"})`,
+            )
+          : null,
+      );
+    });
+    replaceChildren(
+      summary,
+      h(
+        "p",
+        {},
+        same
+          ? "Optima at the thresholds of the stored run:"
+          : `Optima recomputed in the browser for θ AID ${thresholds.aid_deg}° and θ AED ${thresholds.aed_deg}° (the run used ${cup.thresholds.aid}° and ${cup.thresholds.aed}°; the stored report is unchanged):`,
+      ),
+      h("ul", { class: "optima-list" }, rows),
+    );
+  }
+
+  aidInput.addEventListener("input", recompute);
+  aedInput.addEventListener("input", recompute);
+  reset.addEventListener("click", () => {
+    aidInput.value = String(cup.thresholds.aid);
+    aedInput.value = String(cup.thresholds.aed);
+    recompute();
+  });
+  recompute();
+
+  const element = h(
+    "div",
+    { class: "contour-maps" },
+    h(
+      "div",
+      { class: "threshold-controls", role: "group", "aria-label": "Thresholds" },
+      aid.element,
+      aed.element,
+      reset,
+    ),
+    summary,
+    h("div", { class: "map-grid" }, plots),
+    h(
+      "p",
+      { class: "muted" },
+      "Colour: the distance in degrees, purple above 0 (safe margin), orange below 0 (impingement or edge loading), " +
+        "white at 0. Dashed box: the Lewinnek zone (anteversion 15 ± 10°, inclination 40 ± 10°). " +
+        "Hover a point for both indices at that orientation.",
+    ),
+  );
+  return { element, current: () => state };
+}
+
+function markerGlyph(criterion: 1 | 2 | 3): string {
+  return criterion === 1 ? "★" : criterion === 2 ? "◆" : "▲";
+}

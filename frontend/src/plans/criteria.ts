@@ -1,0 +1,117 @@
+/**
+ * The cup-orientation criteria recomputed in the browser from the stored per-cell minima, so a
+ * surgeon can try other thresholds without a new run. Same rules as the engine
+ * (worker/engine/hip/optimise.py, thesis eqs. 3.20–3.22, HIP-CONVENTIONS.md):
+ *
+ * 1. maximise min(AID, AED);
+ * 2. maximise AID where AED ≥ θ_AED (a cell with undefined AED satisfies the constraint);
+ * 3. maximise AED where AID ≥ θ_AID;
+ *
+ * ties (within 1e-9°) go to the cell nearest the Lewinnek centre (15°, 40°), then the first cell
+ * in grid order (anteversion-major). Grids are indexed [anteversion][inclination], degrees.
+ */
+
+export type Grid = (number | null)[][];
+
+export interface CupGrids {
+  anteversion_deg: number[];
+  inclination_deg: number[];
+  min_aid: Grid;
+  min_aed: Grid;
+  min_both: Grid;
+}
+
+export interface CellOptimum {
+  criterion: 1 | 2 | 3;
+  anteversion_deg: number;
+  inclination_deg: number;
+  aid_deg: number | null;
+  aed_deg: number | null;
+  objective_deg: number;
+  in_lewinnek_zone: boolean;
+}
+
+export const LEWINNEK = { anteversion_deg: [15, 10], inclination_deg: [40, 10] } as const;
+const TIE_TOLERANCE_DEG = 1e-9;
+
+export function inLewinnekZone(anteversion_deg: number, inclination_deg: number): boolean {
+  return (
+    Math.abs(anteversion_deg - LEWINNEK.anteversion_deg[0]) <= LEWINNEK.anteversion_deg[1] &&
+    Math.abs(inclination_deg - LEWINNEK.inclination_deg[0]) <= LEWINNEK.inclination_deg[1]
+  );
+}
+
+const finite = (v: number | null | undefined): v is number => typeof v === "number" && Number.isFinite(v);
+
+function objectiveAt(
+  grids: CupGrids,
+  criterion: 1 | 2 | 3,
+  i: number,
+  j: number,
+  aidMin: number,
+  aedMin: number,
+): number | null {
+  const aid = grids.min_aid[i]?.[j];
+  const aed = grids.min_aed[i]?.[j];
+  if (criterion === 1) {
+    const both = grids.min_both[i]?.[j];
+    return finite(both) ? both : null;
+  }
+  if (criterion === 2) return !finite(aed) || aed >= aedMin ? (finite(aid) ? aid : null) : null;
+  return finite(aid) && aid >= aidMin && finite(aed) ? aed : null;
+}
+
+export function findOptimum(
+  grids: CupGrids,
+  criterion: 1 | 2 | 3,
+  thresholds: { aid_deg: number; aed_deg: number },
+): CellOptimum | null {
+  let best = -Infinity;
+  const objective: (number | null)[][] = grids.anteversion_deg.map((_, i) =>
+    grids.inclination_deg.map((_, j) => {
+      const value = objectiveAt(grids, criterion, i, j, thresholds.aid_deg, thresholds.aed_deg);
+      if (value !== null && value > best) best = value;
+      return value;
+    }),
+  );
+  if (best === -Infinity) return null;
+  let chosen: [number, number] | null = null;
+  let nearest = Infinity;
+  for (const [i, ra] of grids.anteversion_deg.entries()) {
+    for (const [j, ri] of grids.inclination_deg.entries()) {
+      const value = objective[i][j];
+      if (value === null || value < best - TIE_TOLERANCE_DEG) continue;
+      const distance = Math.hypot(ra - LEWINNEK.anteversion_deg[0], ri - LEWINNEK.inclination_deg[0]);
+      // strict "<": the first cell in grid order wins among equally near ones
+      if (distance < nearest) {
+        nearest = distance;
+        chosen = [i, j];
+      }
+    }
+  }
+  if (chosen === null) return null;
+  const [i, j]: [number, number] = chosen;
+  const ra = grids.anteversion_deg[i];
+  const ri = grids.inclination_deg[j];
+  const aed = grids.min_aed[i][j];
+  return {
+    criterion,
+    anteversion_deg: ra,
+    inclination_deg: ri,
+    aid_deg: grids.min_aid[i][j],
+    aed_deg: finite(aed) ? aed : null,
+    objective_deg: objective[i][j] as number,
+    in_lewinnek_zone: inLewinnekZone(ra, ri),
+  };
+}
+
+/** Whether a recomputed optimum is a different cell from the stored one (or one of them is missing). */
+export function differsFrom(
+  recomputed: CellOptimum | null,
+  stored: { anteversion?: number; inclination?: number } | null | undefined,
+): boolean {
+  if (!recomputed || !stored) return Boolean(recomputed) !== Boolean(stored);
+  return (
+    recomputed.anteversion_deg !== stored.anteversion || recomputed.inclination_deg !== stored.inclination
+  );
+}

@@ -1,0 +1,333 @@
+/**
+ * One predicted motion: a stick-figure animation (play / pause / scrub, from the engine's joint
+ * positions `stick_figure.points_m`, sagittal plane, x forward and y up, metres) next to its
+ * joint-angle plots, with the limiting instants of the cup optima for this activity marked on both.
+ */
+import type { PlotlyStatic } from "plotly.js-dist-min";
+
+import { h, uniqueId } from "../dom";
+import { PLOT_CONFIG, whenAttached } from "./plotly";
+import type { OptimaRow } from "./result-views";
+
+export interface PredictedMotion {
+  converged?: boolean;
+  duration_s?: number;
+  lift_off_s?: number;
+  ipopt_status?: string;
+  peak_hip_flexion_deg?: number;
+  peak_hip_contact_force_bw?: number;
+  series: { time_s: number[]; joint_angles_deg: Record<string, number[]> };
+  stick_figure?: {
+    joints: string[];
+    points_m: Record<string, [number, number][]>;
+    heel_x_m?: number;
+    toe_x_m?: number;
+    ankle_height_m?: number;
+  };
+}
+
+export interface MarkedInstant {
+  label: string;
+  time_s: number;
+}
+
+const SVG = "http://www.w3.org/2000/svg";
+const JOINT_COLOURS = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"];
+const DASHES = ["solid", "dash", "dot", "dashdot", "longdash", "longdashdot"];
+
+/** The limiting instants of this activity in the optima table (one per criterion and index). */
+export function limitingInstants(activity: string, rows: OptimaRow[]): MarkedInstant[] {
+  const seen = new Map<string, MarkedInstant>();
+  for (const row of rows) {
+    for (const index of ["aid", "aed"] as const) {
+      const frame = row.limiting_frames?.[index];
+      if (!row.feasible || !frame || frame.activity !== activity) continue;
+      const key = `${index}:${frame.time.toFixed(4)}`;
+      const label = `C${row.criterion} ${index.toUpperCase()}`;
+      const known = seen.get(key);
+      seen.set(key, { label: known ? `${known.label}, ${label}` : label, time_s: frame.time });
+    }
+  }
+  return [...seen.values()].sort((a, b) => a.time_s - b.time_s);
+}
+
+function svgElement<K extends keyof SVGElementTagNameMap>(
+  tag: K,
+  attributes: Record<string, string | number>,
+): SVGElementTagNameMap[K] {
+  const element = document.createElementNS(SVG, tag);
+  for (const [name, value] of Object.entries(attributes)) element.setAttribute(name, String(value));
+  return element;
+}
+
+function nearestFrame(times: number[], t: number): number {
+  let best = 0;
+  for (let k = 1; k < times.length; k += 1) if (Math.abs(times[k] - t) < Math.abs(times[best] - t)) best = k;
+  return best;
+}
+
+export function motionView(
+  Plotly: PlotlyStatic,
+  name: string,
+  motion: PredictedMotion,
+  instants: MarkedInstant[],
+  signal: AbortSignal,
+): HTMLElement {
+  const times = motion.series.time_s;
+  const figure = motion.stick_figure;
+  const status = h(
+    "p",
+    { class: motion.converged === false ? "notice error" : "muted" },
+    motion.converged === false
+      ? `⚠ The prediction of ${name} did not converge (${motion.ipopt_status ?? "solver stopped"}); treat this motion with caution.`
+      : [
+          motion.duration_s != null ? `Duration ${motion.duration_s.toFixed(2)} s. ` : "",
+          motion.lift_off_s != null ? `Seat-off at ${motion.lift_off_s.toFixed(2)} s. ` : "",
+          motion.peak_hip_flexion_deg != null
+            ? `Peak hip flexion ${motion.peak_hip_flexion_deg.toFixed(0)}°. `
+            : "",
+          motion.peak_hip_contact_force_bw != null
+            ? `Peak hip contact force ${motion.peak_hip_contact_force_bw.toFixed(2)} × body weight.`
+            : "",
+        ].join(""),
+  );
+
+  const anglePlot = h("div", {
+    class: "angle-plot",
+    "data-testid": "joint-angle-plot",
+    role: "img",
+    "aria-label": `Joint angles of ${name}`,
+  });
+  const angleTraces = Object.entries(motion.series.joint_angles_deg).map(([joint, values], k) => ({
+    type: "scatter",
+    mode: "lines",
+    x: times,
+    y: values,
+    name: joint,
+    line: { color: JOINT_COLOURS[k % JOINT_COLOURS.length], dash: DASHES[k % DASHES.length], width: 2 },
+    hovertemplate: `${joint} %{y:.1f}° at %{x:.2f} s<extra></extra>`,
+  }));
+  const instantShapes = instants.map((m) => ({
+    type: "line",
+    xref: "x",
+    yref: "paper",
+    x0: m.time_s,
+    x1: m.time_s,
+    y0: 0,
+    y1: 1,
+    line: { color: "#1a1f24", width: 2, dash: "dash" },
+  }));
+  const instantLabels = instants.map((m, k) => ({
+    x: m.time_s,
+    y: 1 - 0.08 * k,
+    xref: "x",
+    yref: "paper",
+    text: `limiting: ${m.label}`,
+    showarrow: false,
+    xanchor: "left",
+    font: { size: 10 },
+    bgcolor: "rgba(255,255,255,0.85)",
+  }));
+  const cursor = (t: number) => ({
+    type: "line",
+    xref: "x",
+    yref: "paper",
+    x0: t,
+    x1: t,
+    y0: 0,
+    y1: 1,
+    line: { color: "#0072B2", width: 1 },
+  });
+  const angleLayout = {
+    height: 320,
+    margin: { l: 52, r: 12, t: 12, b: 44 },
+    xaxis: { title: { text: "Time (s)" } },
+    yaxis: { title: { text: "Joint angle (°)" }, ticksuffix: "°" },
+    legend: { orientation: "h", y: -0.25, font: { size: 11 } },
+    shapes: [...instantShapes, cursor(times[0] ?? 0)],
+    annotations: instantLabels,
+  };
+  let plotted = false;
+  whenAttached(
+    anglePlot,
+    () => void Plotly.newPlot(anglePlot, angleTraces, angleLayout, PLOT_CONFIG).then(() => (plotted = true)),
+    signal,
+  );
+
+  if (!figure || times.length === 0) {
+    return h(
+      "article",
+      { class: "motion-view" },
+      h("h3", {}, name),
+      status,
+      h("p", {}, "No joint positions were stored for this motion."),
+      anglePlot,
+    );
+  }
+
+  // Fixed view box over all frames, so the figure moves within a still frame.
+  const points = figure.joints.map((joint) => figure.points_m[joint] ?? []);
+  const xs = points
+    .flat()
+    .map((p) => p[0])
+    .concat([figure.heel_x_m ?? 0, figure.toe_x_m ?? 0]);
+  const ys = points
+    .flat()
+    .map((p) => p[1])
+    .concat([0]);
+  const pad = 0.15;
+  const [xMin, xMax, yMin, yMax] = [
+    Math.min(...xs) - pad,
+    Math.max(...xs) + pad,
+    Math.min(...ys) - 0.05,
+    Math.max(...ys) + 0.3,
+  ];
+  const svg = svgElement("svg", {
+    viewBox: `${xMin} ${-yMax} ${xMax - xMin} ${yMax - yMin}`,
+    class: "stick-figure",
+    role: "img",
+    "aria-label": `Stick figure of ${name}`,
+    "data-testid": "stick-figure",
+  });
+  svg.append(
+    svgElement("line", { x1: xMin, x2: xMax, y1: 0, y2: 0, stroke: "#4a5560", "stroke-width": 0.01 }),
+  );
+  svg.append(
+    svgElement("polyline", {
+      points: `${figure.heel_x_m ?? 0},0 ${figure.toe_x_m ?? 0},0`,
+      stroke: "#1a1f24",
+      "stroke-width": 0.025,
+      fill: "none",
+    }),
+  );
+  const body = svgElement("polyline", {
+    stroke: "#0072B2",
+    "stroke-width": 0.03,
+    "stroke-linejoin": "round",
+    "stroke-linecap": "round",
+    fill: "none",
+  });
+  const heel = svgElement("line", { stroke: "#1a1f24", "stroke-width": 0.02 });
+  const dots = figure.joints.map(() => svgElement("circle", { r: 0.022, fill: "#D55E00" }));
+  const head = svgElement("circle", { r: 0.09, fill: "#ffffff", stroke: "#0072B2", "stroke-width": 0.025 });
+  svg.append(heel, body, head, ...dots);
+
+  const sliderId = uniqueId("frame");
+  const slider = h("input", {
+    id: sliderId,
+    type: "range",
+    min: 0,
+    max: times.length - 1,
+    step: 1,
+    value: 0,
+    "data-testid": "frame-slider",
+  });
+  const timeLabel = h("output", { for: sliderId, class: "frame-time" });
+  const play = h("button", { type: "button", class: "button secondary", "aria-pressed": "false" }, "▶ Play");
+  let frame = 0;
+  let timer: number | null = null;
+
+  function draw(k: number, updatePlot: boolean): void {
+    frame = k;
+    const at = points.map((series) => series[k] ?? series[series.length - 1]);
+    body.setAttribute("points", at.map(([x, y]) => `${x},${-y}`).join(" "));
+    at.forEach(([x, y], j) => {
+      dots[j].setAttribute("cx", String(x));
+      dots[j].setAttribute("cy", String(-y));
+    });
+    // The head sits on the trunk line, one head radius and a neck beyond the shoulder.
+    const [lumbar, shoulder] = [at[figure!.joints.indexOf("lumbar")], at[figure!.joints.indexOf("shoulder")]];
+    if (lumbar && shoulder) {
+      const [dx, dy] = [shoulder[0] - lumbar[0], shoulder[1] - lumbar[1]];
+      const length = Math.hypot(dx, dy) || 1;
+      head.setAttribute("cx", String(shoulder[0] + (dx / length) * 0.13));
+      head.setAttribute("cy", String(-(shoulder[1] + (dy / length) * 0.13)));
+    }
+    const ankle = at[figure!.joints.indexOf("ankle")];
+    if (ankle) {
+      heel.setAttribute("x1", String(ankle[0]));
+      heel.setAttribute("y1", String(-ankle[1]));
+      heel.setAttribute("x2", String(figure!.heel_x_m ?? ankle[0]));
+      heel.setAttribute("y2", "0");
+    }
+    slider.value = String(k);
+    const near = instants.find((m) => nearestFrame(times, m.time_s) === k);
+    timeLabel.textContent = `t = ${times[k].toFixed(2)} s${near ? ` · limiting instant (${near.label})` : ""}`;
+    if (updatePlot && plotted && !signal.aborted)
+      void Plotly.relayout(anglePlot, { shapes: [...instantShapes, cursor(times[k])] });
+  }
+
+  function stop(): void {
+    if (timer !== null) window.clearInterval(timer);
+    timer = null;
+    play.textContent = "▶ Play";
+    play.setAttribute("aria-pressed", "false");
+    draw(frame, true);
+  }
+
+  function start(): void {
+    if (frame >= times.length - 1) frame = 0;
+    const stepMs = Math.max(
+      16,
+      ((times[times.length - 1] - times[0]) / Math.max(1, times.length - 1)) * 1000,
+    );
+    timer = window.setInterval(() => {
+      if (signal.aborted || frame >= times.length - 1) {
+        stop();
+        return;
+      }
+      draw(frame + 1, false);
+    }, stepMs);
+    play.textContent = "❚❚ Pause";
+    play.setAttribute("aria-pressed", "true");
+  }
+
+  play.addEventListener("click", () => (timer === null ? start() : stop()));
+  slider.addEventListener("input", () => {
+    if (timer !== null) stop();
+    draw(Number(slider.value), true);
+  });
+  signal.addEventListener("abort", () => timer !== null && window.clearInterval(timer), { once: true });
+  draw(0, false);
+
+  const jumps = instants.map((m) =>
+    h(
+      "button",
+      {
+        type: "button",
+        class: "button secondary",
+        onclick: () => {
+          if (timer !== null) stop();
+          draw(nearestFrame(times, m.time_s), true);
+        },
+      },
+      `Go to limiting instant ${m.label} (${m.time_s.toFixed(2)} s)`,
+    ),
+  );
+
+  return h(
+    "article",
+    { class: "motion-view", "data-motion": name },
+    h("h3", {}, name),
+    status,
+    h(
+      "div",
+      { class: "motion-grid" },
+      h(
+        "div",
+        { class: "stick-panel" },
+        svg,
+        h(
+          "div",
+          { class: "player" },
+          play,
+          h("label", { for: sliderId, class: "visually-hidden" }, `Frame of ${name}`),
+          slider,
+          timeLabel,
+        ),
+        jumps.length > 0 ? h("div", { class: "instant-jumps" }, jumps) : null,
+      ),
+      anglePlot,
+    ),
+  );
+}

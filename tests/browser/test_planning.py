@@ -1,0 +1,531 @@
+"""The planning UI against the real dev server and worker: a surgeon plans a hip with a predicted
+sit-to-stand from a new patient to the contour maps; the wizard's inline API errors; the
+threshold recomputation in the browser; the admin's job monitor, users and API keys."""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import httpx
+import pytest
+from playwright.sync_api import Page, expect
+
+from tests.browser.demo import (
+    ADMIN_EMAIL,
+    ADMIN_PASSWORD,
+    ARTIFACTS_DIR,
+    DEMO_PATIENT_MRN,
+    SURGEON_EMAIL,
+    SURGEON_PASSWORD,
+)
+from tests.browser.test_ui import field, fill_patient, patient_row, sign_in, signed_in
+
+pytestmark = pytest.mark.browser
+
+#: A predicted sit-to-stand takes ~10–40 s in the worker; the cup optimisation a few more.
+PLAN_TIMEOUT_MS = 300_000
+
+#: A file the frames reader refuses (no hip angle or force columns).
+BROKEN_FRAMES_CSV = b"time,something\n0.0,1\n0.1,2\n"
+
+
+@contextmanager
+def api_client(
+    base_url: str, email: str = SURGEON_EMAIL, password: str = SURGEON_PASSWORD
+) -> Iterator[httpx.Client]:
+    with httpx.Client(base_url=base_url, timeout=30) as client:
+        token = client.post("/api/v1/auth/token", data={"username": email, "password": password}).json()[
+            "access_token"
+        ]
+        client.headers["Authorization"] = f"Bearer {token}"
+        yield client
+
+
+def wait_for_plan(client: httpx.Client, plan_id: str, timeout_s: float = PLAN_TIMEOUT_MS / 1000) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        plan = client.get(f"/api/v1/plans/{plan_id}").json()
+        if plan["status"] in ("succeeded", "failed", "cancelled"):
+            return plan
+        time.sleep(1)
+    pytest.fail(f"plan {plan_id} did not finish within {timeout_s} s")
+
+
+@pytest.fixture(scope="module")
+def finished_plan(live_server) -> Iterator[tuple[str, dict]]:
+    """A plan with a predicted sit-to-stand for the demo patient, computed through the API."""
+    with api_client(live_server.base_url) as client:
+        patients = client.get("/api/v1/patients", params={"q": DEMO_PATIENT_MRN}).json()["data"]
+        demo = next(p for p in patients if p["external_id"] == DEMO_PATIENT_MRN)
+        created = client.post(
+            "/api/v1/plans",
+            json={
+                "patient_id": demo["id"],
+                "name": "threshold study",
+                "activities": [{"type": "predicted", "activity": "sit-to-stand"}],
+            },
+        )
+        assert created.status_code == 202, created.text
+        plan = wait_for_plan(client, created.json()["id"])
+        assert plan["status"] == "succeeded", plan
+        yield plan["id"], client.get(f"/api/v1/plans/{plan['id']}/result").json()
+
+
+# --- the server's criteria, re-implemented independently of the UI's TypeScript ----------------
+def best_cell(cup: dict, criterion: int, aid_min: float, aed_min: float) -> tuple[float, float] | None:
+    ra, ri = cup["anteversion"], cup["inclination"]
+    objective: dict[tuple[int, int], float] = {}
+    for i in range(len(ra)):
+        for j in range(len(ri)):
+            aid, aed, both = cup["min_aid"][i][j], cup["min_aed"][i][j], cup["min_both"][i][j]
+            if criterion == 1:
+                value = both
+            elif criterion == 2:
+                value = aid if (aed is None or aed >= aed_min) else None
+            else:
+                value = aed if (aid is not None and aid >= aid_min) else None
+            if value is not None:
+                objective[(i, j)] = value
+    if not objective:
+        return None
+    top = max(objective.values())
+    tied = [cell for cell, value in objective.items() if value >= top - 1e-9]
+    i, j = min(tied, key=lambda c: (math.hypot(ra[c[0]] - 15, ri[c[1]] - 40), c))
+    return ra[i], ri[j]
+
+
+def test_surgeon_plans_a_new_patient_and_the_admin_sees_the_job(
+    page: Page, browser_context, base_url: str, page_errors: list[str]
+) -> None:
+    mrn = f"PLAN-{uuid.uuid4().hex[:8].upper()}"
+    signed_in(page, base_url)
+    page.get_by_role("link", name="New patient").click()
+    fill_patient(page, mrn=mrn, height_m="1.74")  # knee pain ticked, no lumbar fusion or hip pain
+    page.get_by_role("button", name="Save patient").click()
+    patient_row(page, mrn).get_by_role("link", name=mrn, exact=True).click()
+    expect(page.get_by_role("heading", name=f"Patient {mrn}")).to_be_visible()
+    expect(page.get_by_text("No plans for this patient yet")).to_be_visible()
+
+    page.get_by_role("link", name="New plan").click()
+    expect(page.get_by_role("heading", name="New plan")).to_be_visible()
+    expect(page.get_by_label("Patient", exact=True)).to_have_value(re.compile(r"[0-9a-f-]{36}"))
+    page.get_by_label("Plan name").fill("e2e primary THA")
+    page.get_by_role("button", name="Next →").click()
+    expect(page.get_by_text("Step 2 of 4: Implant")).to_be_visible()
+    expect(page.get_by_label("Hip implant")).to_be_focused()  # keyboard users land in the new step
+    expect(page.locator(".implant-details")).to_contain_text("Head diameter 28 mm")
+    page.get_by_role("button", name="Next →").click()
+    # one predicted sit-to-stand, conditions pre-filled from the profile
+    card = page.locator(".activity-card")
+    expect(card).to_have_count(1)
+    expect(card.locator("[data-condition='knee-pain']")).to_be_checked()
+    expect(card.locator("[data-condition='hip-pain']")).not_to_be_checked()
+    expect(card.locator("[data-condition='lumbar-fusion']")).not_to_be_checked()
+    expect(card.locator("[data-field='chair_height_m']")).to_have_value("0.45")
+    page.get_by_role("button", name="Next →").click()
+    expect(field(page, "threshold_aid_deg")).to_have_value("10")
+    page.get_by_role("button", name="Start planning").click()
+
+    # progress: the overall bar and one card per job, polled while the plan runs
+    expect(page.get_by_role("heading", name="Plan e2e primary THA")).to_be_visible()
+    plan_id = page.url.rstrip("/").split("/")[-1]
+    expect(page.get_by_test_id("plan-progress")).to_be_visible()
+    expect(page.locator(".job-card[data-plan-step='predict:sit-to-stand']")).to_be_visible()
+    expect(page.get_by_test_id("plan-status").locator("[data-status]")).to_have_attribute(
+        "data-status", "running"
+    )
+    expect(page.get_by_test_id("plan-status").locator("[data-status='succeeded']")).to_be_visible(
+        timeout=PLAN_TIMEOUT_MS
+    )
+    expect(page.get_by_test_id("plan-percent")).to_have_text("100 %")
+    expect(page.locator(".job-card[data-plan-step='cup']")).to_contain_text("Succeeded")
+
+    # results: the three maps drawn by Plotly, the optima table, the motion
+    for testid in ("map-aid", "map-aed", "map-min"):
+        expect(page.get_by_test_id(testid).locator(".main-svg").first).to_be_visible()
+    rows = page.get_by_test_id("optima-table").locator("tbody tr")
+    expect(rows).to_have_count(3)
+    expect(rows.first).to_contain_text("sit-to-stand")
+    expect(page.get_by_test_id("stick-figure")).to_be_visible()
+    expect(page.get_by_role("button", name="Download the PDF report")).to_be_visible()
+    ARTIFACTS_DIR.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS_DIR / "plan-new-patient-1280.png"), full_page=True)
+
+    # the patient's page lists the plan
+    page.get_by_role("link", name="Back to patient").click()
+    expect(page.locator(f"tr[data-plan-id='{plan_id}']")).to_contain_text("Succeeded")
+    assert page_errors == []
+
+    # an admin (own tab, own session) sees the plan's jobs in the monitor
+    with api_client(base_url) as client:
+        job_ids = [job["id"] for job in client.get(f"/api/v1/plans/{plan_id}").json()["jobs"]]
+    admin = browser_context.new_page()
+    try:
+        sign_in(admin, base_url, email=ADMIN_EMAIL, password=ADMIN_PASSWORD)
+        admin.get_by_role("link", name="Jobs", exact=True).click()
+        expect(admin.get_by_role("heading", name="Jobs", exact=True)).to_be_visible()
+        for job_id in job_ids:
+            expect(admin.locator(f"tr[data-job-id='{job_id}']")).to_contain_text("Succeeded")
+        expect(admin.get_by_test_id("workers").locator("[data-online='true']").first).to_contain_text(
+            "Online"
+        )
+        admin.get_by_label("Kind").select_option("predictive_simulation")
+        expect(admin).to_have_url(re.compile(r"kind=predictive_simulation"))
+        expect(admin.locator(f"tr[data-job-id='{job_ids[0]}']")).to_be_visible()
+        expect(admin.locator("tr[data-kind='cup_optimisation']")).to_have_count(0)
+        admin.get_by_label("Status").select_option("failed")
+        expect(admin.locator(f"tr[data-job-id='{job_ids[0]}']")).to_have_count(0)
+    finally:
+        admin.close()
+
+
+def test_wizard_points_api_errors_at_the_right_control(
+    page: Page, base_url: str, page_errors: list[str]
+) -> None:
+    signed_in(page, base_url)
+    patient_row(page, DEMO_PATIENT_MRN).get_by_role("link", name=DEMO_PATIENT_MRN, exact=True).click()
+    page.get_by_role("link", name="New plan").click()
+    page.get_by_role("button", name="3. Activities").click()
+    page.get_by_role("button", name="Add uploaded frames CSV").click()
+    cards = page.locator(".activity-card")
+    expect(cards).to_have_count(2)
+    unlabelled = page.evaluate(
+        "[...document.querySelectorAll('form input:not([type=hidden]), form select, form textarea')]"
+        ".filter((control) => control.labels.length === 0).map((control) => control.outerHTML)"
+    )
+    assert unlabelled == [], f"wizard controls without a <label>: {unlabelled}"
+    second = cards.nth(1)
+    second.locator("[data-field='name']").fill("stairs")
+    second.locator("[data-field='frames_upload_id']").set_input_files(
+        {"name": "stairs.csv", "mimeType": "text/csv", "buffer": BROKEN_FRAMES_CSV}
+    )
+    page.get_by_role("button", name="4. Thresholds").click()
+    field(page, "threshold_aid_deg").fill("100")
+    page.get_by_role("button", name="Start planning").click()
+
+    # 1st refusal: body validation, at the threshold (step 4 stays shown)
+    aid_error = page.locator(".field:has([data-field='threshold_aid_deg']) .field-error")
+    expect(aid_error).to_contain_text("less than or equal to 90")
+    expect(field(page, "threshold_aid_deg")).to_have_attribute("aria-invalid", "true")
+    expect(field(page, "threshold_aid_deg")).to_be_focused()
+    expect(page.get_by_role("alert").first).to_contain_text("The plan was not started")
+
+    # 2nd refusal: ["body","activities",1,"frames_upload_id"] → the wizard goes back to step 3
+    field(page, "threshold_aid_deg").fill("10")
+    page.get_by_role("button", name="Start planning").click()
+    file_error = second.locator(".field:has([data-field='frames_upload_id']) .field-error")
+    expect(file_error).to_be_visible()
+    expect(page.get_by_text("Step 3 of 4: Activities")).to_be_visible()
+    expect(second.locator("[data-field='frames_upload_id']")).to_have_attribute("aria-invalid", "true")
+    expect(aid_error).to_be_hidden()
+    # nothing is pinned on the predicted activity, which was fine
+    expect(cards.nth(0).locator(".field-error:not([hidden])")).to_have_count(0)
+
+    # an uploaded activity without a file: the API's whole-activity message lands at its file box
+    second.get_by_role("button", name="Remove activity").click()
+    page.get_by_role("button", name="Add uploaded frames CSV").click()
+    cards.nth(1).locator("[data-field='name']").fill("stairs")
+    page.get_by_role("button", name="4. Thresholds").click()
+    page.get_by_role("button", name="Start planning").click()
+    expect(cards.nth(1).locator(".field:has([data-field='frames_upload_id']) .field-error")).to_contain_text(
+        "exactly one of"
+    )
+    assert page_errors == []
+
+
+def test_thresholds_recompute_criteria_2_and_3_in_the_browser(
+    page: Page, base_url: str, finished_plan: tuple[str, dict], page_errors: list[str]
+) -> None:
+    plan_id, result = finished_plan
+    cup = result["cup"]["combined"]
+    stored = cup["optima"]
+    signed_in(page, base_url)
+    page.goto(f"{base_url}/plans/{plan_id}")
+    summary = page.get_by_test_id("recomputed-optima")
+    expect(summary).to_contain_text("Optima at the thresholds of the stored run")
+    expect(summary.locator("[data-changed='true']")).to_have_count(0)
+
+    # the maps carry the Lewinnek box, the diverging scale centred on 0, and both indices on hover
+    expect(page.get_by_test_id("map-aid").locator(".main-svg").first).to_be_visible()
+    ra, ri = cup["anteversion"].index(14.0), cup["inclination"].index(41.0)
+    plot = page.evaluate(
+        """([i, j]) => { const el = document.querySelector("[data-testid='map-aed']");
+            return { shape: el.layout.shapes[0], zmid: el.data[0].zmid, hover: el.data[0].hovertemplate,
+                     custom: el.data[0].customdata[i][j], markers: el.data.slice(1).map((t) => [t.y[0], t.x[0]]) }; }""",
+        [ra, ri],
+    )
+    assert (plot["shape"]["x0"], plot["shape"]["x1"], plot["shape"]["y0"], plot["shape"]["y1"]) == (
+        30,
+        50,
+        5,
+        25,
+    )
+    assert plot["zmid"] == 0 and "AID" in plot["hover"] and "AED" in plot["hover"]
+    assert plot["custom"] == [f"{cup['min_aid'][ra][ri]:.1f}°", f"{cup['min_aed'][ra][ri]:.1f}°"]
+    assert plot["markers"] == [[stored[c]["anteversion"], stored[c]["inclination"]] for c in ("1", "2", "3")]
+    # a real hover over the AED map shows both indices and the orientation
+    page.get_by_test_id("map-aed").scroll_into_view_if_needed()
+    area = page.get_by_test_id("map-aed").locator(".nsewdrag").first.bounding_box()
+    assert area is not None
+    for step in (0.4, 0.5):  # Plotly follows mouse moves, so move twice inside the plot area
+        page.mouse.move(area["x"] + area["width"] * step, area["y"] + area["height"] * step)
+    hover = page.get_by_test_id("map-aed").locator(".hoverlayer")
+    expect(hover).to_contain_text("AID")
+    expect(hover).to_contain_text("AED")
+    expect(hover).to_contain_text("anteversion")
+
+    # a threshold whose criterion-2 optimum moves; the expected cell from the rules above
+    moved = next(
+        t
+        for t in range(11, 60)
+        if best_cell(cup, 2, 10, t) != (stored["2"]["anteversion"], stored["2"]["inclination"])
+    )
+    expected = best_cell(cup, 2, 10, moved)
+    page.locator("[data-threshold='aed']").fill(str(moved))
+    line = summary.locator("[data-criterion='2']")
+    expect(line).to_have_attribute("data-changed", "true")
+    assert expected is not None
+    expect(line).to_contain_text(f"anteversion {expected[0]:g}°, inclination {expected[1]:g}°")
+    expect(line).to_contain_text("differs from the stored run")
+    expect(summary).to_contain_text(f"θ AED {moved}°")
+    markers = page.evaluate("() => document.querySelector(\"[data-testid='map-min']\").data[2]")
+    assert [markers["y"][0], markers["x"][0]] == list(expected)
+
+    # criterion 3 against θ_AID, and an impossible threshold says so
+    expected3 = best_cell(cup, 3, 30, 10)
+    page.locator("[data-threshold='aid']").fill("30")
+    line3 = summary.locator("[data-criterion='3']")
+    if expected3 is None:
+        expect(line3).to_contain_text("no orientation")
+    else:
+        expect(line3).to_contain_text(f"anteversion {expected3[0]:g}°, inclination {expected3[1]:g}°")
+    page.locator("[data-threshold='aid']").fill("89")
+    expect(line3).to_contain_text("no orientation on the grid meets this threshold")
+
+    page.get_by_role("button", name="Back to the run's thresholds").click()
+    expect(summary.locator("[data-changed='true']")).to_have_count(0)
+
+    # the stored PDF report downloads (fetched with the bearer token, then saved as a file)
+    with page.expect_download() as info:
+        page.get_by_role("button", name="Download the PDF report").click()
+    download = info.value
+    assert download.suggested_filename == f"arthroplan-plan-{plan_id}.pdf"
+    assert Path(download.path()).read_bytes()[:5] == b"%PDF-"
+    expect(page.get_by_text("Report downloaded.")).to_be_visible()
+    assert page_errors == []
+
+
+@pytest.mark.parametrize(("width", "height"), [(1280, 800), (768, 1024)])
+def test_plan_page_layout(
+    page: Page, base_url: str, finished_plan: tuple[str, dict], width: int, height: int
+) -> None:
+    plan_id, _ = finished_plan
+    page.set_viewport_size({"width": width, "height": height})
+    signed_in(page, base_url)
+    page.goto(f"{base_url}/plans/{plan_id}")
+    for testid in ("map-aid", "map-aed", "map-min", "tilt-plot", "joint-angle-plot"):
+        expect(page.get_by_test_id(testid).locator(".main-svg").first).to_be_visible()
+    expect(page.get_by_test_id("tilt-slopes").locator("tbody tr")).to_have_count(3)
+    # every chart fits its column, and the page does not scroll sideways
+    for testid in ("map-aid", "map-min", "tilt-plot", "joint-angle-plot"):
+        box = page.get_by_test_id(testid).bounding_box()
+        svg = page.get_by_test_id(testid).locator(".main-svg").first.bounding_box()
+        assert box and svg and svg["width"] <= box["width"] + 1, testid
+    assert page.evaluate("document.documentElement.scrollWidth") <= width
+    ARTIFACTS_DIR.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS_DIR / f"layout-plan-{width}.png"), full_page=True)
+
+    # the animation plays and scrubs; the limiting instant is one click away
+    slider = page.get_by_test_id("frame-slider")
+    page.get_by_role("button", name="▶ Play").click()
+    expect(slider).not_to_have_value("0")
+    page.get_by_role("button", name="❚❚ Pause").click()
+    jump = page.get_by_role("button", name=re.compile("Go to limiting instant")).first
+    jump.click()
+    expect(page.locator(".frame-time").first).to_contain_text("limiting instant")
+
+
+def test_admin_creates_shows_once_and_revokes_an_api_key(
+    page: Page, base_url: str, page_errors: list[str]
+) -> None:
+    name = f"e2e HIS {uuid.uuid4().hex[:6]}"
+    sign_in(page, base_url, email=ADMIN_EMAIL, password=ADMIN_PASSWORD)
+    page.get_by_role("link", name="API keys").click()
+    expect(page.get_by_role("heading", name="API keys")).to_be_visible()
+    page.get_by_role("button", name="Create key").click()
+    expect(page.locator(".field:has([name='name']) .field-error")).to_be_visible()
+
+    page.get_by_label("Name (which system uses it)").fill(name)
+    page.get_by_role("button", name="Create key").click()
+    shown = page.get_by_test_id("new-api-key")
+    expect(shown).to_be_visible()
+    key = shown.input_value()
+    row = page.locator(f"tr[data-key='{name}']")
+    expect(row).to_contain_text("Active")
+    prefix = row.locator("code").inner_text().rstrip("…")
+    assert prefix in key and len(key) > len(prefix) + 8
+    expect(page.get_by_role("button", name="Copy key")).to_be_visible()
+    with httpx.Client(base_url=base_url, timeout=30) as client:
+        assert client.get("/api/v1/patients", headers={"X-API-Key": key}).status_code == 200
+
+        # shown once: after a reload only the prefix is left
+        page.reload()
+        expect(page.get_by_test_id("new-api-key")).to_have_count(0)
+        assert key not in page.content()
+
+        page.once("dialog", lambda dialog: dialog.accept())
+        row.get_by_role("button", name=f"Revoke key {name}").click()
+        expect(row.locator("[data-revoked='true']")).to_contain_text("Revoked")
+        expect(row.get_by_role("button", name=re.compile("Revoke"))).to_have_count(0)
+        assert client.get("/api/v1/patients", headers={"X-API-Key": key}).status_code == 401
+    assert page_errors == []
+
+
+def test_admin_creates_a_user_changes_the_role_and_deactivates(page: Page, base_url: str) -> None:
+    email = f"e2e-{uuid.uuid4().hex[:6]}@demo.arthroplan.org"
+    sign_in(page, base_url, email=ADMIN_EMAIL, password=ADMIN_PASSWORD)
+    page.get_by_role("link", name="Users").click()
+    page.get_by_label("Email address").fill(email)
+    page.get_by_label("Initial password").fill("short")
+    page.get_by_role("button", name="Create account").click()
+    expect(page.locator(".field:has([name='password']) .field-error")).to_contain_text("at least 10")
+    page.get_by_label("Initial password").fill("a-long-enough-password")
+    page.get_by_role("button", name="Create account").click()
+    row = page.locator(f"tr[data-user='{email}']")
+    expect(row).to_contain_text("Active")
+    row.get_by_label(f"Role of {email}").select_option("admin")
+    expect(page.get_by_role("status").first).to_contain_text("is now administrator")
+    row.get_by_role("button", name=f"Deactivate {email}").click()
+    expect(row.locator("[data-active='false']")).to_contain_text("Deactivated")
+    with httpx.Client(base_url=base_url, timeout=30) as client:
+        refused = client.post(
+            "/api/v1/auth/token", data={"username": email, "password": "a-long-enough-password"}
+        )
+        assert refused.status_code in (400, 401, 403)
+
+    # the audit log names the surgeon who created a patient, filtered by who and what
+    mrn = f"AUD-{uuid.uuid4().hex[:6].upper()}"
+    with api_client(base_url) as client:
+        created = client.post(
+            "/api/v1/patients",
+            json={
+                "external_id": mrn,
+                "sex": "male",
+                "birth_year": 1960,
+                "height_m": 1.8,
+                "mass_kg": 80,
+                "operated_side": "left",
+            },
+        )
+        assert created.status_code == 201, created.text
+        patient_id = created.json()["id"]
+    page.get_by_role("link", name="Audit log").click()
+    page.get_by_label("Who (email or key)").fill(SURGEON_EMAIL)
+    page.get_by_label("Action (e.g. create, view, export)").fill("create")
+    page.get_by_label("Record type (e.g. patient, plan)").fill("patient")
+    page.get_by_role("button", name="Filter").click()
+    expect(page).to_have_url(re.compile(r"actor=.*action=create"))
+    entries = page.locator("table.audit-table tbody tr")
+    expect(entries.first).to_contain_text(SURGEON_EMAIL)
+    expect(entries.first).to_contain_text(patient_id[:8])
+    expect(page.locator("table.audit-table tbody tr:not([data-action='create'])")).to_have_count(0)
+
+
+def test_a_failed_plan_names_the_step_and_the_reason_in_words(
+    page: Page, base_url: str, page_errors: list[str]
+) -> None:
+    """A recorded motion that is not an OpenSim file passes the upload but fails in the worker."""
+    signed_in(page, base_url)
+    patient_row(page, DEMO_PATIENT_MRN).get_by_role("link", name=DEMO_PATIENT_MRN, exact=True).click()
+    page.get_by_role("link", name="New plan").click()
+    page.get_by_label("Plan name").fill("broken recording")
+    page.get_by_role("button", name="3. Activities").click()
+    page.locator(".activity-card").first.get_by_role("button", name="Remove activity").click()
+    expect(page.get_by_text("No activities yet")).to_be_visible()
+    page.get_by_role("button", name="Add recorded motion (inverse dynamics)").click()
+    card = page.locator(".activity-card")
+    card.locator("[data-field='name']").fill("walking")
+    card.locator("[data-field='motion_upload_id']").set_input_files(
+        {"name": "walking.mot", "mimeType": "text/plain", "buffer": b"garbage\nnot a motion\n"}
+    )
+    page.get_by_role("button", name="4. Thresholds").click()
+    page.get_by_role("button", name="Start planning").click()
+
+    expect(page.get_by_role("heading", name="Plan broken recording")).to_be_visible()
+    expect(page.get_by_test_id("plan-status").locator("[data-status='failed']")).to_be_visible(
+        timeout=PLAN_TIMEOUT_MS
+    )
+    reason = page.locator(".plan-outcome [role='alert']")
+    expect(reason).to_contain_text("failed at the step “Hip forces by inverse dynamics: walking”")
+    expect(reason).to_contain_text("walking.mot")
+    text = page.locator("main").inner_text()
+    assert "Traceback" not in text and "ValueError" not in text and "/tmp/" not in text
+    expect(page.get_by_role("button", name="Cancel plan")).to_be_hidden()
+    expect(page.get_by_test_id("map-aid")).to_have_count(0)
+    assert page_errors == []
+
+
+def test_implant_library_add_with_inline_error_use_in_wizard_and_delete(page: Page, base_url: str) -> None:
+    name = f"E2E cup {uuid.uuid4().hex[:6]}"
+    signed_in(page, base_url)
+    page.get_by_role("link", name="Implants").click()
+    expect(page.get_by_role("heading", name="Implant library")).to_be_visible()
+    page.get_by_role("button", name="New implant").click()
+    # new implants start from Table 3.1
+    expect(page.locator(".implant-form [data-field='head_diameter_mm']")).to_have_value("28")
+    expect(page.locator(".implant-form [data-field='neck_shaft_angle_deg']")).to_have_value("130")
+    page.locator(".implant-form [data-field='name']").fill(name)
+    page.locator(".implant-form [data-field='head_diameter_mm']").fill("95")
+    page.get_by_role("button", name="Add implant").click()
+    expect(page.locator(".field:has([data-field='head_diameter_mm']) .field-error")).to_contain_text("80")
+    page.locator(".implant-form [data-field='head_diameter_mm']").fill("36")
+    page.get_by_role("button", name="Add implant").click()
+    row = page.locator(
+        "table.implants-table tbody tr", has=page.get_by_role("rowheader", name=name, exact=True)
+    )
+    expect(row).to_contain_text("36")
+
+    page.goto(f"{base_url}/plans/new")
+    page.get_by_role("button", name="2. Implant").click()
+    page.get_by_label("Hip implant").select_option(label=name)
+    expect(page.locator(".implant-details")).to_contain_text("Head diameter 36 mm")
+
+    page.goto(f"{base_url}/implants")
+    page.once("dialog", lambda dialog: dialog.accept())
+    row.get_by_role("button", name=f"Delete implant {name}").click()
+    expect(row).to_have_count(0)
+
+
+def test_admin_cancels_a_running_job_and_retries_it(
+    page: Page, base_url: str, page_errors: list[str]
+) -> None:
+    with api_client(base_url) as client:
+        created = client.post(
+            "/api/v1/jobs", json={"kind": "diagnostic", "parameters": {"steps": 50, "step_delay_s": 0.6}}
+        )
+        assert created.status_code in (201, 202), created.text
+        job_id = created.json()["id"]
+        sign_in(page, base_url, email=ADMIN_EMAIL, password=ADMIN_PASSWORD)
+        page.get_by_role("link", name="Jobs", exact=True).click()
+        row = page.locator(f"tr[data-job-id='{job_id}']")
+        expect(row.locator("[data-status]")).to_have_attribute("data-status", re.compile("queued|running"))
+        row.get_by_role("button", name=f"Cancel job {job_id[:8]}").click()
+        expect(page.get_by_role("status").filter(has_text="Cancellation requested")).to_be_visible()
+        # the monitor refreshes itself until the worker has stopped the job
+        expect(row.locator("[data-status='cancelled']")).to_be_visible(timeout=60_000)
+
+        before = page.locator("tr[data-kind='diagnostic']").count()
+        row.get_by_role("button", name=f"Retry job {job_id[:8]}").click()
+        expect(page.get_by_role("status").filter(has_text="Retry started")).to_be_visible()
+        expect(page.locator("tr[data-kind='diagnostic']")).to_have_count(before + 1)
+        # free the worker for the other tests
+        newest = page.locator("tr[data-kind='diagnostic']").first.get_attribute("data-job-id")
+        assert newest and newest != job_id
+        client.post(f"/api/v1/jobs/{newest}/cancel")
+    assert page_errors == []
