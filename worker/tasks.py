@@ -27,7 +27,7 @@ from backend.jobs.lifecycle import job_finished
 from backend.version import code_version
 from worker import heartbeat  # noqa: F401 - registers the heartbeat signal handlers
 from worker.celery_app import app
-from worker.runners import RUNNERS, JobCancelled, JobContext
+from worker.runners import RUNNERS, JobCancelled, JobContext, JobFailed
 
 log = logging.getLogger(__name__)
 
@@ -87,6 +87,15 @@ def finish(job_id: uuid.UUID, status: JobStatus, *, started: float, result=None,
     return status.value if won else "already-finished"
 
 
+def failure_message(exc: Exception) -> str:
+    """The job's error in words: the runner's verdict or the input problem as it was phrased;
+    anything else is a fault of ours, whose details stay in the worker log."""
+    if isinstance(exc, (JobFailed, ValueError, LookupError)):
+        return str(exc)
+    return (f"An internal error stopped the job ({type(exc).__name__}); the details are in the worker's log. "
+            "Please retry, and contact support if it happens again.")
+
+
 @app.task(name=RUN_JOB_TASK, bind=True)
 def run_job(self, job_id: str) -> str:  # noqa: ANN001
     job = claim(uuid.UUID(job_id), self.request.hostname or "unknown")
@@ -105,7 +114,7 @@ def run_job(self, job_id: str) -> str:  # noqa: ANN001
                          error="The job took longer than the time limit and was stopped.")
     except Exception as exc:  # noqa: BLE001 - every failure is recorded on the row, never swallowed
         log.error("job %s (%s) failed:\n%s", job.id, job.kind, traceback.format_exc())
-        outcome = finish(job.id, JobStatus.failed, started=started, error=f"{type(exc).__name__}: {exc}")
+        outcome = finish(job.id, JobStatus.failed, started=started, error=failure_message(exc))
     else:
         outcome = finish(job.id, JobStatus.succeeded, started=started, result=result, artifacts=ctx.artifacts)
     if outcome != "already-finished":  # else whoever ended it (e.g. a cancel) has run the follow-up

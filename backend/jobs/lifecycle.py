@@ -26,14 +26,20 @@ def job_finished(job_id: uuid.UUID) -> None:
         next_jobs, finished_plan = advance(session, job.plan_id) if job.plan_id else ([], None)
         if finished_plan is not None:
             deliveries += emit(session, finished_plan.organisation_id, "plan.finished", plan_payload(finished_plan))
-    for next_job in next_jobs:
-        try:
-            dispatch(next_job)
-        except Exception:  # noqa: BLE001 - the plan must not hang on a queued job nobody will run
-            log.exception("could not publish job %s", next_job.id)
-            with session_scope() as session:
-                stuck = session.get(Job, next_job.id)
-                stuck.status, stuck.finished_at = JobStatus.failed, datetime.now(UTC)
-                stuck.error = "The job queue could not be reached, so this step was not started."
-            job_finished(next_job.id)
+    publish_jobs(next_jobs)
     publish(deliveries)
+
+
+def publish_jobs(jobs: list[Job]) -> None:
+    """Publish committed jobs; one the broker refuses fails (and so does its plan) instead of
+    staying queued with nobody to run it."""
+    for job in jobs:
+        try:
+            dispatch(job)
+        except Exception:  # noqa: BLE001
+            log.exception("could not publish job %s", job.id)
+            with session_scope() as session:
+                stuck = session.get(Job, job.id)
+                stuck.status, stuck.finished_at = JobStatus.failed, datetime.now(UTC)
+                stuck.error = "The job queue could not be reached, so this step was not started. Please retry."
+            job_finished(job.id)

@@ -93,8 +93,14 @@ def first_jobs(session: Session, plan: Plan, patient: Patient) -> list[Job]:
     return jobs or [new_job(plan, "cup_optimisation", CUP_STEP, cup_parameters(plan, {}))]
 
 
-def plan_jobs(session: Session, plan_id: uuid.UUID) -> list[Job]:
-    return list(session.scalars(select(Job).where(Job.plan_id == plan_id).order_by(Job.created_at)))
+#: a retried step's failed job stays as history under ``<step>@<job id prefix>``
+HISTORY_MARK = "@"
+
+
+def plan_jobs(session: Session, plan_id: uuid.UUID, *, history: bool = False) -> list[Job]:
+    """The plan's jobs in creation order; without ``history``, only each step's current job."""
+    jobs = session.scalars(select(Job).where(Job.plan_id == plan_id).order_by(Job.created_at))
+    return [j for j in jobs if history or HISTORY_MARK not in (j.plan_step or "")]
 
 
 def progress(plan: Plan, jobs: list[Job]) -> tuple[float, str]:
@@ -146,3 +152,23 @@ def advance(session: Session, plan_id: uuid.UUID) -> tuple[list[Job], Plan | Non
             return [], None
         return [job], None
     return [], None
+
+
+def retry(session: Session, plan: Plan) -> list[Job]:
+    """Resume a failed or cancelled plan: its unfinished steps run again (their old jobs are kept
+    as history), steps that succeeded are reused. Returns the jobs to publish after the commit."""
+    current = plan_jobs(session, plan.id)
+    for job in current:
+        if job.status in (JobStatus.failed, JobStatus.cancelled):
+            job.plan_step = f"{job.plan_step}{HISTORY_MARK}{job.id.hex[:8]}"
+    session.flush()
+    kept = {j.plan_step for j in current if HISTORY_MARK not in j.plan_step}
+    plan.status, plan.finished_at = PlanStatus.running, None
+    patient = session.get(Patient, plan.patient_id)
+    fresh = [job for job in first_jobs(session, plan, patient) if job.plan_step not in kept]
+    session.add_all(fresh)
+    session.flush()
+    if fresh:
+        return fresh
+    next_jobs, _ = advance(session, plan.id)  # every prerequisite had succeeded: the cup step again
+    return next_jobs

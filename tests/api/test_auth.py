@@ -77,3 +77,5 @@ def test_api_key_is_shown_once_stored_hashed_scoped_and_revocable(client, tenant
     revoked = client.post(f"{URL}/api-keys/{created.json()['id']}/revoke", headers=tenant.admin)
     assert revoked.status_code == 200 and revoked.json()["revoked_at"]
     assert client.get(f"{URL}/patients", headers=headers).status_code == 401
+    audit = client.get(f"{URL}/admin/audit", params={"entity_id": created.json()["id"]}, headers=tenant.admin).json()
+    assert [e["action"] for e in audit["data"]] == ["update", "create"]  # revoked, created

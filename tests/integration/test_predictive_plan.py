@@ -56,3 +56,21 @@ def test_running_prediction_is_cancelled_cooperatively(live, tenant):
     job = job_when(live, tenant.surgeon, job_id, lambda j: j["duration_s"] is not None, timeout_s=60,
                    what="the worker to stop the solve")
     assert job["status"] == "cancelled"
+
+
+def test_cancelled_plan_can_be_retried(live, tenant):
+    patient = live.post("/api/v1/patients", json=patient_body(), headers=tenant.surgeon).json()
+    created = live.post("/api/v1/plans", json={"patient_id": patient["id"], "tilt_offsets_deg": [0],
+                                               "activities": [{"type": "predicted", "activity": "stoop",
+                                                               "conditions": []}]}, headers=tenant.surgeon)
+    plan_id = created.json()["id"]
+    cancelled = live.post(f"/api/v1/plans/{plan_id}/cancel", headers=tenant.surgeon)
+    assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
+    assert live.post(f"/api/v1/plans/{plan_id}/cancel", headers=tenant.surgeon).status_code == 409
+    retried = live.post(f"/api/v1/plans/{plan_id}/retry", headers=tenant.surgeon)
+    assert retried.status_code == 202 and retried.json()["status"] == "running", retried.text
+    plan = wait_for(lambda: (p := live.get(f"/api/v1/plans/{plan_id}", headers=tenant.surgeon).json())
+                    and p["status"] != "running" and p, timeout_s=300, interval_s=0.5, what="retried plan")
+    assert plan["status"] == "succeeded", plan
+    assert [j["plan_step"] for j in plan["jobs"]] == ["predict:stoop", "cup"]
+    assert live.post(f"/api/v1/plans/{plan_id}/retry", headers=tenant.surgeon).status_code == 409

@@ -11,7 +11,7 @@ from typing import Any
 
 from backend.jobs.parameters import JobParameters
 from worker.runners import cup_optimisation, diagnostic, hip_inverse_dynamics, predictive_simulation
-from worker.runners.context import JobCancelled, JobContext
+from worker.runners.context import JobCancelled, JobContext, JobFailed
 
 Runner = Callable[[JobParameters, JobContext], dict[str, Any]]
 
@@ -22,4 +22,4 @@ RUNNERS: dict[str, Runner] = {
     "hip_inverse_dynamics": hip_inverse_dynamics.run,
 }
 
-__all__ = ["RUNNERS", "JobCancelled", "JobContext", "Runner"]
+__all__ = ["RUNNERS", "JobCancelled", "JobContext", "JobFailed", "Runner"]

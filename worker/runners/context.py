@@ -17,6 +17,11 @@ class JobCancelled(Exception):
     """Raised inside a runner when its job was cancelled (a state change observed, not a kill)."""
 
 
+class JobFailed(Exception):
+    """A runner's own verdict that the job cannot succeed (e.g. a solve that did not converge);
+    its message is written for the surgeon and stored as the job's error as it is."""
+
+
 @dataclass
 class JobContext:
     job_id: uuid.UUID

@@ -7,7 +7,7 @@ from typing import Any
 
 from backend.jobs.kinds import DiagnosticParameters
 
-from worker.runners.context import JobContext
+from worker.runners.context import JobContext, JobFailed
 
 
 def run(params: DiagnosticParameters, ctx: JobContext) -> dict[str, Any]:
@@ -15,7 +15,7 @@ def run(params: DiagnosticParameters, ctx: JobContext) -> dict[str, Any]:
     import numpy as np
 
     if params.fail:
-        raise RuntimeError("diagnostic failure requested (parameters.fail = true)")
+        raise JobFailed("diagnostic failure requested (parameters.fail = true)")
     steps = params.steps
     n = params.matrix_size
     rng = np.random.default_rng(0)
@@ -37,7 +37,7 @@ def run(params: DiagnosticParameters, ctx: JobContext) -> dict[str, Any]:
     z_opt = [float(v) for v in np.asarray(solution["x"]).ravel()]
     converged = bool(stats["success"]) and max(abs(z_opt[0] - 1), abs(z_opt[1] - 1)) < 1e-6
     if not converged:
-        raise RuntimeError(f"IPOPT did not solve the Rosenbrock check: {stats['return_status']}")
+        raise JobFailed(f"IPOPT did not solve the Rosenbrock check: {stats['return_status']}")
     return {
         "numpy_version": np.__version__,
         "casadi_version": casadi.__version__,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -36,12 +37,15 @@ def run(params: HipInverseDynamicsParameters, ctx: JobContext) -> dict[str, Any]
                 path.write_bytes(content)
                 paths[field] = path
         ctx.progress(0.05, "files read", force=True)
-        result = hip_forces(
-            paths["motion_upload_id"], grf_mot=paths.get("grf_mot_upload_id"), grf_xml=paths.get("grf_xml_upload_id"),
-            model_osim=paths.get("model_upload_id"), height_m=params.height_m or patient.get("height_m"),
-            mass_kg=params.mass_kg or patient.get("mass_kg"), side=params.side or patient.get("operated_side", "right"),
-            cutoff_hz=params.cutoff_hz, on_progress=lambda fraction, message="": ctx.progress(0.05 + 0.9 * fraction, message),
-        )
+        try:
+            result = hip_forces(
+                paths["motion_upload_id"], grf_mot=paths.get("grf_mot_upload_id"), grf_xml=paths.get("grf_xml_upload_id"),
+                model_osim=paths.get("model_upload_id"), height_m=params.height_m or patient.get("height_m"),
+                mass_kg=params.mass_kg or patient.get("mass_kg"), side=params.side or patient.get("operated_side", "right"),
+                cutoff_hz=params.cutoff_hz, on_progress=lambda fraction, message="": ctx.progress(0.05 + 0.9 * fraction, message),
+            )
+        except (ValueError, OSError) as exc:  # name the user's file, not the worker's temporary copy
+            raise ValueError(re.sub(re.escape(tmp) + r"/[a-z_]+/", "", str(exc))) from exc
     ctx.add_artifact("frames.csv", "text/csv", result.frames_csv_text().encode())
     ctx.add_artifact("forces.mot", "text/plain", result.mot_text().encode())
     data = json.loads(result.to_json())

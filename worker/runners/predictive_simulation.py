@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from backend.jobs.predictive import PredictiveSimulationParameters
-from worker.runners.context import JobCancelled, JobContext
+from worker.runners.context import JobCancelled, JobContext, JobFailed
 
 #: how often the solver's iteration callback may touch the database, s
 CANCEL_POLL_S = 0.5
@@ -102,7 +102,7 @@ def run(params: PredictiveSimulationParameters, ctx: JobContext) -> dict[str, An
     if state["cancelled"]:
         raise JobCancelled(str(ctx.job_id))
     if not solution.converged:
-        raise RuntimeError(f"the {params.activity} simulation did not converge (IPOPT: {solution.ipopt_status}, "
+        raise JobFailed(f"The {params.activity} simulation did not converge (IPOPT: {solution.ipopt_status}, "
                            f"{solution.iterations} iterations); no motion is reported")
     result = json.loads(solution.to_json())
     result["frames"] = frames_of(solution)

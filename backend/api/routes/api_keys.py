@@ -8,6 +8,7 @@ from datetime import UTC, datetime
 from fastapi import APIRouter, HTTPException
 from sqlalchemy import select
 
+from backend.api.audit import audit
 from backend.api.deps import AdminPrincipal, SessionDep
 from backend.core.security import new_api_key
 from backend.db.models import ApiKey, Organisation
@@ -40,6 +41,7 @@ def create_api_key(*, session: SessionDep, admin: AdminPrincipal, body: ApiKeyCr
     )
     session.add(record)
     session.flush()
+    audit(session, admin, "create", "api-key", record.id, detail=f"{body.name} ({prefix})")
     return ApiKeyCreated.model_validate({**ApiKeyPublic.model_validate(record).model_dump(), "key": key})
 
 
@@ -51,5 +53,6 @@ def revoke_api_key(*, session: SessionDep, admin: AdminPrincipal, key_id: uuid.U
         raise HTTPException(404, detail="API key not found")
     if record.revoked_at is None:
         record.revoked_at = datetime.now(UTC)
+        audit(session, admin, "update", "api-key", record.id, detail=f"revoked {record.name} ({record.prefix})")
     session.flush()
     return record

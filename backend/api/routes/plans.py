@@ -23,7 +23,7 @@ from backend.jobs import plans as flow
 from backend.jobs.cup_optimisation import patient_defaults, upload_fetcher
 from backend.jobs.motions import MotionInput, MotionInputError, load_motions
 from backend.jobs.dispatch import dispatch
-from backend.jobs.lifecycle import job_finished
+from backend.jobs.lifecycle import job_finished, publish_jobs
 from backend.schemas.common import Page
 from backend.schemas.jobs import JobPublic
 from backend.schemas.plans import PlanCreate, PlanPublic, PlanResult
@@ -139,6 +139,20 @@ def cancel_plan(*, session: SessionDep, principal: CurrentPrincipal, request: Re
     session.commit()
     for job in cancelled:
         job_finished(job.id)
+    session.refresh(plan)
+    return plan_public(session, plan)
+
+
+@router.post("/{plan_id}/retry", response_model=PlanPublic, status_code=202)
+def retry_plan(*, session: SessionDep, principal: CurrentPrincipal, request: Request, plan_id: uuid.UUID):
+    """Resume a failed or cancelled plan: steps that did not succeed run again, the rest are reused."""
+    plan = get_owned(session, Plan, plan_id, principal, "Plan")
+    if plan.status not in (PlanStatus.failed, PlanStatus.cancelled):
+        raise HTTPException(409, detail=f"status: only failed or cancelled plans can be retried, not {plan.status.value}")
+    jobs = flow.retry(session, plan)
+    audit(session, principal, "retry", "plan", plan.id, request)
+    session.commit()
+    publish_jobs(jobs)
     session.refresh(plan)
     return plan_public(session, plan)
 

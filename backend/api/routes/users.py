@@ -7,6 +7,7 @@ import uuid
 from fastapi import APIRouter, HTTPException
 from sqlalchemy import func, select
 
+from backend.api.audit import audit
 from backend.api.deps import AdminPrincipal, CurrentUser, SessionDep
 from backend.api.routes.auth import user_public
 from backend.core.security import hash_password
@@ -51,6 +52,7 @@ def create_user(*, session: SessionDep, admin: AdminPrincipal, body: UserCreate)
     session.add(user)
     session.flush()
     session.refresh(user)
+    audit(session, admin, "create", "user", user.id, detail=f"{user.email} ({user.role.value})")
     return user_public(user)
 
 
@@ -69,4 +71,6 @@ def update_user(*, session: SessionDep, admin: AdminPrincipal, user_id: uuid.UUI
         if value is not None:
             setattr(user, field, value)
     session.flush()
+    audit(session, admin, "update", "user", user.id,
+          detail=f"{user.email}: " + ", ".join(sorted(body.model_dump(exclude_unset=True))))
     return user_public(user)

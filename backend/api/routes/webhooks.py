@@ -8,6 +8,7 @@ import uuid
 from fastapi import APIRouter, HTTPException, Response
 from sqlalchemy import select
 
+from backend.api.audit import audit
 from backend.api.crud import get_owned
 from backend.api.deps import CurrentPrincipal, Principal, SessionDep
 from backend.api.pagination import Cursor, Limit, paginate
@@ -42,6 +43,7 @@ def create_webhook(*, session: SessionDep, principal: CurrentPrincipal, body: We
                    events=",".join(body.events))
     session.add(hook)
     session.flush()
+    audit(session, principal, "create", "webhook", hook.id, detail=hook.url[:200])
     return WebhookCreated.model_validate({**WebhookPublic.model_validate(hook).model_dump(), "secret": hook.secret})
 
 
@@ -49,7 +51,9 @@ def create_webhook(*, session: SessionDep, principal: CurrentPrincipal, body: We
 def delete_webhook(*, session: SessionDep, principal: CurrentPrincipal, webhook_id: uuid.UUID):
     """Remove a webhook and its delivery log."""
     _manager(principal)
-    session.delete(get_owned(session, Webhook, webhook_id, principal, "Webhook"))
+    hook = get_owned(session, Webhook, webhook_id, principal, "Webhook")
+    session.delete(hook)
+    audit(session, principal, "delete", "webhook", webhook_id, detail=hook.url[:200])
     return Response(status_code=204)
 
 

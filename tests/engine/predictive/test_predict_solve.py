@@ -114,9 +114,9 @@ def test_hip_pain_flexes_the_hip_less(sts):
 def test_minimum_aid_and_aed_occur_near_lift_off(sts, tmp_path):
     """Thesis §4.5 at the Lewinnek centre (RA 15, RI 40): the riskiest moment is lift-off.
 
-    AID: over the whole simulation. AED: over the movement (until ``duration_s``); in the quiet
-    standing that follows, the purely vertical double-stance force of this sagittal model gives an
-    AED a few degrees lower still (a known deviation, see the engine's report).
+    Both minima over the whole simulation, quiet standing included. Measured (1.75 m, 75 kg): lift-off
+    0.59 s, min AID 29.2 deg and min AED 48.6 deg both at 0.59 s; quiet standing AED 53.0 deg (with
+    the generic passive curve the standing AED was 44.5 deg, below lift-off's 48.4 deg).
     """
     s = sts("healthy")
     path = tmp_path / "frames.csv"
@@ -124,12 +124,13 @@ def test_minimum_aid_and_aed_occur_near_lift_off(sts, tmp_path):
     motion = read_frames_csv(path, name="sit-to-stand")
     frame = indices(motion, Implant(), 15.0, 40.0)
     t_aid = frame.time_s[int(np.argmin(frame.aid_deg))]
-    moving = frame.time_s <= s.duration_s
-    aed = np.where(np.isfinite(frame.aed_deg) & moving, frame.aed_deg, np.inf)
+    aed = np.where(np.isfinite(frame.aed_deg), frame.aed_deg, np.inf)
     t_aed = frame.time_s[int(np.argmin(aed))]
     window = 0.25 * s.duration_s
     assert abs(t_aid - s.lift_off_s) < window
     assert abs(t_aed - s.lift_off_s) < window
+    standing = frame.time_s > s.settling_time_s
+    assert aed[standing].min() > aed.min() + 2.0
 
 
 # --- stooping ------------------------------------------------------------------------------------------
@@ -140,6 +141,31 @@ def test_stoop_reaches_the_target_and_returns_to_standing(stoop):
     for joint, angles in s.joint_angles_deg.items():
         assert abs(angles[-1]) < 0.5 and abs(angles[0]) < 0.5, joint
     assert s.lift_off_s is None
+
+
+def test_stoop_hands_are_at_rest_where_they_take_the_load(stoop):
+    from worker.engine.predictive.body import sagittal_body
+    from worker.engine.predictive.problems import STOOP_LOAD_PER_HAND_KG, _hand_velocity
+
+    s = stoop("healthy")
+    bending = s.phases[0]
+    velocity = _hand_velocity(sagittal_body(s.body), 2.0 * STOOP_LOAD_PER_HAND_KG)(bending.q_rad[:, -1],
+                                                                                bending.qd_rad_s[:, -1])
+    assert np.linalg.norm(np.asarray(velocity)) < 1e-6
+
+
+def test_stoop_hip_contact_force(stoop):
+    """A straight-knee stoop to 15 % of body height with 5 kg per hand. Measured (1.75 m, 75 kg):
+    peak 5.8 BW at the turn from bending to rising; the static hip moment of that posture alone is
+    182 N m (both legs), the rest is the reversal (hip -850 deg/s^2). Model studies of lifting report
+    2.5-6.4 BW (Varady et al. 2015, AnyBody, 25-50 kg); in vivo data for lifting are sparse."""
+    s = stoop("healthy")
+    peak_bw = s.summary()["peak_hip_contact_force_bw"]
+    assert 2.5 < peak_bw < 7.0
+    f = s.hip_force_on_head_femur_N
+    k = int(np.argmax(np.linalg.norm(f, axis=1)))
+    assert f[k, 1] < -0.7 * np.linalg.norm(f[k])
+    assert abs(s.time_s[k] - s.phases[0].time_s[-1]) < 0.3  # at the pick-up
 
 
 def test_stoop_with_lumbar_fusion_flexes_the_hip_more(stoop):

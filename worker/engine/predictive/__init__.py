@@ -7,7 +7,8 @@
 
 Modules, in the order a reader needs them: ``body`` (anthropometry of the planar chain), ``model``
 (closed-form multibody dynamics), ``actuators`` (torque generators, chair contact),
-``hip_muscles`` (the 21 Hill-type hip muscles), ``musculoskeletal`` (one mesh node),
+``hip_muscles`` (the 21 Hill-type hip muscles; ``passive_curves`` their calibrated passive
+curves), ``musculoskeletal`` (one mesh node),
 ``transcription`` (trapezoidal direct collocation), ``conditions`` (the library of cost
 functions), ``problems`` (sit-to-stand and stooping), ``solution`` (results and exports),
 ``progress`` (IPOPT iteration callback), ``guesses`` (stored solved cases), ``cli``.

@@ -9,7 +9,8 @@ the fibre follows the MTU: with constant fibre "height" h = l_opt sin(alpha_0),
     v_fibre = dL_MTU/dt * cos(alpha),
 
 and F = s F0 (a f_l(l~) f_v(v~) + f_p(l~)) cos(alpha) (eq. 4.2) with s the condition's strength
-scale. The hip torque of both legs is 2 sum F_i r_i with r_i = -dL_i/d(hip flexion) (eq. 4.4);
+scale. The passive curve f_p is each unit's own, as calibrated in the OpenSim model (Uhlrich et al.
+2022; ``passive_curves``), not the generic De Groote curve. The hip torque of both legs is 2 sum F_i r_i with r_i = -dL_i/d(hip flexion) (eq. 4.4);
 muscles that cross the knee also give the knee their torque -F_i dL_i/d(knee flexion), which the
 thesis's hip-only eq. 4.4 leaves out (the knee MTGs then stand for the remaining knee muscles).
 MTU lengths are functions of hip AND knee flexion (the biarticular units need the knee).
@@ -25,6 +26,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+from .passive_curves import PassiveCurve, passive_curves
 
 
 def available() -> bool:
@@ -66,7 +69,6 @@ def hip_muscle_outputs(activation: ca.SX, hip_flexion_rad: ca.SX, knee_flexion_r
         MAX_CONTRACTION_VELOCITY_OPTIMAL_LENGTHS_PER_S,
         active_force_length,
         force_velocity,
-        passive_force_length,
     )
 
     length_scale = height_m / MODEL_HEIGHT_M
@@ -77,13 +79,16 @@ def hip_muscle_outputs(activation: ca.SX, hip_flexion_rad: ca.SX, knee_flexion_r
     dlength_dangles = ca.jacobian(mtu_length, angles)
     mtu_speed = ca.mtimes(dlength_dangles, speeds)
     forces = []
+    passive = passive_curves()
     for i, m in enumerate(scaled_muscles(height_m, mass_kg)):
         # a rigid tendon longer than the MTU would give a negative fibre: a smooth floor at
         # MIN_FIBRE_ALONG (of l_opt) keeps the force and its derivatives finite there
         floor = MIN_FIBRE_ALONG * m.optimal_fiber_length_m
         height = max(m.optimal_fiber_length_m * math.sin(m.pennation_at_optimal_rad), 1e-3 * floor)
         raw = mtu_length[i] - m.tendon_slack_length_m
-        raw = raw - _passive_tendon_stretch_m(raw, height, m.optimal_fiber_length_m, m.tendon_slack_length_m)
+        curve = passive[m.name]
+        raw = raw - _passive_tendon_stretch_m(raw, height, m.optimal_fiber_length_m, m.tendon_slack_length_m,
+                                              curve)
         along = floor + 0.5 * ((raw - floor) + ca.sqrt((raw - floor) ** 2 + (0.1 * floor) ** 2))
         fibre = ca.sqrt(height**2 + along**2)
         cos_pennation = along / fibre
@@ -92,7 +97,7 @@ def hip_muscle_outputs(activation: ca.SX, hip_flexion_rad: ca.SX, knee_flexion_r
             MAX_CONTRACTION_VELOCITY_OPTIMAL_LENGTHS_PER_S * m.optimal_fiber_length_m)
         force = (strength_scale * m.max_isometric_force_N
                  * (activation[i] * active_force_length(fibre_norm) * force_velocity(speed_norm)
-                    + passive_force_length(fibre_norm)) * cos_pennation)
+                    + curve.force(fibre_norm, ca.exp)) * cos_pennation)
         forces.append(force)
     forces_sx = ca.vertcat(*forces)
     torques = -ca.mtimes(dlength_dangles.T, forces_sx)  # (hip, knee) of one leg
@@ -100,7 +105,7 @@ def hip_muscle_outputs(activation: ca.SX, hip_flexion_rad: ca.SX, knee_flexion_r
 
 
 def _passive_tendon_stretch_m(along_rigid_m, height_m: float, optimal_fibre_m: float, slack_m: float,
-                              newton_steps: int = 2):
+                              curve: PassiveCurve, newton_steps: int = 2):
     """Tendon stretch (m) at which the passive fibre force and the tendon force balance.
 
     A strictly rigid tendon hands the whole MTU stretch to the fibre: long-tendon units (piri,
@@ -110,22 +115,15 @@ def _passive_tendon_stretch_m(along_rigid_m, height_m: float, optimal_fibre_m: f
     (De Groote 2016 curves) let the tendon take its share of the passive load; the active force
     is then computed at that fibre length, with the tendon rigid under activation.
     """
-    from worker.engine.muscles.hill import (
-        PASSIVE_SHAPE_FACTOR,
-        PASSIVE_STRAIN_AT_ONE_NORM_FORCE,
-        TENDON_COEFFICIENTS,
-        TENDON_STIFFNESS,
-    )
+    from worker.engine.muscles.hill import TENDON_COEFFICIENTS, TENDON_STIFFNESS
 
-    k, e0 = PASSIVE_SHAPE_FACTOR, PASSIVE_STRAIN_AT_ONE_NORM_FORCE
     c1, c2, c3 = TENDON_COEFFICIENTS
     stretch = 0.0
     for _ in range(newton_steps):
         along = along_rigid_m - stretch
         fibre = ca.sqrt(height_m**2 + along**2)
-        e_p = ca.exp(k * (fibre / optimal_fibre_m - 1.0) / e0)
-        passive = (e_p - 1.0) / (math.exp(k) - 1.0)
-        d_passive = -(k / e0) * e_p / (math.exp(k) - 1.0) * (along / fibre) / optimal_fibre_m
+        passive = curve.force(fibre / optimal_fibre_m, ca.exp)
+        d_passive = -curve.slope(fibre / optimal_fibre_m, ca.exp) * (along / fibre) / optimal_fibre_m
         e_t = ca.exp(TENDON_STIFFNESS * (1.0 + stretch / slack_m - c2))
         tendon = c1 * e_t - c3
         d_tendon = c1 * TENDON_STIFFNESS * e_t / slack_m

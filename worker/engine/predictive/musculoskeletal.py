@@ -68,7 +68,7 @@ class NodeFunctions:
     scaled by BW, BW m), buttock_x (m), strain (-), hip force gap (3, BW; = 0 when lifted).
     ``cost`` -> integrand (per s).
     ``outputs`` -> chair force (2, N), ground force (2, N), cop x (m), hip force on one femoral
-    head in the femur frame (3, N), muscle forces (N), torques (6, N m), cost terms (5), hand (2, m),
+    head in the femur frame (3, N), muscle forces (N), torques (6, N m), cost terms (6), hand (2, m),
     net knee force (2, N), whole-body centre of mass (2, m).
     """
 
@@ -78,7 +78,15 @@ class NodeFunctions:
     lifts_hip_force: bool = False
 
 
-COST_TERMS = ("effort", "ankle_knee_speed", "speed", "posture", "pain")
+COST_TERMS = ("effort", "ankle_knee_speed", "speed", "posture", "pain", "acceleration")
+
+#: weight of the integral of ||q''||^2 (s^4/rad^2 per s), a regularisation of the implicit
+#: transcription, not part of the thesis's cost: with q'' as free variables the trapezoidal rule
+#: leaves an odd-even mode in the accelerations (measured in a stoop: hip q'' alternating
+#: +406/-247/+249 deg/s^2 at consecutive nodes), which the node torques and hip contact forces
+#: inherit. OpenSim Moco's implicit mode has the same term (``minimize_implicit_multibody_
+#: accelerations``); 1e-3 is the weight of the Moco peer (../shared/peers/moco-sit-to-stand).
+ACCELERATION_WEIGHT_S4 = 1e-3
 
 #: condition-dependent numbers that enter a node as parameters, so one built NLP serves every
 #: condition (a what-if re-solve does not rebuild): names of ``Condition`` fields plus the seat
@@ -190,7 +198,8 @@ def build_node_functions(body: SagittalBody, *, contact: bool,
         pain += condition.knee_load_weight_per_bw2 * (
             ca.sumsqr(knee_force / (2.0 * weight_N))
             + (knee_torque_one_leg / (condition.knee_torque_lever_m * weight_N)) ** 2)
-    terms = ca.vertcat(effort, ankle_knee, speed, posture, pain)
+    acceleration = ACCELERATION_WEIGHT_S4 * ca.sumsqr(qdd)
+    terms = ca.vertcat(effort, ankle_knee, speed, posture, pain, acceleration)
 
     inputs = [q, qd, qdd, a, fx, fh, p]
     names = ["q", "qd", "qdd", "a", "fx_bw", "hip_force_bw", "p"]

@@ -18,13 +18,39 @@ knee angle of the seated posture (thesis §4.3.2).
 Stooping/lifting: standing at rest -> bend down until the hands reach h_target (eq. 4.14, the hand
 height of the chain with the angles of eq. 4.15) -> rise to standing at rest; 5 kg in each hand;
 both phases cost J2 with the pain terms; the bending duration is free and the rise ends at 6 s.
+The hands are at rest where they take the load (their velocity is zero at the end of bending):
+the thesis leaves the grip phase out, so the pick-up is an instant, and a hand cannot take a load
+while moving past it. (Without it the optimum still had the hands nearly at rest there; it is kept
+so that no condition can sweep the hands through the target.)
+
+Why the stoop's hip contact force is high (measured, healthy, 1.75 m / 75 kg): 5.2 BW with the
+generic De Groote passive curve, where the stretched hamstrings' passive force (0.6 F0 in semimem
+and bflh at 70 deg hip / 0 deg knee) carried almost the whole hip moment; 6.1 BW with each muscle's
+calibrated curve (``passive_curves``), because the softer hamstrings let the hip flex further (84
+vs 71 deg, lumbar 35 vs 52 deg); 5.8 BW with the acceleration regularisation of
+``musculoskeletal.ACCELERATION_WEIGHT_S4``. The strategy is a straight-knee stoop (knee < 4 deg,
+trunk 102 deg from vertical) to reach 15 % of body height; at the pick-up posture the static hip
+moment is 182 N m (both legs), and the turn from bending to rising (hip -850 deg/s^2) nearly
+doubles it. Lifting with bent knees would lower it; nothing in J2 asks for that. Choosing J1 for
+the bending phase (by analogy with eq. 4.8) gave 4.4 BW with the generic passive curve, but
+with the bending at its 3 s bound, so it was not kept.
 
 Everywhere: joint limits, activations in [0, 1], the centre of pressure within the foot and a
 non-negative vertical ground force (eq. 4.9).
 
 Solving: the NLP of a problem structure (activity, body, mesh, locked joints, which pain terms) is
 built once per process and cached; every other condition field is a parameter value, so a what-if
-re-solve skips the build (a few seconds) and costs only IPOPT's iterations (under a second).
+re-solve skips the build and costs only IPOPT's iterations.
+
+Build time (measured, healthy sit-to-stand, 1.75 m / 75 kg, 2 x 25 intervals, this machine): the
+symbolic NLP takes 0.4-0.6 s; handing it to IPOPT with ``expand=True`` took another 4-6 s, nearly
+all of it CasADi deriving the exact Hessian of the fully expanded SX graph (261 k nodes; the expand
+itself is 0.09 s). Kept as MX (``SolverSettings.expand=False``, the default) the derivatives are
+those of the per-node SX functions, mapped over the mesh: the solver is ready in 0.7 s and each
+IPOPT iteration costs ~50 ms instead of ~13 ms. A new patient's first solve (every patient is a new
+structure, as are lumbar fusion and each pain term) then takes ~2.5-3 s instead of ~6.5 s, a
+what-if re-solve 1.5-2.5 s instead of 0.4-0.9 s. Serialising the expanded solver is no way round
+it: 300 MB and 2.7 s to load.
 """
 
 from __future__ import annotations
@@ -57,7 +83,8 @@ from .progress import CancelFn, IterationMonitor, ProgressFn
 from .solution import PhaseResult, Solution, evaluate_phase
 from .transcription import PhaseDefinition, Transcription, VariableBounds
 
-MODEL_VERSION = "sagittal-6dof-21hip-1"
+#: 2: each hip unit's own calibrated passive curve (``passive_curves``)
+MODEL_VERSION = "sagittal-6dof-21hip-2"
 #: end of the problem (thesis: t_f = 6 s, "sufficiently large" not to force the duration)
 QUIET_STANDING_UNTIL_S = 6.0
 LAST_PHASE_MESH_GROWTH = 1.08
@@ -78,6 +105,8 @@ MAX_ACCELERATION_RAD_S2 = 400.0
 #: the stooping task: hands to this fraction of body height above the ground, 5 kg per hand
 STOOP_HAND_HEIGHT_FRACTION = 0.15
 STOOP_LOAD_PER_HAND_KG = 5.0
+#: the hands come to rest where they take the load (see the module docstring)
+STOOP_HANDS_AT_REST_AT_PICK_UP = True
 #: default patient hip adduction and rotation (deg) for the hip contact force in the femur frame
 DEFAULT_HIP_ADDUCTION_DEG = 0.0
 DEFAULT_HIP_ROTATION_DEG = 0.0
@@ -145,6 +174,10 @@ class SolverSettings:
     acceptable_tolerance: float = 1e-4
     acceptable_iterations: int = 10
     mu_strategy: str = "adaptive"
+    #: ``expand=True`` turns the whole NLP into one SX graph before IPOPT: faster iterations, but
+    #: CasADi then derives the exact Hessian of the full expanded graph, which is most of a cold
+    #: solve (see ``problems`` docstring, "Build time")
+    expand: bool = False
 
 
 @dataclass
@@ -241,6 +274,9 @@ def _build(activity: str, body: PatientBody, intervals: tuple[int, int], locked:
     else:
         hand_height = build_dynamics(sbody, hand_load).points(first.q[:, -1])[1][1]
         tr.add_constraint("bending.hand_at_target", hand_height - p[_HAND_TARGET], 0.0, 0.0)
+        if STOOP_HANDS_AT_REST_AT_PICK_UP:
+            tr.add_constraint("bending.hands_at_rest", _hand_velocity(sbody, hand_load)(first.q[:, -1],
+                                                                                        first.qd[:, -1]), 0.0, 0.0)
     tr.add_constraint("end.time", sum(ph.duration for ph in phases), QUIET_STANDING_UNTIL_S,
                       QUIET_STANDING_UNTIL_S)
     nlp = tr.nlp(p)
@@ -251,11 +287,18 @@ def _build(activity: str, body: PatientBody, intervals: tuple[int, int], locked:
     return built
 
 
+def _hand_velocity(body: SagittalBody, hand_load_kg: float) -> ca.Function:
+    """(q, qd) -> the hand's velocity in the world (2, m/s)."""
+    q, qd = ca.SX.sym("q", N_DOF), ca.SX.sym("qd", N_DOF)
+    hand = build_dynamics(body, hand_load_kg).points(q)[1]
+    return ca.Function("hand_velocity", [q, qd], [ca.jtimes(hand, q, qd)])
+
+
 def _solver_cache(nlp: dict, n_x: int, n_g: int):
     """Callable settings -> (nlpsol, monitor, seconds spent building now); built once per settings.
 
     One ``IterationMonitor`` stays attached to the solver; each solve hands it its own progress
-    and cancellation callbacks, so a what-if re-solve reuses the expanded solver.
+    and cancellation callbacks, so a what-if re-solve reuses the solver.
     """
     cache: dict = {}
 
@@ -266,7 +309,7 @@ def _solver_cache(nlp: dict, n_x: int, n_g: int):
         started = time.perf_counter()
         monitor = IterationMonitor(n_x, n_g)
         opts = {
-            "expand": True,
+            "expand": settings.expand,
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",

@@ -1,0 +1,60 @@
+"""Per-muscle passive curves (Uhlrich et al. 2022 calibration in the Rajagopal model): the committed
+table against the OpenSim file, the curve's defining points, and the passive hip moments."""
+
+import math
+import xml.etree.ElementTree as ET
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from worker.engine.muscles import HIP_MUSCLES, MUSCLE_NAMES
+from worker.engine.predictive import hip_muscles
+from worker.engine.predictive.passive_curves import MODEL_FILE, PassiveCurve, passive_curves
+
+
+def test_table_covers_every_hip_unit():
+    assert set(passive_curves()) == set(MUSCLE_NAMES)
+
+
+@pytest.mark.skipif(not MODEL_FILE.exists(), reason="OpenSim model file not available")
+def test_table_matches_the_opensim_model():
+    muscles = {m.get("name"): m for m in ET.parse(MODEL_FILE).getroot().iter("Millard2012EquilibriumMuscle")}
+    for unit in HIP_MUSCLES:
+        rows = [muscles[n] for n in unit.opensim_names]
+        f_max = np.array([float(m.findtext("max_isometric_force")) for m in rows])
+        zero = np.array([float(m.find("FiberForceLengthCurve").findtext("strain_at_zero_force")) for m in rows])
+        assert passive_curves()[unit.name].strain_at_zero_force == pytest.approx(f_max @ zero / f_max.sum(),
+                                                                                  abs=1e-12)
+    # the hamstrings' calibrated curve starts 14-15 % of l_opt beyond the optimal length
+    assert passive_curves()["semimem"].strain_at_zero_force == pytest.approx(0.1537, abs=1e-4)
+
+
+def test_curve_is_zero_at_onset_one_at_the_calibrated_strain_and_increasing():
+    curve = PassiveCurve(0.15, 0.70)
+    assert curve.force(1.15) == pytest.approx(0.0, abs=1e-12)
+    assert curve.force(1.70) == pytest.approx(1.0, abs=1e-12)
+    lengths = np.linspace(0.8, 1.8, 41)
+    values = np.array([curve.force(x) for x in lengths])
+    assert np.all(np.diff(values) > 0) and values.min() > -0.02  # De Groote's small negative tail
+    h = 1e-6
+    assert curve.slope(1.4) == pytest.approx((curve.force(1.4 + h) - curve.force(1.4 - h)) / (2 * h), rel=1e-6)
+
+
+def _passive_hip_moment_Nm(hip_deg: float, knee_deg: float) -> float:
+    a, qh, qk = ca.SX.sym("a", len(MUSCLE_NAMES)), ca.SX.sym("qh"), ca.SX.sym("qk")
+    out = hip_muscles.hip_muscle_outputs(a, qh, qk, 0.0, 0.0, 1.0, 1.75, 75.0)
+    f = ca.Function("f", [a, qh, qk], [out.hip_torque_both_Nm])
+    return float(f(np.zeros(len(MUSCLE_NAMES)), math.radians(hip_deg), math.radians(knee_deg))) / 2.0
+
+
+def test_passive_hip_moment_resists_flexion_more_with_the_knee_straight():
+    """Hamstring stretch: the passive extension moment of one leg grows with hip flexion and is
+    larger with the knee extended (straight-leg raise) than flexed. Measured (1.75 m, 75 kg): -81 Nm
+    at 70 deg hip / 0 deg knee (-133 Nm with the generic De Groote curve), -38 Nm with the knee at
+    30 deg, +11 Nm in upright standing."""
+    straight = [_passive_hip_moment_Nm(h, 0.0) for h in (30.0, 50.0, 70.0, 90.0)]
+    assert np.all(np.diff(straight) < 0)
+    assert _passive_hip_moment_Nm(70.0, 0.0) < _passive_hip_moment_Nm(70.0, 30.0) < 0.0
+    assert -110.0 < _passive_hip_moment_Nm(70.0, 0.0) < -50.0
+    assert abs(_passive_hip_moment_Nm(0.0, 0.0)) < 20.0
