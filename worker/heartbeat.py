@@ -51,7 +51,6 @@ def start_heartbeat(sender, **_kwargs) -> None:  # noqa: ANN001
             _stop.wait(period)
 
     threading.Thread(target=loop, name="arthroplan-heartbeat", daemon=True).start()
-    consumer.app.conf.arthroplan_hostname = hostname
 
 
 @worker_shutdown.connect
