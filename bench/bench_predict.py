@@ -1,10 +1,13 @@
 """Predictive simulation benchmark: cold and warm solve times for every condition and both
 activities, beside the thesis's 4.5 h (GPOPS-II, MATLAB, i7 3.6 GHz) and the OpenSim Moco peer.
 
-Cold = the stored initial-guess library ignored (a straight joint-space guess); "cold incl.
-build" also rebuilds the NLP and the expanded IPOPT solver (what the first solve in a fresh worker
-pays). Warm = initial guess from the library (``worker/engine/predictive/guesses``). Times are
-wall-clock seconds on one core (BLAS pinned to one thread), medians of REPEATS runs.
+Every solve is for BENCH_BODY, a patient other than the library's reference body (the library
+holds each condition solved at 1.75 m / 75 kg, so a warm solve at that body would only re-solve a
+stored case). Cold = the stored initial-guess library ignored (a straight joint-space guess);
+"cold incl. build" also rebuilds the NLP and the IPOPT solver (what a new patient's first solve
+pays). Warm = initial guess from the library (``worker/engine/predictive/guesses``): the
+what-if case. Times are wall-clock seconds on one core (BLAS pinned to one thread), medians of
+REPEATS runs.
 
 The peer (../shared/peers/moco-sit-to-stand, README): a torque-driven 6-DoF planar sit-to-stand
 with a chair in Moco, ``run_sts.py --chair --implicit --w-acc 1e-3 --mesh 50``, run once by
@@ -29,10 +32,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from worker.engine.predictive import CONDITIONS, problems, solve_sit_to_stand, solve_stoop
+from worker.engine.predictive import CONDITIONS, PatientBody, problems, solve_sit_to_stand, solve_stoop
 
 THESIS_SECONDS = 4.5 * 3600.0
 REPEATS = 3
+BENCH_BODY = PatientBody(height_m=1.68, mass_kg=70.0)
 PEER_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "peers" / "moco-sit-to-stand"
 PEER_ARGS = ["--chair", "--implicit", "--w-acc", "1e-3", "--mesh", "50", "--tag", "peer"]
 STS_CONDITIONS = ("healthy", "low-chair", "high-chair", "lumbar-fusion", "hip-pain", "knee-pain", "weakness")
@@ -45,7 +49,7 @@ def _median_solve(solve, condition, warm: bool, rebuild: bool) -> tuple[float, i
         if rebuild:
             problems._build.cache_clear()
         started = time.perf_counter()
-        solution = solve(condition=condition, warm_start=warm)
+        solution = solve(BENCH_BODY, condition, warm_start=warm)
         times.append(time.perf_counter() - started)
         iterations.append(solution.iterations)
         converged &= solution.converged

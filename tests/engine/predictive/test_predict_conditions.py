@@ -56,3 +56,15 @@ def test_user_supplied_weights_and_validation():
 def test_strength_for_age():
     assert strength_for_age(40) == 1.0
     assert strength_for_age(80) == pytest.approx(0.85**3)
+
+
+def test_every_library_condition_has_its_stored_case():
+    from worker.engine.predictive import guesses
+
+    for name, condition in CONDITIONS.items():
+        assert guesses.stored_case("sit_to_stand", name) == name
+        if condition.chair_height_scale == 1.0:
+            assert guesses.stored_case("stoop", name) == name
+    # a user-defined condition starts from the healthy case
+    assert guesses.stored_case("sit_to_stand", "my-own-weights") == "healthy"
+    assert guesses.stored_case("stoop", "low-chair") == "healthy"

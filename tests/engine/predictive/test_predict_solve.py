@@ -1,7 +1,7 @@
 """Solves: physical checks of the healthy sit-to-stand, the directions the thesis reports,
 stooping, sealing of failed solves, progress and cancellation, exports.
 
-Each solve takes well under a second once its NLP is built (a few seconds per problem structure);
+Each solve takes 0.5-2 s once its NLP is built (under a second per problem structure);
 module-scoped fixtures share the solutions between tests.
 """
 
@@ -184,6 +184,16 @@ def test_unconverged_solution_is_sealed():
     assert summary["converged"] is False and "peak_hip_flexion_deg" not in summary
     assert "series" not in s.to_json()
     assert s.unseal().joint_angles_deg["hip"].size > 0
+
+
+def test_expanded_and_mx_solvers_find_the_same_optimum():
+    """``SolverSettings(expand=False)`` (the default, quick to build) and ``expand=True`` (SX, quick
+    iterations) are the same NLP: same optimum from the same guess."""
+    mx = solve_sit_to_stand(warm_start=False)
+    sx = solve_sit_to_stand(warm_start=False, settings=SolverSettings(expand=True))
+    assert mx.converged and sx.converged
+    assert sx.objective == pytest.approx(mx.objective, rel=1e-6)
+    assert sx.joint_angles_deg["hip"] == pytest.approx(mx.joint_angles_deg["hip"], abs=1e-3)
 
 
 def test_progress_is_reported_and_cancellation_stops_the_solve():

@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import casadi as ca
@@ -93,6 +93,8 @@ NEGLIGIBLE_SPEED_DEG_S = 5.0
 #: a library guess that has not converged after this many iterations is abandoned for the cold
 #: guess (cold solves take 25-50 iterations; one library guess took 500 and failed, measured)
 WARM_START_ITERATION_LIMIT = 120
+#: IPOPT's bound_push for a start from the library (``SolverSettings.warm_started``)
+WARM_BOUND_PUSH = 1e-3
 #: fraction of body weight on the chair when seated still (thesis §4.2.1, ref. [187])
 SEATED_CHAIR_LOAD_BW = 0.8
 STANDING_DEG = {"ankle": 0.0, "knee": 0.0, "hip": 0.0, "lumbar": 0.0, "shoulder": 0.0, "elbow": 0.0}
@@ -174,6 +176,17 @@ class SolverSettings:
     acceptable_tolerance: float = 1e-4
     acceptable_iterations: int = 10
     mu_strategy: str = "adaptive"
+    #: how far IPOPT pushes the initial point inside the bounds (IPOPT's bound_push and
+    #: bound_frac; default 0.01); a library start uses ``warm_started()``
+    bound_push: float = 0.01
+
+    def warm_started(self) -> SolverSettings:
+        """Settings for a start from a solved case: the guess is moved less far from its active
+        bounds. (IPOPT's mu_init has no effect under the adaptive barrier strategy: measured.)
+        Iterations summed over 15 library starts (sit-to-stand healthy, knee pain, hip pain, low
+        chair and stoop at 1.75/75, 1.68/70 and 1.6/90): 394 with 0.01, 321 with 1e-3, 426 with
+        1e-4; 1e-6 failed to converge from the stored healthy case at its own body in 120."""
+        return replace(self, bound_push=WARM_BOUND_PUSH)
     #: ``expand=True`` turns the whole NLP into one SX graph before IPOPT: faster iterations, but
     #: CasADi then derives the exact Hessian of the full expanded graph, which is most of a cold
     #: solve (see ``problems`` docstring, "Build time")
@@ -319,6 +332,8 @@ def _solver_cache(nlp: dict, n_x: int, n_g: int):
             "ipopt.constr_viol_tol": settings.constraint_tolerance,
             "ipopt.hessian_approximation": "exact",
             "ipopt.mu_strategy": settings.mu_strategy,
+            "ipopt.bound_push": settings.bound_push,
+            "ipopt.bound_frac": settings.bound_push,
             "ipopt.acceptable_tol": settings.acceptable_tolerance,
             "ipopt.acceptable_iter": settings.acceptable_iterations,
             "ipopt.acceptable_constr_viol_tol": settings.constraint_tolerance,
@@ -420,22 +435,26 @@ def _solve(activity: str, body: PatientBody, condition: Condition, *, on_progres
     values = None
     if warm_start:
         values = guess_library.load(activity, [d.name for d in built.definitions],
-                                    [d.node_fractions for d in built.definitions], built.layout.names)
+                                    [d.node_fractions for d in built.definitions], built.layout.names,
+                                    case=condition.name)
         if values is not None:
-            guess_source = "library"
+            guess_source = f"library ({guess_library.stored_case(activity, condition.name)})"
     if values is None:
         values = _cold_guess(built, start_rad, 0.0)
     else:
         _shift_to_start(values, built.definitions, start_rad)
-    solver, monitor, solver_build_time = built.solver_factory(settings)
+    solver, monitor, solver_build_time = built.solver_factory(
+        settings.warm_started() if guess_source.startswith("library") else settings)
     started = time.perf_counter()
     cpu_started = time.process_time()
-    warm_limit = WARM_START_ITERATION_LIMIT if guess_source == "library" else None
+    warm_limit = WARM_START_ITERATION_LIMIT if guess_source.startswith("library") else None
     result, status, converged, iterations = _run_ipopt(solver, monitor, tr.pack(values), lbx, ubx, lbg, ubg, p,
                                                         on_progress, should_cancel, warm_limit)
-    if guess_source == "library" and not converged and not monitor.cancelled:
+    if guess_source.startswith("library") and not converged and not monitor.cancelled:
         # a stored case far from this problem can lead IPOPT astray: fall back to the cold guess
         guess_source = f"library ({status}), then cold"
+        solver, monitor, more_build_time = built.solver_factory(settings)
+        solver_build_time += more_build_time
         result, status, converged, more = _run_ipopt(solver, monitor, tr.pack(_cold_guess(built, start_rad, 0.0)),
                                                      lbx, ubx, lbg, ubg, p, on_progress, should_cancel)
         iterations += more

@@ -1,8 +1,12 @@
 """The library of solved cases used as initial guesses (warm start).
 
-One ``<activity>.npz`` per activity: the healthy solution at the reference body (1.75 m, 75 kg),
-each phase on its normalised node times 0..1, written by ``python -m worker.engine.predictive.make_guesses``.
-``load`` interpolates it onto any mesh; the NLP's bounds then clip it to the condition.
+One case per activity and library condition, solved cold at the reference body (1.75 m, 75 kg):
+``<activity>.npz`` is the healthy case, ``<activity>.<condition>.npz`` the others, each phase on
+its normalised node times 0..1, written by ``python -m worker.engine.predictive.make_guesses``.
+``load`` takes the case of the condition's name if there is one, else the healthy case, and
+interpolates it onto any mesh; the NLP's bounds then clip it to the condition. (One healthy case
+for every condition cost iterations where the optimum differs most: knee pain 106 iterations warm
+against 53 cold, lumbar fusion 69 against 28, measured at the reference body.)
 """
 
 from __future__ import annotations
@@ -14,28 +18,41 @@ import numpy as np
 FOLDER = Path(__file__).resolve().parent
 
 
-def path_for(activity: str) -> Path:
-    return FOLDER / f"{activity}.npz"
+#: the condition whose case is stored as ``<activity>.npz`` and serves every other condition
+DEFAULT_CASE = "healthy"
+
+
+def path_for(activity: str, case: str = DEFAULT_CASE) -> Path:
+    return FOLDER / (f"{activity}.npz" if case == DEFAULT_CASE else f"{activity}.{case}.npz")
 
 
 def save(activity: str, blocks: dict[str, np.ndarray], phase_names: list[str],
-         node_fractions: list[np.ndarray], activation_names: tuple[str, ...]) -> Path:
+         node_fractions: list[np.ndarray], activation_names: tuple[str, ...], case: str = DEFAULT_CASE) -> Path:
     data = {k: v for k, v in blocks.items() if any(k.startswith(f"{p}_") for p in phase_names)}
     for name, fractions in zip(phase_names, node_fractions):
         data[f"{name}_s"] = np.asarray(fractions)
     data["phase_names"] = np.array(phase_names)
     data["activation_names"] = np.array(activation_names)
-    path = path_for(activity)
+    path = path_for(activity, case)
     np.savez_compressed(path, **data)
     return path
 
 
+def stored_case(activity: str, case: str) -> str | None:
+    """The stored case a condition named ``case`` starts from (its own, else the default)."""
+    for name in (case, DEFAULT_CASE):
+        if path_for(activity, name).exists():
+            return name
+    return None
+
+
 def load(activity: str, phase_names: list[str], node_fractions: list[np.ndarray],
-         activation_names: tuple[str, ...]) -> dict[str, np.ndarray] | None:
+         activation_names: tuple[str, ...], case: str = DEFAULT_CASE) -> dict[str, np.ndarray] | None:
     """Guess values per decision block on the requested mesh, or None without a stored case."""
-    path = path_for(activity)
-    if not path.exists():
+    name = stored_case(activity, case)
+    if name is None:
         return None
+    path = path_for(activity, name)
     with np.load(path) as stored:
         if list(stored["phase_names"]) != phase_names:
             return None
@@ -43,7 +60,9 @@ def load(activity: str, phase_names: list[str], node_fractions: list[np.ndarray]
         values: dict[str, np.ndarray] = {}
         for name, s_new in zip(phase_names, node_fractions):
             s_old = stored[f"{name}_s"]
-            for key in ("q", "qd", "qdd", "a", "fx"):
+            # the lifted hip force only where the stored case had it (a pain case)
+            keys = ("q", "qd", "qdd", "a", "fx") + (("fh",) if f"{name}_fh" in stored else ())
+            for key in keys:
                 block = stored[f"{name}_{key}"]
                 if key == "a":
                     block = _match_activations(block, stored_names, activation_names)
