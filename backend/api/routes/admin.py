@@ -8,11 +8,10 @@ from datetime import UTC, datetime, timedelta
 from fastapi import APIRouter, HTTPException, Query
 from sqlalchemy import select
 
-from backend.api.audit import audit
 from backend.api.deps import AdminPrincipal, SessionDep
 from backend.api.pagination import Cursor, Limit, paginate
+from backend.api.routes.jobs import cancel, where_equal
 from backend.db.models import AuditEvent, Job, JobStatus
-from backend.jobs.lifecycle import job_finished
 from backend.schemas.common import Page
 from backend.schemas.integrations import AuditEventPublic, AuditPage
 from backend.schemas.jobs import JobPublic
@@ -27,13 +26,7 @@ def admin_list_jobs(
     max_age_hours: float | None = Query(None, gt=0, description="Only jobs created within this many hours"),
 ):
     """All organisations' jobs, newest first, with filters."""
-    stmt = select(Job)
-    if status:
-        stmt = stmt.where(Job.status == status)
-    if kind:
-        stmt = stmt.where(Job.kind == kind)
-    if organisation_id:
-        stmt = stmt.where(Job.organisation_id == organisation_id)
+    stmt = where_equal(select(Job), (Job.status, status), (Job.kind, kind), (Job.organisation_id, organisation_id))
     if max_age_hours:
         stmt = stmt.where(Job.created_at >= datetime.now(UTC) - timedelta(hours=max_age_hours))
     rows, count, next_cursor = paginate(session, stmt, Job, limit, cursor)
@@ -46,15 +39,7 @@ def admin_cancel_job(*, session: SessionDep, admin: AdminPrincipal, job_id: uuid
     job = session.get(Job, job_id)
     if job is None:
         raise HTTPException(404, detail="Job not found")
-    if job.status.terminal:
-        raise HTTPException(409, detail=f"status: the job has already {job.status.value}")
-    job.status, job.finished_at = JobStatus.cancelled, datetime.now(UTC)
-    job.progress_message = "Cancelled by administrator " + admin.label
-    audit(session, admin, "cancel", "job", job.id, detail=f"organisation {job.organisation_id}")
-    session.commit()
-    job_finished(job.id)
-    session.refresh(job)
-    return job
+    return cancel(session, job, admin, detail=f"by an administrator; organisation {job.organisation_id}")
 
 
 @router.get("/audit", response_model=AuditPage)
@@ -64,11 +49,9 @@ def read_audit_log(
     action: str | None = None, actor: str | None = None,
 ):
     """The audit log, newest first (append-only; no endpoint changes it)."""
-    stmt = select(AuditEvent)
-    for column, value in ((AuditEvent.organisation_id, organisation_id), (AuditEvent.entity_type, entity_type),
-                          (AuditEvent.entity_id, entity_id), (AuditEvent.action, action), (AuditEvent.actor, actor)):
-        if value is not None:
-            stmt = stmt.where(column == value)
+    stmt = where_equal(select(AuditEvent), (AuditEvent.organisation_id, organisation_id),
+                       (AuditEvent.entity_type, entity_type), (AuditEvent.entity_id, entity_id),
+                       (AuditEvent.action, action), (AuditEvent.actor, actor))
     if cursor:
         if not cursor.isdigit():
             raise HTTPException(422, detail="cursor: not a cursor returned by this API")

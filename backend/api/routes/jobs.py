@@ -113,13 +113,8 @@ def list_jobs(
     created_after: datetime | None = None,
 ):
     """Jobs of the caller's organisation, newest first, with optional filters."""
-    stmt = select(Job).where(Job.organisation_id == principal.organisation_id)
-    if status:
-        stmt = stmt.where(Job.status == status)
-    if kind:
-        stmt = stmt.where(Job.kind == kind)
-    if patient_id:
-        stmt = stmt.where(Job.patient_id == patient_id)
+    stmt = where_equal(select(Job).where(Job.organisation_id == principal.organisation_id),
+                       (Job.status, status), (Job.kind, kind), (Job.patient_id, patient_id))
     if created_after:
         stmt = stmt.where(Job.created_at >= created_after)
     rows, count, next_cursor = paginate(session, stmt, Job, limit, cursor)
@@ -135,14 +130,27 @@ def read_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.U
 @router.post("/{job_id}/cancel", response_model=JobPublic)
 def cancel_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID):
     """Cancel a queued or running job; a running job stops at its next progress report."""
-    job = get_owned(session, Job, job_id, principal, "Job")
+    return cancel(session, get_owned(session, Job, job_id, principal, "Job"), principal)
+
+
+def where_equal(stmt, *conditions):  # noqa: ANN001, ANN201
+    """``stmt`` filtered by each (column, value) whose value was given."""
+    for column, value in conditions:
+        if value is not None:
+            stmt = stmt.where(column == value)
+    return stmt
+
+
+def cancel(session: Session, job: Job, principal: Principal, detail: str = "") -> Job:
+    """Cancel a queued or running job (409 if it has finished); a running one stops at its next
+    progress report. Its webhooks fire and its plan stops."""
     if job.status.terminal:
         raise HTTPException(409, detail=f"status: the job has already {job.status.value}")
     job.status, job.finished_at = JobStatus.cancelled, datetime.now(UTC)
     job.progress_message = "Cancelled by " + principal.label
-    audit(session, principal, "cancel", "job", job.id)
+    audit(session, principal, "cancel", "job", job.id, detail=detail)
     session.commit()
-    job_finished(job.id)  # webhooks, and the job's plan stops
+    job_finished(job.id)
     session.refresh(job)
     return job
 
