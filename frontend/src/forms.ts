@@ -3,8 +3,9 @@
  * it inline. The patient form has its own richer controls (src/patients/); these are the plain
  * ones: a text/number/select/file input, its label, an optional unit and hint, and an error slot.
  */
-import { ApiProblem } from "./api/errors";
+import { ApiProblem, describeError } from "./api/errors";
 import { type Child, h, uniqueId } from "./dom";
+import { errorNotice } from "./ui";
 
 export type InputLike = HTMLInputElement | HTMLSelectElement | HTMLTextAreaElement;
 
@@ -121,4 +122,22 @@ export function showFieldErrors(problem: ApiProblem, fields: ReadonlyMap<string,
 
 export function clearFieldErrors(fields: Iterable<Field>): void {
   for (const f of fields) f.showError(null);
+}
+
+/**
+ * The notice for a failed submission. Errors the API tied to a field are shown at that field and
+ * the notice says `failed` and `fix`; anything else is described in words after `failed`.
+ */
+export function failureNotice(
+  error: unknown,
+  fields: ReadonlyMap<string, Field>,
+  failed: string,
+  fix = "",
+): HTMLElement {
+  const unclaimed = error instanceof ApiProblem ? showFieldErrors(error, fields) : [];
+  return errorNotice(
+    error instanceof ApiProblem && error.fieldErrors.size > 0
+      ? [failed, fix, ...unclaimed].filter(Boolean).join(" ")
+      : `${failed} ${describeError(error)}`,
+  );
 }

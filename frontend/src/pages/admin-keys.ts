@@ -3,10 +3,10 @@
  * list (prefix, last use, revoked or not) and revoke.
  */
 import { api, unwrap } from "../api/client";
-import { ApiProblem, describeError } from "../api/errors";
+import { describeError } from "../api/errors";
 import type { ApiKeyCreated, ApiKeyPublic, OrganisationPublic } from "../api/types";
 import { h, replaceChildren } from "../dom";
-import { type Field, field, showFieldErrors } from "../forms";
+import { type Field, failureNotice, field } from "../forms";
 import type { Page, RouteContext } from "../router";
 import { errorNotice, formatDateTime, pageHeading } from "../ui";
 
@@ -192,15 +192,7 @@ export async function apiKeysPage(context: RouteContext): Promise<Page> {
           reveal(created);
           await refresh();
         } catch (error) {
-          const unclaimed = error instanceof ApiProblem ? showFieldErrors(error, fields) : [];
-          replaceChildren(
-            formFeedback,
-            errorNotice(
-              error instanceof ApiProblem && error.fieldErrors.size > 0
-                ? ["The key was not created.", ...unclaimed].join(" ")
-                : `The key was not created. ${describeError(error)}`,
-            ),
-          );
+          replaceChildren(formFeedback, failureNotice(error, fields, "The key was not created."));
         }
       },
     },

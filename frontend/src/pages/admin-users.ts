@@ -3,10 +3,10 @@
  * and re-activate. Accounts are never deleted: the audit log keeps naming their actions.
  */
 import { api, unwrap } from "../api/client";
-import { ApiProblem, describeError } from "../api/errors";
+import { describeError } from "../api/errors";
 import type { OrganisationPublic, Role, UserCreate, UserPublic } from "../api/types";
 import { h, replaceChildren } from "../dom";
-import { type Field, field, showFieldErrors } from "../forms";
+import { type Field, failureNotice, field } from "../forms";
 import type { Page, RouteContext } from "../router";
 import { roleLabel } from "../shell";
 import { errorNotice, pageHeading } from "../ui";
@@ -199,14 +199,9 @@ function createUserForm(
           for (const f of fields.values()) f.showError(null);
           await onCreated(created);
         } catch (error) {
-          const unclaimed = error instanceof ApiProblem ? showFieldErrors(error, fields) : [];
           replaceChildren(
             feedback,
-            errorNotice(
-              error instanceof ApiProblem && error.fieldErrors.size > 0
-                ? ["The account was not created. Correct the fields marked ⚠.", ...unclaimed].join(" ")
-                : `The account was not created. ${describeError(error)}`,
-            ),
+            failureNotice(error, fields, "The account was not created.", "Correct the fields marked ⚠."),
           );
         }
       },

@@ -4,10 +4,10 @@
  * changes what differs for the product in hand.
  */
 import { api, unwrap } from "../api/client";
-import { ApiProblem, describeError } from "../api/errors";
+import { describeError } from "../api/errors";
 import type { HipImplantCreate, HipImplantPublic } from "../api/types";
 import { h, replaceChildren } from "../dom";
-import { type Field, field, numberInput, readNumber, showFieldErrors } from "../forms";
+import { type Field, failureNotice, field, numberInput, readNumber } from "../forms";
 import type { Page, RouteContext } from "../router";
 import { errorNotice, pageHeading } from "../ui";
 
@@ -214,14 +214,9 @@ function implantForm(existing: HipImplantPublic | null, onSaved: () => Promise<v
       }
       await onSaved();
     } catch (error) {
-      const unclaimed = error instanceof ApiProblem ? showFieldErrors(error, fields) : [];
       replaceChildren(
         feedback,
-        errorNotice(
-          error instanceof ApiProblem && error.fieldErrors.size > 0
-            ? ["The implant was not saved. Correct the fields marked below.", ...unclaimed].join(" ")
-            : `The implant was not saved. ${describeError(error)}`,
-        ),
+        failureNotice(error, fields, "The implant was not saved.", "Correct the fields marked below."),
       );
     }
   }
