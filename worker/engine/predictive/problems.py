@@ -95,6 +95,9 @@ NEGLIGIBLE_SPEED_DEG_S = 5.0
 WARM_START_ITERATION_LIMIT = 120
 #: IPOPT's bound_push for a start from the library (``SolverSettings.warm_started``)
 WARM_BOUND_PUSH = 1e-3
+#: IPOPT's initial barrier parameter for a start from the library, monotone barrier strategy
+#: (``SolverSettings.warm_started``)
+WARM_MU_INIT = 1e-5
 #: fraction of body weight on the chair when seated still (thesis §4.2.1, ref. [187])
 SEATED_CHAIR_LOAD_BW = 0.8
 STANDING_DEG = {"ankle": 0.0, "knee": 0.0, "hip": 0.0, "lumbar": 0.0, "shoulder": 0.0, "elbow": 0.0}
@@ -179,14 +182,22 @@ class SolverSettings:
     #: how far IPOPT pushes the initial point inside the bounds (IPOPT's bound_push and
     #: bound_frac; default 0.01); a library start uses ``warm_started()``
     bound_push: float = 0.01
+    #: IPOPT's initial barrier parameter (None: IPOPT's default 0.1); used with
+    #: ``mu_strategy="monotone"`` by ``warm_started()``
+    mu_init: float | None = None
 
     def warm_started(self) -> SolverSettings:
         """Settings for a start from a solved case: the guess is moved less far from its active
-        bounds. (IPOPT's mu_init has no effect under the adaptive barrier strategy: measured.)
-        Iterations summed over 15 library starts (sit-to-stand healthy, knee pain, hip pain, low
-        chair and stoop at 1.75/75, 1.68/70 and 1.6/90): 394 with 0.01, 321 with 1e-3, 426 with
-        1e-4; 1e-6 failed to converge from the stored healthy case at its own body in 120."""
-        return replace(self, bound_push=WARM_BOUND_PUSH)
+        bounds, and the barrier starts small and decreases monotonically (a solved case is already
+        near the central path of the new problem). Iterations summed over 15 library starts
+        (sit-to-stand healthy, knee pain, hip pain, low chair and stoop at 1.75/75, 1.68/70 and
+        1.6/90): bound_push 0.01 394, 1e-3 321, 1e-4 426 (adaptive barrier). With bound_push 1e-3,
+        over the 12 bench conditions at 1.68 m / 70 kg: adaptive barrier 253 iterations (knee pain
+        99: the adaptive rule drops mu to 1e-7.5 by iteration 5, then crawls with tiny steps until
+        it resets mu), adaptive with never-monotone globalisation 189, monotone from mu_init 1e-4
+        218, 3e-5 167, **1e-5 152** (knee pain 26), 1e-6 145 (knee pain 33); monotone 1e-5 also
+        at 1.6/90 180 vs 253, 1.95/120 175 vs 213, 1.5/50 175 vs 237, same optima."""
+        return replace(self, bound_push=WARM_BOUND_PUSH, mu_strategy="monotone", mu_init=WARM_MU_INIT)
     #: ``expand=True`` turns the whole NLP into one SX graph before IPOPT: faster iterations, but
     #: CasADi then derives the exact Hessian of the full expanded graph, which is most of a cold
     #: solve (see ``problems`` docstring, "Build time")
@@ -339,6 +350,8 @@ def _solver_cache(nlp: dict, n_x: int, n_g: int):
             "ipopt.acceptable_constr_viol_tol": settings.constraint_tolerance,
             "iteration_callback": monitor,
         }
+        if settings.mu_init is not None:
+            opts["ipopt.mu_init"] = settings.mu_init
         if len(cache) >= 2:  # a couple of live solvers per problem keeps memory flat
             cache.pop(next(iter(cache)))
         cache[settings] = (ca.nlpsol("predictive", "ipopt", nlp, opts), monitor)
