@@ -97,3 +97,20 @@ def test_balance_flag_selects_the_static_optimisation(gait_dir, tmp_path):
     assert runs["hip"]["static_optimisation_balance"] == "hip" and len(runs["hip"]["muscle_names"]) == 21
     assert runs["leg"]["static_optimisation_balance"] == "leg" and len(runs["leg"]["muscle_names"]) == 36
     assert "vaslat" in runs["leg"]["muscle_names"]
+
+
+def test_strengths_flag_selects_the_muscle_strengths(gait_dir, tmp_path):
+    """Default: F_max from --model's muscles (gait2392 here); --strengths generic: Rajagopal's."""
+    runs = {}
+    for strengths in ("model", "generic"):
+        out = tmp_path / f"{strengths}.json"
+        status = main([
+            "hip", "forces", "--motion", str(gait_dir / "subject01_walk1_ik.mot"),
+            "--model", str(gait_dir / "subject01_simbody.osim"), "--strengths", strengths,
+            "--frames", str(tmp_path / f"{strengths}.csv"), "--json", str(out),
+        ])  # fmt: skip
+        assert status == 0
+        runs[strengths] = json.loads(out.read_text())
+    assert runs["model"]["static_optimisation_strengths"] == "model"
+    assert runs["generic"]["static_optimisation_strengths"] == "generic"
+    assert runs["model"]["hip_force_on_head_femur_N"] != runs["generic"]["hip_force_on_head_femur_N"]

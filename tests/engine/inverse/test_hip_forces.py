@@ -1,16 +1,29 @@
 """End to end on the shared OpenSim walk: hip contact force against OpenSim SO + JointReaction,
 ground-reaction estimation against the force plates, mirroring, exports.
 
-Measured (issue 5 validation, right stance 0.633–1.400 s, 47 frames), measured GRFs:
-- whole-leg balance (default, hip + knee + ankle, 36 muscles): first peak 2.74 vs OpenSim
-  2.75 BW; stance peak 2.87 vs 3.48 BW (−17 %); RMS 0.44 BW; direction error mean 7.9°, max 14.1°.
-- hip-only balance (thesis eq. 3.14, 21 units): first peak 2.75 BW; stance peak 2.75 BW (−21 %);
-  RMS 0.65 BW; direction error mean 10.8°, max 15.9°. Late stance there is carried by rectus
-  femoris (528 N at 1.25 s), whose knee-extension moment nobody balances; OpenSim's SO puts it on
-  psoas + iliacus (1141 N) and the whole-leg balance moves it there (739 N, rectus < 270 N).
+Measured (issue 5 validation, right stance 0.633–1.400 s, 47 frames), measured GRFs, with the
+muscle strengths (F_max) of the subject's own gait2392 model (default ``muscle_strengths="model"``,
+``worker/engine/inverse/strengths.py``; the geometry stays the Rajagopal fit):
+- whole-leg balance (default, hip + knee + ankle, 36 muscles): first peak 2.73 vs OpenSim
+  2.75 BW; stance peak 3.52 vs 3.48 BW (+1.1 %); RMS 0.35 BW; direction error mean 6.8°, max
+  11.6° (at toe-off, 1.40 s, where |F| is 0.7 BW).
+- hip-only balance (thesis eq. 3.14, 21 units): first peak 2.73 BW; stance peak 2.73 BW (−22 %);
+  RMS 0.62 BW; direction error mean 9.1°, max 14.5°. Late stance there leans on rectus femoris
+  (323 N at 1.25 s), whose knee-extension moment nobody balances.
+- OpenSim's SO at 1.25 s: psoas + iliacus 1141 N, medial gastrocnemius at activation 0.94,
+  biceps short head 316 N, semimembranosus 134 N; ours (whole leg): psoas + iliacus 978 N,
+  biceps short head 264 N, semimembranosus 179 N, rectus femoris 0 N.
+- generic strengths (Rajagopal × mass^(2/3), ``muscle_strengths="generic"``, the engine before):
+  stance peak 2.87 BW (−17 %), RMS 0.44 BW, direction mean 7.9°, max 14.1°; psoas + iliacus 740 N
+  at 1.25 s. Cause: Rajagopal's gastrocnemii are about twice gait2392's (medial / lateral 3040 /
+  1537 vs 1558 / 683 N here), so they carry the push-off knee-flexion moment almost alone; with
+  the subject's strengths biceps short head and semimembranosus share it, and semimembranosus'
+  hip-extension moment has to be met by more iliopsoas force, as in OpenSim.
+  Neither the cost exponent (2 as OpenSim) nor an active force-length-velocity normaliser closes
+  the gap (generic strengths: peak 2.64 / 2.76 BW; see ``pipeline.NORMALISERS``).
 - estimated GRFs (40 detected double-support frames, 0.5–2.5 s): vertical GRF r = 0.970, RMS
-  0.105 BW; the hip force moves by RMS 0.56 BW (|F| r = 0.86) in double support, 0.46 BW over
-  all frames (hip-only balance: 0.60 / 0.54 BW).
+  0.105 BW; the hip force moves by RMS 0.55 BW (|F| r = 0.92) in double support, 0.37 BW over
+  all frames (hip-only balance: 0.61 / 0.54 BW).
 """
 
 from __future__ import annotations
@@ -97,8 +110,8 @@ def test_stance_force_is_compressive_and_close_to_opensim(measured, reference):
     F = _on_reference_times(measured, time)[_stance(time)]
     assert (F[:, 1] < 0).all() and (F[:, 2] > 0).all()  # README: inferior and lateral, every frame
     rms_bw, angle_deg = _stance_errors(measured, reference)
-    assert rms_bw < 0.5  # measured 0.44 BW
-    assert angle_deg.mean() < 9.0  # measured 7.9°
+    assert rms_bw < 0.45  # measured 0.35 BW
+    assert angle_deg.mean() < 8.0  # measured 6.8°
     assert measured.static_optimisation_converged.all()
     assert measured.balance == "leg"
 
@@ -108,36 +121,64 @@ def test_whole_leg_balance_validates_better_than_hip_only(measured, measured_hip
     direction error against OpenSim; the thesis-faithful hip-only mode stays available."""
     rms_leg, angle_leg = _stance_errors(measured, reference)
     rms_hip, angle_hip = _stance_errors(measured_hip_only, reference)
-    assert rms_leg < rms_hip - 0.1  # measured 0.44 vs 0.65 BW
-    assert angle_leg.mean() < angle_hip.mean() - 1.5  # measured 7.9° vs 10.8°
+    assert rms_leg < rms_hip - 0.1  # measured 0.35 vs 0.62 BW
+    assert angle_leg.mean() < angle_hip.mean() - 1.5  # measured 6.8° vs 9.1°
     assert measured_hip_only.static_optimisation_converged.all()
     assert len(measured_hip_only.muscle_names) == 21 and len(measured.muscle_names) == 36
 
 
 def test_late_stance_hip_flexion_goes_to_iliopsoas_not_rectus(measured, measured_hip_only):
     """OpenSim's SO at 1.25 s: psoas + iliacus 1141 N, rectus femoris ~0 N (its knee-extension
-    moment would oppose the knee flexion moment of push-off)."""
+    moment would oppose the knee flexion moment of push-off). Measured: whole leg 978 N and 0 N;
+    hip-only 622 N and 323 N (rectus is a "free" flexor when the knee is not balanced)."""
 
     def at(result, name):
         i = np.argmin(np.abs(result.time_s - 1.25))
         return result.muscle_forces_N[i, result.muscle_names.index(name)]
 
     iliopsoas = at(measured, "psoas") + at(measured, "iliacus")
+    assert iliopsoas == pytest.approx(1141.0, rel=0.25)
     assert iliopsoas > 2.0 * at(measured, "recfem")
-    assert at(measured_hip_only, "recfem") > at(measured_hip_only, "psoas") + at(measured_hip_only, "iliacus")
+    assert at(measured_hip_only, "recfem") > 100.0 + at(measured, "recfem")
+    assert at(measured_hip_only, "psoas") + at(measured_hip_only, "iliacus") < iliopsoas - 200.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured (whole-leg balance): late-stance peak 2.87 vs 3.48 BW (−17 %); "
-                   "hip-only balance 2.75 BW (−21 %); our iliopsoas 739 N vs OpenSim's 1141 N at 1.25 s")  # fmt: skip
 def test_stance_peak_within_15_percent_of_opensim(measured, reference):
+    """Measured 3.52 vs 3.48 BW (+1.1 %) with the model's strengths (hip-only balance: −22 %)."""
     time, F_ref = reference
     stance = _stance(time)
     ours = np.linalg.norm(_on_reference_times(measured, time)[stance], axis=1).max()
     assert ours == pytest.approx(np.linalg.norm(F_ref[stance], axis=1).max(), rel=0.15)
+    assert measured.muscle_strengths == "model"
 
 
-@pytest.mark.xfail(strict=True, reason="measured (whole-leg balance): direction error mean 7.9°, max 14.1° "
-                   "over stance (hip-only: 10.8° / 15.9°); the largest errors at toe-off and mid-stance")  # fmt: skip
+@pytest.fixture(scope="module")
+def measured_generic(gait_dir):
+    return hip_forces(
+        gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
+        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
+        muscle_strengths="generic",
+    )  # fmt: skip
+
+
+def test_the_models_strengths_explain_the_late_stance_peak(measured, measured_generic, reference):
+    """Same geometry, same moments: only F_max differs. With the generic Rajagopal strengths the
+    gastrocnemii carry the push-off knee-flexion moment alone and the stance peak is 2.87 BW
+    (−17 %, psoas + iliacus 740 N at 1.25 s); with the subject model's own (gait2392) strengths
+    3.52 BW and 978 N. The vector error falls too (RMS 0.44 → 0.35 BW)."""
+    time, _ = reference
+    stance = _stance(time)
+    peak = {k: np.linalg.norm(_on_reference_times(r, time)[stance], axis=1).max() / BW_N
+            for k, r in (("model", measured), ("generic", measured_generic))}  # fmt: skip
+    assert measured_generic.muscle_strengths == "generic"
+    assert peak["model"] > peak["generic"] + 0.4
+    assert _stance_errors(measured, reference)[0] < _stance_errors(measured_generic, reference)[0] - 0.05
+
+
+@pytest.mark.xfail(strict=True, reason="measured (whole-leg balance, model strengths): direction error mean 6.8°, "
+                   "max 11.6° at toe-off (1.40 s, |F| 0.7 BW), 9.6° at 1.38 s; generic strengths 7.9° / 14.1°; "
+                   "hip-only 9.1° / 14.5°. Our force is less posterior and less lateral than OpenSim's through "
+                   "stance (Rajagopal vs gait2392 muscle paths)")  # fmt: skip
 def test_stance_direction_within_10_degrees_of_opensim(measured, reference):
     _, angle_deg = _stance_errors(measured, reference)
     assert angle_deg.max() < 10.0
@@ -158,7 +199,7 @@ def test_estimated_vertical_grf_tracks_the_force_plates(measured, estimated):
 def test_estimated_grf_keeps_the_single_support_hip_force(measured, estimated):
     """In single support the ground reaction comes straight from the dynamics; the hip force
     then differs only through the pelvis residuals of the measured data (OpenSim reports up to
-    29 N·m), measured: median |ΔF|/F = 7.5 % over 0.80–1.20 s (hip-only balance 10 %)."""
+    29 N·m), measured: median |ΔF|/F = 8.0 % over 0.80–1.20 s (hip-only balance 15 %)."""
     single = (measured.time_s >= 0.80) & (measured.time_s <= 1.20)
     assert not estimated.support[single, 1].any()
     a = np.linalg.norm(estimated.hip_force_on_head_femur_N[single], axis=1)

@@ -5,10 +5,28 @@ Measured for a 1.72 m, 91.3 kg patient (the OrthoLoad cohort means of thesis §3
 at 0.24 s, 0.30 BW standing (hip-only balance 3.23 / 3.85 BW; 2.0 s rise: peak 3.53 BW).
 Before the balance condition (every joint on one minimum-jerk profile) the centre of pressure
 had to lie behind the heel on 32 of 170 frames and the peak was 4.5 BW. OrthoLoad reports
-roughly 1.5–2.5 BW: the seat-off value stays above that range (see the xfail test). The seat-off
-frame is a static posture (hip flexion 100°, hip extension moment 0.57 N·m/kg), so its force does
-not depend on the rise speed: the hip extensors' moment arms there are 2.8–5.2 cm in OpenSim's
-own Rajagopal model (checked: our fit agrees to < 0.1 cm; gait2392 gives 0.1–5.2 cm).
+roughly 1.5–2.5 BW (Bergmann et al. 2001: ~1.9 BW mean peak standing up): the seat-off value
+stays above that range (see the xfail test). The seat-off frame is a static posture (hip flexion
+100°, knee 110°, ankle dorsiflexion 30°, trunk 50° forward), so its force does not depend on the
+rise speed: the hip extensors' moment arms there are 2.8–5.2 cm in OpenSim's own Rajagopal model
+(checked: our fit agrees to < 0.1 cm; gait2392 gives 0.1–5.2 cm).
+
+Decomposition of the seat-off force (issue 5; generic Rajagopal strengths, no model file):
+- joint moments are literature-like and purely sagittal: hip extension 0.57 N·m/kg (peak 0.88 at
+  0.41 s), knee extension 0.89 N·m/kg (peak 1.08 at 0.17 s); hip adduction and rotation moments
+  < 0.001 N·m on every frame (symmetric motion, no spurious off-axis moments from the GRF QP);
+  reserves < 0.01 N·m. Literature: 0.5–1 N·m/kg hip extension; Yoshioka et al. 2007 find peak
+  hip + knee ≈ 1.5 N·m/kg for their minimum-moment patterns (ours 1.96).
+- along the force: gluteus maximus 1.33 BW, biceps femoris long head 0.92, rectus femoris 0.62,
+  adductor magnus (prox + mid) 0.40, sartorius 0.05; the leg's net intersegmental force 0.09 BW
+  (at 100° the femur is horizontal, so body weight hardly projects on the femoral axis).
+- balancing the hip flexion moment alone (adduction and rotation moments left free) would need
+  muscles worth 1.81 BW (≈ 1.9 BW in all): ~1.3 BW of the 3.23 BW hip-only value is
+  co-contraction that cancels the extensors' off-axis moment arms at 100° flexion (gluteus
+  maximus abducts, −1.9 cm; hamstrings and adductor magnus adduct, +1.2 to +5.0 cm; rectus femoris
+  abducts, −1.8 cm), and the knee balance adds 0.19 BW (rectus femoris sharing knee extension).
+- posture sensitivity (CoM kept over the feet, not adopted, no patient data to choose by): hip
+  flexion 90° with knee 110° gives 2.60 BW at seat-off (peak 3.33), hip 95° / knee 100° 3.06 BW.
 """
 
 from __future__ import annotations
@@ -16,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from worker.engine import muscles
 from worker.engine.inverse import hip_forces
 from worker.engine.inverse.readers import coordinates_mot_text
 from worker.engine.inverse.scaled import scaled_model
@@ -83,7 +102,30 @@ def test_slower_rise_lowers_the_peak(tmp_path, sts):
     assert slow.hip_force_magnitude_bw.max() < sts.hip_force_magnitude_bw.max()
 
 
-@pytest.mark.xfail(strict=True, reason="measured 3.42 BW at seat-off (hip-only balance 3.23 BW), static "
-                   "posture at 100° hip flexion where OpenSim's own extensor moment arms are 2.8–5.2 cm")  # fmt: skip
+def test_seat_off_force_is_mostly_off_axis_co_contraction(sts):
+    """At seat-off the sagittal hip extension moment alone costs ~1.9 BW; cancelling the
+    extensors' ab/adduction and rotation moment arms at 100° flexion adds ~1.3 BW (module
+    docstring). Measured: flexion-only muscles 1.81 BW along the force, full whole-leg 3.42 BW."""
+    from worker.engine.inverse.static_optimisation import solve_static_optimisation
+
+    knee = np.deg2rad(110.0)
+    angles = np.deg2rad([sts.hip_flexion_deg[0], sts.hip_adduction_deg[0], sts.hip_rotation_deg[0]])
+    assert sts.hip_moment_Nm[0, 0] / MASS_KG == pytest.approx(-0.57, abs=0.03)
+    np.testing.assert_allclose(sts.hip_moment_Nm[0, 1:], 0.0, atol=0.5)  # purely sagittal
+    arms = muscles.moment_arms_m(*angles, knee, length_scale=HEIGHT_M / muscles.MODEL_HEIGHT_M)
+    strength = np.array([u.max_isometric_force_N for u in muscles.scaled_muscles(HEIGHT_M, MASS_KG)])
+    flexion_only = solve_static_optimisation(arms[None, :, :1], strength, sts.hip_moment_Nm[:1, :1])
+    pull = muscles.force_direction_on_femur(*angles, knee)  # (21, 3)
+    axis = sts.hip_force_on_head_femur_N[0] / np.linalg.norm(sts.hip_force_on_head_femur_N[0])
+    weight = sts.body_weight_N
+    sagittal_bw = -(flexion_only.muscle_forces_N[0] @ pull) @ axis / weight
+    full_bw = -(sts.muscle_forces_N[0, :21] @ pull) @ axis / weight
+    assert sagittal_bw < 2.0  # measured 1.81 BW
+    assert full_bw > 3.0  # measured 3.33 BW (+0.09 BW net intersegmental force = 3.42 BW)
+
+
+@pytest.mark.xfail(strict=True, reason="measured 3.42 BW at seat-off (hip-only balance 3.23 BW): the sagittal "
+                   "moment alone costs ~1.9 BW, ~1.3 BW is co-contraction against the extensors' off-axis moment "
+                   "arms at 100° hip flexion, 0.19 BW the knee balance (rectus femoris)")  # fmt: skip
 def test_seat_off_force_in_orthoload_range(sts):
     assert 1.5 <= sts.hip_force_magnitude_bw[0] <= 2.5

@@ -94,3 +94,41 @@ def test_whole_leg_problem_with_five_axes_matches_a_general_solver():
                    options={"ftol": 1e-14, "maxiter": 500})  # fmt: skip
     assert ref.success and r.balanced.all() and r.converged.all()
     np.testing.assert_allclose(r.muscle_forces_N[0], ref.x, atol=1.0)  # measured 0.12 N
+
+
+@pytest.mark.parametrize("exponent", [2.0, 3.0])
+def test_exponent_and_per_frame_strengths_match_a_general_solver(exponent):
+    """Σ (f_i/F_ti)^p with frame-dependent strengths F_ti (e.g. the active force-length-velocity
+    capacity) and p = 2 (OpenSim) or 3 (eq. 3.13): the KKT optimum equals SLSQP's."""
+    rng = np.random.default_rng(7)
+    n, m = 4, 10
+    arms = rng.normal(0, 0.03, (n, m, 3))
+    strength = rng.uniform(200, 2000, (n, m))
+    tau = rng.normal(0, 20, (n, 3))
+    r = solve_static_optimisation(arms, strength, tau, exponent=exponent)
+    assert r.converged.all()
+    for k in range(n):
+        R = 0.1  # RESERVE_STRENGTH_NM
+        A = np.concatenate([arms[k] * strength[k][:, None], R * np.concatenate([np.eye(3), -np.eye(3)])])
+        ref = minimize(
+            lambda x: np.sum(x**exponent), np.full(m + 6, 0.1), jac=lambda x: exponent * x ** (exponent - 1),
+            method="SLSQP", bounds=[(0, 1.0)] * m + [(0, None)] * 6, options={"ftol": 1e-14, "maxiter": 500},
+            constraints=[{"type": "eq", "fun": lambda x, A=A, k=k: A.T @ x - tau[k], "jac": lambda x, A=A: A.T}],
+        )  # fmt: skip
+        np.testing.assert_allclose(r.muscle_forces_N[k], ref.x[:m] * strength[k], atol=0.05)
+    assert (r.muscle_forces_N <= strength * (1 + 1e-9)).all()
+
+
+def test_quadratic_cost_loads_muscles_as_strength_squared():
+    """With equal moment arms, Σ(f/F)^p gives f_i ∝ F_i^{p/(p−1)}: F_i² for p = 2 (F_i^{3/2} for 3)."""
+    arms = _arms([[0.05, 0, 0], [0.05, 0, 0], [0, 0.04, 0], [0, -0.04, 0], [0, 0, 0.03], [0, 0, -0.03]])
+    r = solve_static_optimisation(arms, np.array([400.0, 1600.0, 1e3, 1e3, 1e3, 1e3]), np.array([[30.0, 0, 0]]),
+                                  exponent=2.0)  # fmt: skip
+    assert r.muscle_forces_N[0, 1] / r.muscle_forces_N[0, 0] == pytest.approx(16.0, rel=1e-5)
+
+
+def test_exponent_must_exceed_one():
+    with pytest.raises(ValueError, match="exponent must be > 1"):
+        solve_static_optimisation(
+            _arms([[0.05, 0, 0]]), np.array([1000.0]), np.array([[1.0, 0, 0]]), exponent=1.0
+        )

@@ -10,6 +10,7 @@ measured (OpenSim external loads) or estimated ground reactions. Modules, in pip
 - ``dynamics``: recursive Newton–Euler inverse dynamics (eq. 3.1)
 - ``grf``: ground reactions from kinematics (eqs. 3.6–3.12)
 - ``static_optimisation``: hip muscle forces and contact force (eqs. 3.13–3.16)
+- ``strengths``: the muscles' F_max read from the subject's ``.osim`` (Rajagopal or gait2392 names)
 - ``result``: the result object and its exports (frames CSV, JSON, ``.mot``, ``.osim``)
 - ``cli``: ``arthroplan hip forces``
 """

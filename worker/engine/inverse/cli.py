@@ -6,7 +6,9 @@
 
 ``--balance leg`` (default) balances the hip, knee and ankle moments of the analysed leg with 36
 muscles (as OpenSim's static optimisation does); ``--balance hip`` the hip alone with the 21 hip
-units, exactly thesis eq. 3.14.
+units, exactly thesis eq. 3.14. ``--strengths model`` (default) takes the muscles' F_max from
+``--model`` when its muscles cover the engine's (Rajagopal or gait2392 names); ``generic`` uses
+Rajagopal's, scaled by mass^(2/3).
 The frames CSV feeds ``arthroplan hip optimise --frames``. Optional exports of the same run:
 ``--mot OUT.mot`` (joint torques, hip force, reserves, GRFs) and ``--osim OUT.osim`` (the model).
 """
@@ -40,6 +42,10 @@ def register(subparsers) -> None:
     p.add_argument(
         "--balance", choices=("leg", "hip"), default="leg",
         help="joints the static optimisation balances: leg = hip+knee+ankle (default), hip = eq. 3.14",
+    )  # fmt: skip
+    p.add_argument(
+        "--strengths", choices=("model", "generic"), default="model",
+        help="muscle F_max: model = from --model's muscles when they map (default), generic = Rajagopal",
     )  # fmt: skip
     p.add_argument("--frames", required=True, help="output frames CSV (HIP-CONVENTIONS.md)")
     p.add_argument("--json", help="output JSON with every per-frame array")
@@ -85,6 +91,7 @@ def handle_forces(args: argparse.Namespace) -> int:
             side=args.side,
             cutoff_hz=args.cutoff,
             balance=args.balance,
+            muscle_strengths=args.strengths,
         )
     except MotionMappingError as exc:
         raise UsageError(str(exc)) from exc

@@ -13,12 +13,30 @@ the hip-only problem of eq. 3.14 ("hip", thesis-faithful) lets rectus femoris ca
 late-stance hip flexion moment without paying for its knee-extension moment, while OpenSim (and
 the "leg" problem) put it on psoas and iliacus (tests/engine/inverse/test_hip_forces.py). Only
 the 21 hip units enter eq. 3.16: the knee/ankle muscles are internal to the leg's free body.
+
+Muscle strengths, ``muscle_strengths``: the geometry is always the Rajagopal fit
+(``worker.engine.muscles``, lengths and moment arms scaled by femur length). F_max is by default
+("model") taken from the given ``.osim``'s own muscles when they cover the engine's units
+(``strengths.py``: Rajagopal or gait2392 names), exactly as that model's inertias are; otherwise
+(no model file, a model without muscles, or "generic") Rajagopal's F_max × (mass/75.337 kg)^(2/3).
+On the shared gait2392 walk this is what brings the late-stance peak from 2.87 to 3.52 BW
+against OpenSim's 3.48 (−17 % → +1 %): Rajagopal's gastrocnemii are about twice gait2392's, so
+with generic strengths they carry the push-off knee-flexion moment alone, while with the model's
+strengths biceps short head and semimembranosus share it and iliopsoas must balance the latter's
+hip-extension moment (978 N vs OpenSim's 1141 N at 1.25 s; 740 N with generic strengths).
+
+Cost (``normaliser``, ``exponent``): thesis eq. 3.13, Σ (f/F_max)³, is the default. OpenSim's
+Σ a² with a = f / (F_max·f_l·f_v·cos α) is available ("active", 2) but is not the default: its
+rigid-tendon fibre lengths are unreliable for the long-tendon units and the knee/ankle muscles
+have no length tables (``_active_capacity_N``). On the walk (model strengths) the stance peak is
+3.17 / 3.09 / 2.71 BW for "active" / p = 2 / both vs 3.52 BW (OpenSim 3.48), the RMS error 0.37 /
+0.39 / 0.47 vs 0.35 BW; the largest direction error is 10.4° / 11.0° / 10.3° vs 11.6°.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +54,7 @@ from .static_optimisation import (
     hip_contact_force_on_head,
     solve_static_optimisation,
 )
+from .strengths import ModelStrengths, model_strengths, read_max_isometric_forces
 
 ProgressCallback = Callable[[float, str], None]
 
@@ -48,6 +67,16 @@ RAJAGOPAL_FEMUR_LENGTH_M = 0.4096
 #: hip alone, rectus femoris is a "free" hip flexor whose knee-extension moment nobody balances.
 BALANCE_MODES = ("leg", "hip")
 DEFAULT_BALANCE = "leg"
+#: where the muscles' F_max come from: "model" = the given .osim's own muscles when they cover every
+#: unit (``strengths.py``), else (and always for the scaled model) "generic" = Rajagopal × mass^(2/3)
+STRENGTH_SOURCES = ("model", "generic")
+DEFAULT_STRENGTH_SOURCE = "model"
+#: normaliser of the cost: "isometric" = F_max (thesis eq. 3.13); "active" = the rigid-tendon active
+#: capacity F_max·f_l·f_v·cos α of the hip units (OpenSim's use_muscle_physiology), see _active_capacity_N
+NORMALISERS = ("isometric", "active")
+DEFAULT_NORMALISER = "isometric"
+#: p of Σ (f/F)^p: 3 = thesis eq. 3.13 (Crowninshield & Brand 1981 endurance criterion); 2 = OpenSim
+DEFAULT_EXPONENT = 3.0
 CORE_COORDINATES = (
     "pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz",
     "hip_flexion_{s}", "hip_adduction_{s}", "hip_rotation_{s}", "knee_angle_{s}",
@@ -149,6 +178,9 @@ def hip_forces(
     grf_settings: GrfEstimationSettings | None = None,
     support: np.ndarray | None = None,
     balance: str = DEFAULT_BALANCE,
+    muscle_strengths: str = DEFAULT_STRENGTH_SOURCE,
+    normaliser: str = DEFAULT_NORMALISER,
+    exponent: float = DEFAULT_EXPONENT,
 ) -> HipForcesResult:
     """Per-frame hip angles and hip contact force (on the head, femur frame) of one hip.
 
@@ -163,9 +195,19 @@ def hip_forces(
     ``"leg"`` (default) the hip, knee and ankle of the analysed leg with 36 muscles, as OpenSim's
     static optimisation does; ``"hip"`` the three hip moments with the 21 hip units only, exactly
     thesis eq. 3.14.
+    ``muscle_strengths`` (``STRENGTH_SOURCES``): ``"model"`` (default) takes every muscle's F_max
+    from ``model_osim`` when its muscles cover the engine's units (Rajagopal or gait2392 names,
+    ``strengths.py``), like its inertias; ``"generic"`` (and any run without such a model) uses the
+    Rajagopal strengths scaled by mass^(2/3). ``normaliser`` (``NORMALISERS``) and ``exponent``
+    set the cost Σ (f/F)^p: thesis eq. 3.13 is ``"isometric"``, 3 (the defaults); OpenSim's static
+    optimisation corresponds to ``"active"``, 2.
     """
     if balance not in BALANCE_MODES:
         raise ValueError(f"balance must be one of {BALANCE_MODES}, got {balance!r}")
+    if muscle_strengths not in STRENGTH_SOURCES:
+        raise ValueError(f"muscle_strengths must be one of {STRENGTH_SOURCES}, got {muscle_strengths!r}")
+    if normaliser not in NORMALISERS:
+        raise ValueError(f"normaliser must be one of {NORMALISERS}, got {normaliser!r}")
     s = {"right": "r", "left": "l", "r": "r", "l": "l"}.get(side)
     if s is None:
         raise ValueError(f"side must be 'right' or 'left', got {side!r}")
@@ -215,7 +257,14 @@ def hip_forces(
     progress(0.5, "inverse dynamics")
     dyn = inverse_dynamics(model, q, qd, qdd, loads)
     progress(0.7, "static optimisation")
-    hip = _hip_contact(model, s, q, dyn, notes, balance)
+    strengths = None
+    if model_osim is not None and muscle_strengths == "model":
+        strengths = model_strengths(read_max_isometric_forces(model_osim), s)
+        if strengths is None:
+            notes.append("the model's muscles do not cover the engine's units: generic strengths used")
+        else:
+            notes.append(f"muscle strengths from the model ({strengths.family} muscle names)")
+    hip = _hip_contact(model, s, q, qd, dyn, notes, balance, _SoSettings(strengths, normaliser, exponent))
     progress(0.9, "collecting results")
     root = model.joints[0]
     grf_force, grf_cop = _grf_by_side(model, loads, estimated, len(time_s))
@@ -245,9 +294,17 @@ def hip_forces(
         source=str(motion_path),
         notes=notes,
         balance=balance,
+        muscle_strengths="generic" if strengths is None else "model",
     )
     progress(1.0, "done")
     return result
+
+
+@dataclass(frozen=True)
+class _SoSettings:
+    strengths: ModelStrengths | None  # None: generic Rajagopal strengths × mass^(2/3)
+    normaliser: str
+    exponent: float
 
 
 @dataclass(frozen=True)
@@ -259,10 +316,13 @@ class _HipContact:
     force_on_head_femur_N: np.ndarray  # (n, 3), right-hip frame
 
 
-def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str], balance: str) -> _HipContact:
+def _hip_contact(
+    model: Model, s: str, q: dict, qd: dict, dyn, notes: list[str], balance: str, settings: _SoSettings
+) -> _HipContact:
     """Eqs. 3.13–3.16 for hip ``s`` with the engine's 21 hip muscles (Rajagopal geometry,
-    scaled by femur length, F_max by mass^(2/3)), plus, for ``balance="leg"``, the knee and ankle
-    moments with the 15 knee/ankle muscles; notes what had to be clamped or reserved."""
+    scaled by femur length; F_max by mass^(2/3) or the model's own), plus, for ``balance="leg"``,
+    the knee and ankle moments with the 15 knee/ankle muscles; notes what had to be clamped or
+    reserved."""
     from worker.engine import muscles  # loads the fitted muscle tables only when needed
 
     angles = np.stack([q[f"hip_flexion_{s}"], q[f"hip_adduction_{s}"], q[f"hip_rotation_{s}"]], axis=1)
@@ -277,18 +337,29 @@ def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str], balance: 
         )
     length_scale = femur_length_m(model, s) / RAJAGOPAL_FEMUR_LENGTH_M
     units = muscles.scaled_muscles(muscles.MODEL_HEIGHT_M * length_scale, model.mass_kg)
+    if settings.strengths is not None:
+        units = tuple(
+            replace(u, max_isometric_force_N=float(f)) for u, f in zip(units, settings.strengths.hip_N)
+        )
     hip_units_arms = muscles.moment_arms_m(*clipped.T, length_scale=length_scale)  # (n, 21, 4)
     directions = muscles.force_direction_on_femur(*clipped.T)
     hip_moment = np.stack(
         [dyn.generalized_forces[f"hip_{k}_{s}"] for k in ("flexion", "adduction", "rotation")], 1
     )
-    max_force = np.array([u.max_isometric_force_N for u in units])
+    n = len(clipped)
+    max_force = np.broadcast_to(np.array([u.max_isometric_force_N for u in units]), (n, len(units)))
+    if settings.normaliser == "active":
+        rates = np.stack([qd[f"hip_flexion_{s}"], qd[f"hip_adduction_{s}"], qd[f"hip_rotation_{s}"],
+                          knee_sign * qd[f"knee_angle_{s}"]], axis=1)  # fmt: skip
+        max_force = _active_capacity_N(units, clipped, rates, hip_units_arms, length_scale)
     if balance == "hip":
         arms, moment = hip_units_arms[:, :, :3], hip_moment
     else:
         arms, moment, leg_force = _leg_problem(model, s, q, dyn, hip_units_arms, knee_sign, length_scale)
-        max_force = np.concatenate([max_force, leg_force])
-    solution = solve_static_optimisation(arms, max_force, moment)
+        if settings.strengths is not None:
+            leg_force = settings.strengths.leg_N
+        max_force = np.concatenate([max_force, np.broadcast_to(leg_force, (n, len(leg_force)))], axis=1)
+    solution = solve_static_optimisation(arms, max_force, moment, exponent=settings.exponent)
     femur = model.body(f"femur_{s}")
     R = dyn.kinematics.bodies[femur].R_ground_body
     net_femur = np.einsum("nji,nj->ni", R, dyn.joint_force_on_child_N[model.joint_of_child(femur).name])
@@ -310,6 +381,38 @@ def _hip_contact(model: Model, s: str, q: dict, dyn, notes: list[str], balance: 
 
         names += tuple(m.name for m in leg.leg_muscles())
     return _HipContact(angles, hip_moment, names, solution, force)
+
+
+def _active_capacity_N(
+    units, angles_rad: np.ndarray, rates_rad_s: np.ndarray, arms_m: np.ndarray, length_scale: float
+) -> np.ndarray:
+    """(n, 21) active strength of the hip units at activation 1: F_max·f_l(l~)·f_v(v~)·cos α (N).
+
+    What OpenSim's static optimisation divides by with use_muscle_physiology
+    (``Muscle::calcInextensibleTendonActiveFiberForce(s, 1)``): rigid tendon of slack length,
+    fibre state from the musculotendon length and lengthening speed (``muscles.mtu``, De Groote
+    2016 curves, thesis eqs. 4.2–4.3); angles (n, 4) and rates (n, 4) rad, rad/s about [hip
+    flexion, adduction, internal rotation, knee flexion], arms (n, 21, 4) m. Floored at 0.1 % of
+    F_max so a muscle far off its plateau stays expensive but finite.
+
+    Not the default: (1) with a rigid tendon the fibre length of the long-tendon units is off by
+    tendon strain × l_ts / l_opt: the De Groote tendon stretches 3.3 % at half F_max, i.e. 0.19 l_opt
+    for rectus femoris (l_ts/l_opt = 5.9; tfl 4.7, piriformis 4.4, semimembranosus 3.9, biceps long
+    head 3.4), where f_l is steep;
+    (2) the 15 knee/ankle muscles have moment-arm tables but no lengths, so they keep F_max and
+    would compete with de-rated hip units on unequal terms. The F_max-normalised cost of eq. 3.13
+    stays the default; it also matches OpenSim's peak and vector error better (module docstring).
+    """
+    from worker.engine import muscles
+    from worker.engine.muscles import hill, mtu
+
+    length = muscles.mtu_length_m(*angles_rad.T, length_scale=length_scale)  # (n, 21)
+    velocity = -np.einsum("nmj,nj->nm", arms_m, rates_rad_s)  # lengthening, m/s
+    params = mtu.ParameterArrays.of(units)
+    state = mtu.rigid_tendon_fiber_state(length, velocity, params)
+    capacity = (hill.active_force_length(state.normalized_length)
+                * hill.force_velocity(state.normalized_velocity) * state.cos_pennation)  # fmt: skip
+    return params.max_isometric_force_N * np.maximum(capacity, 1e-3)
 
 
 def _leg_problem(

@@ -59,6 +59,8 @@ class HipForcesResult:
     source: str = ""
     notes: list[str] = field(default_factory=list)
     balance: str = "leg"
+    #: F_max source: "model" (the given .osim's muscles) or "generic" (Rajagopal × mass^(2/3))
+    muscle_strengths: str = "generic"
 
     @property
     def n_frames(self) -> int:
@@ -113,6 +115,7 @@ class HipForcesResult:
             "cutoff_hz": self.cutoff_hz,
             "grf_source": self.grf_source,
             "static_optimisation_balance": self.balance,
+            "static_optimisation_strengths": self.muscle_strengths,
             "frame": "force on the femoral head, femur frame (HIP-CONVENTIONS.md); GRF in ground (Y up)",
             "summary": self.summary(),
             "notes": list(self.notes),

@@ -1,14 +1,18 @@
 """Hip muscle recruitment by static optimisation (thesis eqs. 3.13–3.15), all frames at once.
 
-Per frame:  min Σ (f_i/F_i)³  subject to  Ψ f = τ,  f ≥ 0,
-with Ψ (k×m) the moment arms about the k balanced axes. Thesis eq. 3.14 balances the hip
+Per frame:  min Σ (f_i/F_i)^p  subject to  Ψ f = τ,  f ≥ 0,
+with Ψ (k×m) the moment arms about the k balanced axes. Thesis eq. 3.13 has p = 3 (the default;
+Crowninshield & Brand 1981's endurance criterion) and F_i = maximal isometric force; ``exponent``
+p = 2 is OpenSim's default, and F_i may vary per frame (e.g. the active force-length-velocity
+capacity OpenSim divides by with use_muscle_physiology). Thesis eq. 3.14 balances the hip
 alone (k = 3: flexion, adduction, internal rotation; m = 21 hip units); the pipeline's default
 whole-leg problem adds knee flexion and ankle dorsiflexion (k = 5, m = 36), as OpenSim's static
 optimisation balances every coordinate. Writing x_i = f_i/F_i and A = Ψ·diag(F), the KKT
-conditions give x_i = √(max(0, (Aᵀλ)_i)/3), so the problem reduces to k unknown multipliers λ
-per frame: the concave dual
-D(λ) = λ·τ − 2 Σ (max(0, Aᵀλ)/3)^{3/2} is maximised by a damped Newton method that runs on
-every frame simultaneously (batched k×k solves), instead of a general NLP solver per frame.
+conditions give x_i = (max(0, (Aᵀλ)_i)/p)^{1/(p−1)}, so the problem reduces to k unknown
+multipliers λ per frame: the concave dual
+D(λ) = λ·τ − (p−1) Σ (max(0, Aᵀλ)/p)^{p/(p−1)} (p = 3: λ·τ − 2 Σ (·/3)^{3/2}) is maximised by a
+damped Newton method that runs on every frame simultaneously (batched k×k solves), instead of a
+general NLP solver per frame.
 
 Upper bound: eq. 3.15 only asks f ≥ 0; here also f ≤ F (activation ≤ 1, ``MAX_ACTIVATION``),
 otherwise a moment about an axis the muscles barely reach (e.g. internal rotation near full
@@ -16,7 +20,7 @@ hip extension) is "balanced" by several times a muscle's maximal force and co-co
 giving contact forces of 5–15 BW. Saturated muscles simply drop out of the Newton curvature.
 
 Reserve torques: 2k ideal actuators (±0.1 N·m per unit, about each balanced axis) join the muscles
-with the same cubic cost, as OpenSim's reserve actuators do. They stay near zero whenever the
+with the same cost, as OpenSim's reserve actuators do. They stay near zero whenever the
 muscles can balance the moment and take over what they cannot (e.g. a moment direction outside
 the cone of the muscles' moment arms), which also keeps every frame feasible. A frame is
 reported as balanced when the reserves carry less than ``RESERVE_TOLERANCE_NM``.
@@ -62,42 +66,50 @@ def solve_static_optimisation(
     hip_moment_Nm: np.ndarray,
     *,
     max_activation: float | None = MAX_ACTIVATION,
+    exponent: float = 3.0,
     max_iterations: int = 80,
     tolerance_Nm: float = 1e-6,
 ) -> StaticOptimisationResult:
     """Solve eqs. 3.13–3.15 for every frame.
 
     moment_arms_m: (n, m, k) moment arm of each muscle about the k balanced axes (m; k = 3 for
-    the hip of eq. 3.14); max_isometric_force_N: (m,); hip_moment_Nm: (n, k) net joint moments
-    the muscles must produce about the same axes (N·m);
-    max_activation: upper bound on f_i/F_i (None: eq. 3.15 alone, f ≥ 0 unbounded above).
+    the hip of eq. 3.14); max_isometric_force_N: (m,) fixed strengths F_i (eq. 3.13), or (n, m)
+    per-frame strengths (e.g. the active force-length-velocity capacity, ``muscle_strength_N``);
+    hip_moment_Nm: (n, k) net joint moments the muscles must produce about the same axes (N·m);
+    max_activation: upper bound on f_i/F_i (None: eq. 3.15 alone, f ≥ 0 unbounded above);
+    exponent: p of the cost Σ (f_i/F_i)^p, p > 1 (3: thesis eq. 3.13; 2: OpenSim's default).
     """
     arms = np.asarray(moment_arms_m, float)
     tau = np.asarray(hip_moment_Nm, float)
-    F0 = np.asarray(max_isometric_force_N, float)
     n, m, k = arms.shape
+    F0 = np.broadcast_to(np.asarray(max_isometric_force_N, float), (n, m))
+    p = float(exponent)
+    if not p > 1.0:
+        raise ValueError(f"exponent must be > 1, got {exponent}")
     reserves = RESERVE_STRENGTH_NM * np.concatenate([np.eye(k), -np.eye(k)], axis=0)  # (2k, k)
     A = np.concatenate(
-        [arms * F0[None, :, None], np.broadcast_to(reserves, (n, 2 * k, k))], axis=1
+        [arms * F0[:, :, None], np.broadcast_to(reserves, (n, 2 * k, k))], axis=1
     )  # (n, m+2k, k)
 
     # per-actuator upper bound on x: muscles at max_activation, reserves unbounded
     upper = np.full(m + 2 * k, np.inf)
     if max_activation is not None:
         upper[:m] = max_activation
-    s_cap = 3.0 * upper**2  # where x(s) = √(s/3) reaches the bound
+    s_cap = p * upper ** (p - 1.0)  # where x(s) = (s/p)^{1/(p−1)} reaches the bound
 
     def primal(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = (A @ lam[..., None])[..., 0]
-        return np.minimum(np.sqrt(np.maximum(s, 0.0) / 3.0), upper), s
+        return np.minimum((np.maximum(s, 0.0) / p) ** (1.0 / (p - 1.0)), upper), s
 
     def dual(lam: np.ndarray) -> np.ndarray:
-        # min over 0 ≤ x ≤ u of x³ − s·x: −2(s/3)^{3/2} below the cap, u³ − s·u above it
+        # min over 0 ≤ x ≤ u of x^p − s·x: (1−p)(s/p)^{p/(p−1)} below the cap, u^p − s·u above
+        # it (p = 3: −2(s/3)^{3/2})
         _, s = primal(lam)
         sp = np.maximum(s, 0.0)
         capped = sp >= s_cap
         bound = np.where(np.isfinite(upper), upper, 0.0)
-        inner = np.where(capped, bound**3 - sp * bound, -2.0 * (np.minimum(sp, s_cap) / 3.0) ** 1.5)
+        free = (1.0 - p) * (np.minimum(sp, s_cap) / p) ** (p / (p - 1.0))
+        inner = np.where(capped, bound**p - sp * bound, free)
         return np.einsum("nj,nj->n", lam, tau) + np.sum(inner, axis=1)
 
     # start from the multipliers of the minimum-Σx² problem: close, and a valid ascent start
@@ -112,7 +124,9 @@ def solve_static_optimisation(
         if np.all(np.abs(grad).max(axis=1) < tolerance_Nm * scale):
             break
         active = (s > 0) & (s < s_cap)  # saturated muscles add no curvature
-        curvature = np.where(active, 1.0 / (2.0 * np.sqrt(3.0 * np.where(active, s, 1.0))), 0.0)
+        # dx/ds = (s/p)^{(2−p)/(p−1)} / (p (p−1)); p = 3: 1/(2√(3s)), p = 2: 1/2
+        s_active = np.where(active, s, 1.0)
+        curvature = np.where(active, (s_active / p) ** ((2.0 - p) / (p - 1.0)) / (p * (p - 1.0)), 0.0)
         H = At @ (curvature[..., None] * A) + 1e-12 * scale * np.eye(k)
         step = np.linalg.solve(H, grad[..., None])[..., 0]
         # backtracking on the concave dual, frame by frame but in one array operation
