@@ -33,8 +33,9 @@ class PredictiveSimulationParameters(JobParameters):
                                             description="Conditions from the library, combined; empty = healthy")
     height_m: float | None = Field(None, ge=1.0, le=2.3, description="Default: the patient's height")
     mass_kg: float | None = Field(None, ge=25, le=250, description="Default: the patient's mass")
-    chair_height_scale: float | None = Field(None, ge=0.5, le=1.6,
-                                             description="Seat height relative to the model's standard seat")
+    chair_height_scale: float | None = Field(None, ge=0.75, le=1.6,
+                                             description="Seat height relative to the model's standard seat "
+                                                         "(thesis ±25 %; below 0.75 the knee would pass 120°)")
     chair_height_m: float | None = Field(None, ge=0.30, le=0.70,
                                          description="Seat height, m (instead of chair_height_scale)")
     strength_scale: float | None = Field(None, ge=0.2, le=1.5, description="Multiplies every maximal force")
@@ -57,6 +58,20 @@ def check_references(params: PredictiveSimulationParameters, session: Session, o
     patient = session.get(Patient, patient_id) if patient_id else None
     if patient is None and (params.height_m is None or params.mass_kg is None):
         raise LookupError("height_m: give height_m and mass_kg, or a patient_id whose profile has them")
+    if params.chair_height_m is not None:
+        check_chair_height(params.chair_height_m, params.height_m or patient.height_m)
+
+
+def check_chair_height(chair_height_m: float, height_m: float) -> None:
+    """The seat must be one this body can sit on with the knee within 40–120° (ValueError naming
+    ``chair_height_m`` otherwise, so the job is refused now instead of failing in the worker)."""
+    from worker.engine.predictive import PatientBody
+    from worker.engine.predictive.problems import seat_height_range_m
+
+    low, high = seat_height_range_m(PatientBody(height_m=height_m, mass_kg=70.0))  # mass plays no role
+    if not low - 1e-9 <= chair_height_m <= high + 1e-9:
+        raise ValueError(f"chair_height_m: a {chair_height_m:.2f} m seat is outside what the model can start "
+                         f"from for a {height_m:.2f} m tall patient ({low:.2f}–{high:.2f} m)")
 
 
 def conditions_from_patient(patient: Patient) -> list[str]:

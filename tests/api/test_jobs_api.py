@@ -46,3 +46,25 @@ def test_queued_job_can_be_cancelled_once_and_is_private(client, tenant, make_te
     retried = client.post(f"{URL}/{job_id}/retry", headers=tenant.surgeon)
     assert retried.status_code == 202 and retried.json()["id"] != job_id
     assert retried.json()["parameters"] == cancelled.json()["parameters"]
+
+
+def test_a_seat_the_model_cannot_start_from_is_refused_at_submission(client, tenant):
+    """Below 0.75 × the reference seat the knee would pass its 120° limit: refused with the field
+    named (and for chair_height_m the metres this patient can sit on), nothing stored."""
+    from tests.factories import patient_body
+
+    before = client.get(URL, headers=tenant.surgeon).json()["count"]
+    scale = client.post(URL, json={"kind": "predictive_simulation", "parameters": {
+        "activity": "sit-to-stand", "height_m": 1.75, "mass_kg": 75, "chair_height_scale": 0.7}}, headers=tenant.surgeon)
+    assert scale.status_code == 422 and scale.json()["detail"][0]["loc"] == ["body", "parameters", "chair_height_scale"]
+    patient = client.post("/api/v1/patients", json=patient_body(height_m=1.95), headers=tenant.surgeon).json()
+    low = client.post(URL, json={"kind": "predictive_simulation", "patient_id": patient["id"], "parameters": {
+        "activity": "sit-to-stand", "chair_height_m": 0.30}}, headers=tenant.surgeon)
+    assert low.status_code == 422, low.text
+    detail = low.json()["detail"][0]
+    assert detail["loc"] == ["body", "parameters", "chair_height_m"]
+    assert "1.95 m" in detail["msg"] and "0.33" in detail["msg"]  # 0.75 × the 0.444 m reference seat
+    ok = client.post(URL, json={"kind": "predictive_simulation", "patient_id": patient["id"], "parameters": {
+        "activity": "sit-to-stand", "chair_height_m": 0.34}}, headers=tenant.surgeon)
+    assert ok.status_code == 202, ok.text
+    assert client.get(URL, headers=tenant.surgeon).json()["count"] == before + 1

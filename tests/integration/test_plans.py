@@ -130,6 +130,13 @@ def test_bad_plans_are_refused_and_store_nothing(live, tenant):
     response = live.post(URL, json=condition, headers=tenant.surgeon)
     assert response.status_code == 422 and response.json()["detail"][0]["loc"][:3] == ["body", "activities", 0]
     assert "conditions" in response.json()["detail"][0]["loc"] and "hip-pain" in response.json()["detail"][0]["msg"]
+    short = live.post("/api/v1/patients", json=patient_body(height_m=1.95, chair_height_m=0.30),
+                      headers=tenant.surgeon).json()
+    low_chair = {**body, "patient_id": short["id"], "activities": [{"type": "predicted", "activity": "sit-to-stand"}]}
+    response = live.post(URL, json=low_chair, headers=tenant.surgeon)
+    assert response.status_code == 422, response.text
+    assert response.json()["detail"][0]["loc"] == ["body", "activities", 0, "chair_height_m"]
+    assert "the patient's chair height" in response.json()["detail"][0]["msg"]
     dup = {**body, "activities": [body["activities"][0], body["activities"][0]]}
     assert live.post(URL, json=dup, headers=tenant.surgeon).status_code == 422
     assert live.get(URL, headers=tenant.surgeon).json()["count"] == before

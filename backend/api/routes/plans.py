@@ -18,7 +18,7 @@ from backend.api.deps import CurrentPrincipal, SessionDep
 from backend.api.etag import json_with_etag
 from backend.api.pagination import Cursor, Limit, paginate
 from backend.db.models import HipImplant, Job, JobArtifact, JobStatus, Patient, Plan, PlanStatus
-from backend.jobs import inverse
+from backend.jobs import inverse, predictive
 from backend.jobs import plans as flow
 from backend.jobs.cup_optimisation import patient_defaults, upload_fetcher
 from backend.jobs.motions import MotionInput, MotionInputError, load_motions
@@ -48,10 +48,18 @@ def _validate_activities(session, principal, spec: dict, patient: Patient) -> No
     for index, activity in enumerate(spec["activities"]):
         if activity["type"] == "predicted":
             try:
-                flow.prediction_parameters(activity, patient)
+                params = flow.prediction_parameters(activity, patient)
             except ValidationError as exc:
                 raise RequestValidationError([{**e, "loc": ("body", "activities", index, *e["loc"])}
                                               for e in exc.errors(include_url=False)]) from exc
+            if params.chair_height_m is not None:
+                try:
+                    predictive.check_chair_height(params.chair_height_m, patient.height_m)
+                except ValueError as exc:
+                    source = "" if activity.get("chair_height_m") is not None else " (the patient's chair height)"
+                    field, _, message = str(exc).partition(": ")
+                    raise RequestValidationError([{"loc": ("body", "activities", index, field),
+                                                   "msg": message + source, "type": "value_error"}]) from exc
         elif activity["type"] == "recorded":
             try:
                 inverse.check_references(flow.inverse_parameters(activity), session, principal.organisation_id,

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from .body import REFERENCE_BODY, PatientBody
-from .conditions import CONDITIONS, combine
+from .conditions import CHAIR_HEIGHT_SCALE_RANGE, CONDITIONS, combine
 from .problems import solve_sit_to_stand, solve_stoop
 
 #: the conditions the command offers by name (chair height and strength are options)
@@ -55,8 +55,9 @@ def _handler(solve):
         condition = combine(*(CONDITIONS[n] for n in names)) if len(names) > 1 else CONDITIONS[names[0]]
         changes = {}
         if args.chair_height_scale is not None:
-            if not 0.5 <= args.chair_height_scale <= 1.6:
-                raise UsageError(f"--chair-height-scale {args.chair_height_scale}: must be within 0.5-1.6")
+            low, high = CHAIR_HEIGHT_SCALE_RANGE
+            if not low <= args.chair_height_scale <= high:
+                raise UsageError(f"--chair-height-scale {args.chair_height_scale}: must be within {low}-{high}")
             changes["chair_height_scale"] = args.chair_height_scale
         if args.strength_scale is not None:
             if not 0.2 <= args.strength_scale <= 1.5:

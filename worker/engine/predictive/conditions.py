@@ -63,8 +63,9 @@ class Condition:
     locked_joints: tuple[tuple[str, float], ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
-        if not 0.5 <= self.chair_height_scale <= 1.6:
-            raise ValueError(f"chair_height_scale={self.chair_height_scale} outside 0.5-1.6")
+        low, high = CHAIR_HEIGHT_SCALE_RANGE
+        if not low <= self.chair_height_scale <= high:
+            raise ValueError(f"chair_height_scale={self.chair_height_scale} outside {low}-{high}")
         if not 0.2 <= self.strength_scale <= 1.5:
             raise ValueError(f"strength_scale={self.strength_scale} outside 0.2-1.5")
         for joint, _angle in self.locked_joints:
@@ -99,6 +100,12 @@ class Condition:
         """A copy with some fields changed (e.g. a user-supplied weight)."""
         return replace(self, **changes)
 
+
+#: seat heights relative to the reference seat that the model can start from: the seated start
+#: (``problems.seated_start``) keeps the feet and pelvis and flexes the knee, which reaches its
+#: 120° limit at 0.73 (the same for every body, as the segments scale with height); 1.6 is the
+#: highest seat solved in the tests (knee ~45°). The thesis studied ±25 %.
+CHAIR_HEIGHT_SCALE_RANGE = (0.75, 1.6)
 
 HEALTHY = Condition("healthy", description="thesis §4.3.1: J1, J2 with alpha 1.7, gamma 0.3, beta (pi/2)^-2")
 

@@ -67,7 +67,7 @@ from . import guesses as guess_library
 from . import hip_muscles
 from .actuators import BUTTOCK_CONTACT
 from .body import JOINTS, REFERENCE_BODY, PatientBody, SagittalBody, sagittal_body
-from .conditions import HEALTHY, Condition
+from .conditions import CHAIR_HEIGHT_SCALE_RANGE, HEALTHY, Condition
 from .model import N_DOF, build_dynamics
 from .musculoskeletal import (
     JOINT_INDEX,
@@ -157,12 +157,21 @@ def seated_start(body: SagittalBody, chair_height_scale: float, locked: dict[str
     target = chair_height_scale * seat_for(reference[JOINT_INDEX["knee"]])[0]
     lo, hi = math.radians(40.0), math.radians(120.0)  # the seat lowers as the knee flexes
     if not seat_for(hi)[0] <= target <= seat_for(lo)[0]:
-        raise ValueError(f"chair_height_scale={chair_height_scale} gives no seated posture")
+        raise ValueError(f"chair_height_scale={chair_height_scale} gives no seated posture with the knee "
+                         "between 40 and 120 deg")
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if seat_for(mid)[0] > target else (lo, mid)
     seat, q0 = seat_for(0.5 * (lo + hi))
     return SeatedStart(q0, seat, float(np.asarray(points(q0)[0]).ravel()[0]))
+
+
+def seat_height_range_m(body: PatientBody) -> tuple[float, float]:
+    """Lowest and highest seat (m above the floor) a sit-to-stand of ``body`` can start from:
+    ``CHAIR_HEIGHT_SCALE_RANGE`` times the reference seat height of this body."""
+    reference = seated_start(sagittal_body(body), 1.0, {}).seat_height_m
+    low, high = CHAIR_HEIGHT_SCALE_RANGE
+    return low * reference, high * reference
 
 
 @dataclass(frozen=True)
