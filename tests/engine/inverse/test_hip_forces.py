@@ -6,7 +6,10 @@ muscle strengths (F_max) of the subject's own gait2392 model (default ``muscle_s
 ``worker/engine/inverse/strengths.py``; the geometry stays the Rajagopal fit):
 - whole-leg balance (default, hip + knee + ankle, 36 muscles): first peak 2.73 vs OpenSim
   2.75 BW; stance peak 3.52 vs 3.48 BW (+1.1 %); RMS 0.35 BW; direction error mean 6.8°, max
-  11.6° (at toe-off, 1.40 s, where |F| is 0.7 BW).
+  11.6° (at toe-off, 1.40 s, where |F| is 0.7 BW). With OpenSim's own SO muscle forces put into
+  our eq. 3.16 the error is mean 4.8°, max 7.3° (mid-stance), toe-off 3.1–4.4°: the toe-off
+  excess is recruitment (our adductor longus / rectus femoris / piriformis vs OpenSim's psoas /
+  iliacus), not frames, joint centres or pull directions.
 - hip-only balance (thesis eq. 3.14, 21 units): first peak 2.73 BW; stance peak 2.73 BW (−22 %);
   RMS 0.62 BW; direction error mean 9.1°, max 14.5°. Late stance there leans on rectus femoris
   (323 N at 1.25 s), whose knee-extension moment nobody balances.
@@ -27,6 +30,8 @@ muscle strengths (F_max) of the subject's own gait2392 model (default ``muscle_s
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -175,10 +180,58 @@ def test_the_models_strengths_explain_the_late_stance_peak(measured, measured_ge
     assert _stance_errors(measured, reference)[0] < _stance_errors(measured_generic, reference)[0] - 0.05
 
 
+def _with_opensim_muscle_forces(result, gait_dir):
+    """Our eq. 3.16 (net intersegmental force and Rajagopal-fit pull directions û_i) with the
+    hip-unit forces replaced by OpenSim's own static-optimisation forces (gait2392 bundles summed
+    onto the 21 units as in ``strengths.GAIT2392_UNITS``), on the result's frames."""
+    from worker.engine import muscles
+    from worker.engine.inverse.readers import read_motion, read_storage
+    from worker.engine.inverse.strengths import GAIT2392_UNITS
+
+    so = read_storage(gait_dir / "opensim_raw" / "subject01_walk1_StaticOptimization_force.sto")
+    column = {name: so.data[:, j] for j, name in enumerate(so.columns)}
+    f_opensim = np.stack(
+        [np.interp(result.time_s, column["time"], sum(column[f"{n}_r"] for n in GAIT2392_UNITS[u]))
+         for u in muscles.MUSCLE_NAMES], axis=1,
+    )  # fmt: skip
+    ik = read_motion(gait_dir / "subject01_walk1_ik.mot")
+    # gait2392 knee angles are negative in flexion
+    knee_flexion = -np.interp(result.time_s, ik.time_s, ik.coordinates["knee_angle_r"])
+    angles = np.deg2rad(
+        np.column_stack([result.hip_flexion_deg, result.hip_adduction_deg, result.hip_rotation_deg])
+    )
+    pull = muscles.force_direction_on_femur(*angles.T, knee_flexion)  # (n, 21, 3)
+    f_ours = result.muscle_forces_N[:, :21]
+    swapped = result.hip_force_on_head_femur_N - np.einsum("nk,nkj->nj", f_opensim - f_ours, pull)
+    return replace(result, hip_force_on_head_femur_N=swapped)
+
+
+def test_toe_off_direction_error_is_recruitment_not_geometry(measured, reference, gait_dir):
+    """Where the direction error of the xfail below comes from (issue 5). With OpenSim's muscle
+    forces in our eq. 3.16 the direction error drops from mean 6.8° / max 11.6° to mean 4.8° /
+    max 7.3° (at 0.87 s; RMS 0.22 vs 0.35 BW), and at toe-off (1.37–1.40 s) from 8.9–11.6° to
+    3.1–4.4°: so frames, joint-centre offsets and the pull directions û_i of the wrapped muscles
+    are not the cause there (the fit also matches OpenSim's Rajagopal paths within 0.3 mm / 0.7° for psoas,
+    iliacus, adductor longus, rectus femoris and piriformis at those postures). The toe-off
+    error is recruitment: ours puts the hip flexion moment on adductor longus, rectus femoris
+    and piriformis (1.40 s: 160 / 125 / 86 N) where OpenSim uses psoas and iliacus (225 / 187 N
+    vs our 107 / 112 N): the two models' different moment arms (Rajagopal vs gait2392) and costs
+    (eq. 3.13 vs OpenSim's Σ a², see ``pipeline.NORMALISERS``).
+    What remains with OpenSim's forces (mid-stance, 4.7–7.3°, our force less lateral) is the
+    difference between the two models' muscle paths."""
+    _, ours = _stance_errors(measured, reference)
+    _, swapped = _stance_errors(_with_opensim_muscle_forces(measured, gait_dir), reference)
+    time = reference[0][_stance(reference[0])]
+    toe_off = time >= 1.35
+    assert swapped.max() < 8.0 and swapped.mean() < ours.mean() - 2.0
+    assert swapped[toe_off].max() < 5.0 and ours[toe_off].min() > 8.0
+
+
 @pytest.mark.xfail(strict=True, reason="measured (whole-leg balance, model strengths): direction error mean 6.8°, "
                    "max 11.6° at toe-off (1.40 s, |F| 0.7 BW), 9.6° at 1.38 s; generic strengths 7.9° / 14.1°; "
                    "hip-only 9.1° / 14.5°. Our force is less posterior and less lateral than OpenSim's through "
-                   "stance (Rajagopal vs gait2392 muscle paths)")  # fmt: skip
+                   "stance (Rajagopal vs gait2392 muscle paths); with OpenSim's own muscle forces in our eq. 3.16: mean "
+                   "4.8°, max 7.3° (mid-stance), toe-off 3.1-4.4° (recruitment, not frames or pull directions)")  # fmt: skip
 def test_stance_direction_within_10_degrees_of_opensim(measured, reference):
     _, angle_deg = _stance_errors(measured, reference)
     assert angle_deg.max() < 10.0

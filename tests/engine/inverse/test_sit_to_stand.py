@@ -1,17 +1,17 @@
 """Synthetic sit-to-stand (seat-off → standing) through the whole pipeline, estimated GRFs.
 
 Measured for a 1.72 m, 91.3 kg patient (the OrthoLoad cohort means of thesis §3.3.4), rise
-1.2 s, centre of mass kept over the feet: whole-leg balance 3.42 BW at seat-off, peak 3.94 BW
-at 0.24 s, 0.30 BW standing (hip-only balance 3.23 / 3.85 BW; 2.0 s rise: peak 3.53 BW).
-Before the balance condition (every joint on one minimum-jerk profile) the centre of pressure
-had to lie behind the heel on 32 of 170 frames and the peak was 4.5 BW. OrthoLoad reports
-roughly 1.5–2.5 BW (Bergmann et al. 2001: ~1.9 BW mean peak standing up): the seat-off value
-stays above that range (see the xfail test). The seat-off frame is a static posture (hip flexion
-100°, knee 110°, ankle dorsiflexion 30°, trunk 50° forward), so its force does not depend on the
-rise speed: the hip extensors' moment arms there are 2.8–5.2 cm in OpenSim's own Rajagopal model
-(checked: our fit agrees to < 0.1 cm; gait2392 gives 0.1–5.2 cm).
+1.2 s, centre of mass kept over the feet, default sagittal motion: whole-leg balance 3.42 BW at
+seat-off, peak 3.94 BW at 0.24 s, 0.30 BW standing (hip-only balance 3.23 / 3.85 BW; 2.0 s rise:
+peak 3.53 BW). Before the balance condition (every joint on one minimum-jerk profile) the centre
+of pressure had to lie behind the heel on 32 of 170 frames and the peak was 4.5 BW. OrthoLoad
+reports roughly 1.5–2.5 BW (Bergmann et al. 2001: ~1.9 BW mean peak standing up): the sagittal
+seat-off value stays above that range (see the xfail test). The seat-off frame is a static
+posture (hip flexion 100°, knee 110°, ankle dorsiflexion 30°, trunk 50° forward), so its force
+does not depend on the rise speed: the hip extensors' moment arms there are 2.8–5.2 cm in
+OpenSim's own Rajagopal model (checked: our fit agrees to < 0.1 cm; gait2392 gives 0.1–5.2 cm).
 
-Decomposition of the seat-off force (issue 5; generic Rajagopal strengths, no model file):
+Decomposition of the sagittal seat-off force (issue 5; generic Rajagopal strengths, no model file):
 - joint moments are literature-like and purely sagittal: hip extension 0.57 N·m/kg (peak 0.88 at
   0.41 s), knee extension 0.89 N·m/kg (peak 1.08 at 0.17 s); hip adduction and rotation moments
   < 0.001 N·m on every frame (symmetric motion, no spurious off-axis moments from the GRF QP);
@@ -22,11 +22,50 @@ Decomposition of the seat-off force (issue 5; generic Rajagopal strengths, no mo
   (at 100° the femur is horizontal, so body weight hardly projects on the femoral axis).
 - balancing the hip flexion moment alone (adduction and rotation moments left free) would need
   muscles worth 1.81 BW (≈ 1.9 BW in all): ~1.3 BW of the 3.23 BW hip-only value is
-  co-contraction that cancels the extensors' off-axis moment arms at 100° flexion (gluteus
-  maximus abducts, −1.9 cm; hamstrings and adductor magnus adduct, +1.2 to +5.0 cm; rectus femoris
-  abducts, −1.8 cm), and the knee balance adds 0.19 BW (rectus femoris sharing knee extension).
-- posture sensitivity (CoM kept over the feet, not adopted, no patient data to choose by): hip
-  flexion 90° with knee 110° gives 2.60 BW at seat-off (peak 3.33), hip 95° / knee 100° 3.06 BW.
+  co-contraction that cancels the extensors' off-axis moment arms at 100° flexion with
+  adduction and rotation held at 0 (gluteus maximus abducts, −1.9 cm; hamstrings and adductor
+  magnus adduct, +1.2 to +5.0 cm; rectus femoris abducts, −1.8 cm), and the knee balance adds
+  0.19 BW (rectus femoris sharing knee extension).
+
+Muscle-side checks at seat-off: the bound f ≤ F_max is not active (largest activation 0.56,
+biceps femoris long head; 0.59 at the peak). Passive fibre forces are not modelled (eq. 3.13
+has none); with rigid-tendon passive force-length (``muscles.mtu``, De Groote 2016) the
+stretched extensors would carry 1.2 BW passively and the hip-only seat-off force would rise
+from 3.23 to 5.5 BW (piriformis excluded: its l_ts/l_opt = 4.4 makes the rigid-tendon fibre
+length meaningless, 0.5 F_max passive), so passive forces do not explain the excess. The
+gluteus maximus fit (largest fit error, muscles/README.md) agrees with the held-out OpenSim
+samples near seat-off (flexion > 85°, knee 90–125°) within 1.1 mm on every abducted sample with
+≤ 5° internal rotation; its errors up to 9 mm are at adduction with ≥ 20° rotation.
+
+Sensitivity of the seat-off force (whole-leg balance, BW; measured with
+``sit_to_stand(hip_abduction_deg=, hip_external_rotation_deg=)``, feet kept planted: the two
+angles set where the feet stand, reported as ankle-centre separation / toe-out of each foot):
+
+  hip flexion 100°, knee 110°; rows abduction, columns external rotation (−: internal)
+  abd | ext. rot −10    −5     0     5    10    15
+     0°          4.38  3.64  3.42  3.21  2.96  2.62
+     5°          4.41  3.30  2.95  2.62  2.17  2.03
+    10°          3.87  2.57  2.38  2.23  2.10  1.93
+    15°          2.56  2.46  2.35  2.18  2.09  2.00
+    20°          2.34  2.31  2.27  2.21  2.14  2.04
+  feet: (0°, 0°) 0.16 m / 0°; (10°, 0°) 0.24 m / 9.9°; (10°, 5°) 0.18 m / 10.7°; (10°, 10°)
+  0.11 m / 11.6°; (0°, 10°) 0.02 m / 1.8°; (10°, −10°) 0.38 m / 8.1°; (15°, −5°) 0.35 m / 13.9°
+  (hinge knee without tibial rotation: wide feet with little toe-out need internal rotation).
+  Peak over the rise: 3.94 BW (0°, 0°), 2.96 BW at 0.38 s (10°, 5°) and (10°, 10°), 3.14 (20°, 15°).
+
+  hip flexion at seat-off, changed by the pelvis-tilt / lumbar split (trunk kept 50° forward;
+  hip extension moment 0.46 / 0.50 / 0.53 / 0.57 / 0.60 N·m/kg):
+  flexion            85°   90°   95°  100°  105°
+  abd 0°,  rot 0°   2.59  2.63  2.87  3.42  4.20
+  abd 10°, ext 5°   1.72  1.61  1.88  2.23  2.67
+  abd 10°, ext 10°  1.37  1.53  1.74  2.10  2.51
+  by the thigh angle instead (chair height; tilt −20°): flexion 90° / 95° / 100° / 105° gives
+  2.79 / 3.04 / 3.42 / 3.98 BW (sagittal).
+
+So the seat-off force is driven mostly by the out-of-plane hip posture (knees apart, hips
+externally rotated → less co-contraction against the extensors' off-axis moment arms) and by
+hip flexion; none of these angles is known for the OrthoLoad subjects, and the default motion
+stays sagittal rather than being set to a value chosen for the target.
 """
 
 from __future__ import annotations
@@ -43,16 +82,26 @@ from worker.engine.inverse.synthetic import _com_ahead_of_ankle_m, sit_to_stand
 HEIGHT_M, MASS_KG = 1.72, 91.3
 
 
-def _run(tmp_path, rise_s: float):
+def _run(tmp_path, rise_s: float, **posture):
     model, feet = scaled_model(HEIGHT_M, MASS_KG)
-    path = tmp_path / f"sts_{rise_s}.mot"
-    path.write_text(coordinates_mot_text(sit_to_stand(model, feet, rise_s=rise_s)))
+    path = tmp_path / f"sts_{rise_s}_{len(posture)}.mot"
+    path.write_text(coordinates_mot_text(sit_to_stand(model, feet, rise_s=rise_s, **posture)))
     return hip_forces(path, height_m=HEIGHT_M, mass_kg=MASS_KG)
 
 
 @pytest.fixture(scope="module")
 def sts(tmp_path_factory):
     return _run(tmp_path_factory.mktemp("sts"), 1.2)
+
+
+#: seat-off hip abduction / external rotation of the non-sagittal checks (not the default: no
+#: published seat-off values to set it by; see the sensitivity table)
+ABDUCTED = {"hip_abduction_deg": 10.0, "hip_external_rotation_deg": 5.0}
+
+
+@pytest.fixture(scope="module")
+def sts_abducted(tmp_path_factory):
+    return _run(tmp_path_factory.mktemp("sts_abd"), 1.2, **ABDUCTED)
 
 
 def test_feet_stay_in_contact_and_carry_body_weight_when_standing(sts):
@@ -124,8 +173,49 @@ def test_seat_off_force_is_mostly_off_axis_co_contraction(sts):
     assert full_bw > 3.0  # measured 3.33 BW (+0.09 BW net intersegmental force = 3.42 BW)
 
 
+def test_abducted_rise_keeps_the_feet_planted_and_level():
+    """With abducted, externally rotated hips at seat-off the feet stay where they were put:
+    ankle centres fixed (lateral from the leg solve, fore-aft and vertical from the pelvis
+    translation), constant toe-out, soles level; standing ends with the knees straight and the
+    hips externally rotated by the toe-out (measured 10.7°)."""
+    from worker.engine.inverse.dynamics import forward_kinematics
+
+    model, feet = scaled_model(HEIGHT_M, MASS_KG)
+    motion = sit_to_stand(model, feet, **ABDUCTED)
+    c = motion.coordinates
+    assert np.rad2deg(c["hip_adduction_r"][0]) == pytest.approx(-10.0)
+    assert np.rad2deg(c["hip_rotation_l"][0]) == pytest.approx(-5.0)
+    zeros = {name: np.zeros_like(v) for name, v in c.items()}
+    kin = forward_kinematics(model, c, zeros, zeros)
+    for side in ("r", "l"):
+        body = model.body(f"calcn_{side}")
+        R = kin.bodies[body].R_ground_body
+        ankle = kin.joints[model.joint_of_child(body).name].point_m
+        assert np.ptp(ankle, axis=0).max() < 1e-6
+        assert np.abs(R[:, [0, 2], 1]).max() < 1e-8  # sole level
+        toe_out = np.rad2deg(np.arctan2(abs(R[:, 2, 0]), R[:, 0, 0]))
+        assert np.ptp(toe_out) < 1e-4 and toe_out[0] == pytest.approx(10.7, abs=0.1)
+        assert np.rad2deg(c[f"hip_rotation_{side}"][-1]) == pytest.approx(-toe_out[0], abs=0.2)
+        assert abs(c[f"knee_angle_{side}"][-1]) < 1e-9
+    assert 2 * abs(ankle[0, 2]) == pytest.approx(0.176, abs=0.003)  # ankle centres apart, m
+
+
+def test_abducted_externally_rotated_hips_lower_the_seat_off_force(sts, sts_abducted):
+    """Knees apart, hips externally rotated (10°, 5°) at the same 100° flexion: the sagittal hip
+    moment is the same (0.57 N·m/kg) but less co-contraction is needed against the extensors'
+    off-axis moment arms: measured 2.23 BW at seat-off vs 3.42 BW sagittal (peak 2.96 BW at
+    0.38 s vs 3.94 BW); the GRF QP converges on every frame."""
+    assert not any("did not converge" in note for note in sts_abducted.notes)
+    assert sts_abducted.hip_moment_Nm[0, 0] == pytest.approx(sts.hip_moment_Nm[0, 0], rel=0.01)
+    assert sts_abducted.hip_force_magnitude_bw[0] < sts.hip_force_magnitude_bw[0] - 0.8
+    assert sts_abducted.hip_force_magnitude_bw.max() < sts.hip_force_magnitude_bw.max() - 0.6
+
+
 @pytest.mark.xfail(strict=True, reason="measured 3.42 BW at seat-off (hip-only balance 3.23 BW): the sagittal "
                    "moment alone costs ~1.9 BW, ~1.3 BW is co-contraction against the extensors' off-axis moment "
-                   "arms at 100° hip flexion, 0.19 BW the knee balance (rectus femoris)")  # fmt: skip
+                   "arms at 100° hip flexion with adduction and rotation 0, 0.19 BW the knee balance (rectus femoris); "
+                   "not a muscle-bound or passive-force effect; with the hips abducted 10° and externally rotated 5° "
+                   "it is 2.23 BW (sensitivity table in the module docstring), but the default motion stays sagittal "
+                   "for want of published seat-off hip abduction/rotation")  # fmt: skip
 def test_seat_off_force_in_orthoload_range(sts):
     assert 1.5 <= sts.hip_force_magnitude_bw[0] <= 2.5
