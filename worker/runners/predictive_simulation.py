@@ -66,7 +66,9 @@ def reference_seat_height_m(body) -> float:  # noqa: ANN001
 
 
 def run(params: PredictiveSimulationParameters, ctx: JobContext) -> dict[str, Any]:
-    from worker.engine.predictive import PatientBody, solve_sit_to_stand, solve_stoop
+    # a worker process lives for many jobs: the expanded solver, built once per problem structure
+    # for every patient (~5 s), then solves in ~0.2-0.6 s (worker.engine.predictive.problems)
+    from worker.engine.predictive import PatientBody, SolverSettings, solve_sit_to_stand, solve_stoop
     from worker.engine.predictive.conditions import CONDITIONS, HEALTHY, combine
 
     patient = ctx.patient() or {}
@@ -98,7 +100,8 @@ def run(params: PredictiveSimulationParameters, ctx: JobContext) -> dict[str, An
     solve = solve_sit_to_stand if params.activity == "sit-to-stand" else solve_stoop
     solution = solve(body, condition, on_progress=on_progress, should_cancel=should_cancel,
                      warm_start=params.warm_start, mesh_intervals=params.mesh_intervals,
-                     hip_adduction_deg=params.hip_adduction_deg, hip_rotation_deg=params.hip_rotation_deg)
+                     hip_adduction_deg=params.hip_adduction_deg, hip_rotation_deg=params.hip_rotation_deg,
+                     settings=SolverSettings(expand=True))
     if state["cancelled"]:
         raise JobCancelled(str(ctx.job_id))
     if not solution.converged:

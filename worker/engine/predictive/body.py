@@ -23,6 +23,7 @@ GRAVITY_M_S2 = 9.80665
 #: generalised coordinates, in chain order; all positive in the flexion sense (ankle: dorsiflexion)
 JOINTS: tuple[str, ...] = ("ankle", "knee", "hip", "lumbar", "shoulder", "elbow")
 
+
 @dataclass(frozen=True)
 class PatientBody:
     """Whole-body size of the patient: height (m), mass (kg), optional sex for the table."""
@@ -103,11 +104,13 @@ def sagittal_body(body: PatientBody) -> SagittalBody:
     geometry = standing_geometry(body.height_m, body.sex)
     lumbar_to_shoulder_m = geometry.shoulder_height_m - geometry.lumbar_height_m
 
-    def lumped(name: str, chain_name: str, length_m: float, com_from_chain_start_m: float,
-               sides: int) -> ChainSegment:
+    def lumped(
+        name: str, chain_name: str, length_m: float, com_from_chain_start_m: float, sides: int
+    ) -> ChainSegment:
         s = table[name]
-        return ChainSegment(chain_name, sides * s.mass_kg, length_m, com_from_chain_start_m,
-                            sides * s.inertia_com_kgm2[2])  # I_zz: about the medio-lateral axis
+        return ChainSegment(
+            chain_name, sides * s.mass_kg, length_m, com_from_chain_start_m, sides * s.inertia_com_kgm2[2]
+        )  # I_zz: about the medio-lateral axis
 
     # the table measures COMs from the anatomically proximal end (legs: the upper joint; pelvis:
     # downwards from L4-L5); the chain runs upwards from the ankle
@@ -134,3 +137,61 @@ def sagittal_body(body: PatientBody) -> SagittalBody:
         buttock_tissue_m=0.023 * H,
         source="de Leva (1996) Table 4 via worker.engine.anthropometry",
     )
+
+
+# --- the body as NLP parameters ----------------------------------------------------------------
+#: the numbers of a ``SagittalBody`` that enter the dynamics, muscles and contact, as one flat
+#: parameter vector: one built NLP (and IPOPT solver) then serves every patient, and a new
+#: patient's first solve pays no build (see ``problems``, "Build time")
+SEGMENT_NAMES = ("shank", "thigh", "pelvis", "trunk", "upper_arm", "forearm_hand")
+_SEGMENT_FIELDS = ("mass_kg", "length_m", "com_from_chain_start_m", "inertia_com_kgm2")
+BODY_PARAMETERS: tuple[str, ...] = (
+    "height_m", "mass_kg",
+    *(f"{segment}.{field}" for segment in SEGMENT_NAMES for field in _SEGMENT_FIELDS),
+    "foot_mass_kg", "ankle_height_m", "heel_x_m", "toe_x_m", "seat_point_x_m", "seat_point_y_m", "buttock_tissue_m",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class SymbolicPatient:
+    """Height and mass as CasADi symbols (the ``body`` of a symbolic ``SagittalBody``)."""
+
+    height_m: object
+    mass_kg: object
+    sex: None = None
+
+    @property
+    def weight_N(self):
+        return self.mass_kg * GRAVITY_M_S2
+
+
+def body_parameter_values(body: SagittalBody) -> list[float]:
+    """``BODY_PARAMETERS`` of a numeric body, in order."""
+    values = [body.body.height_m, body.body.mass_kg]
+    for segment in body.segments:
+        values += [getattr(segment, field) for field in _SEGMENT_FIELDS]
+    values += [
+        body.foot_mass_kg,
+        body.ankle_height_m,
+        body.heel_x_m,
+        body.toe_x_m,
+        *body.seat_point_in_thigh_m,
+        body.buttock_tissue_m,
+    ]
+    return [float(v) for v in values]
+
+
+def symbolic_body(values) -> SagittalBody:
+    """A ``SagittalBody`` whose numbers are the entries of ``values`` (``BODY_PARAMETERS`` order)."""
+    at = {name: values[i] for i, name in enumerate(BODY_PARAMETERS)}
+    segments = [
+        ChainSegment(name, *(at[f"{name}.{field}"] for field in _SEGMENT_FIELDS)) for name in SEGMENT_NAMES
+    ]
+    return SagittalBody(
+        body=SymbolicPatient(at["height_m"], at["mass_kg"]),  # type: ignore[arg-type]
+        shank=segments[0], thigh=segments[1], pelvis=segments[2], trunk=segments[3], upper_arm=segments[4],
+        forearm_hand=segments[5], foot_mass_kg=at["foot_mass_kg"], ankle_height_m=at["ankle_height_m"],
+        heel_x_m=at["heel_x_m"], toe_x_m=at["toe_x_m"],
+        seat_point_in_thigh_m=(at["seat_point_x_m"], at["seat_point_y_m"]), buttock_tissue_m=at["buttock_tissue_m"],
+        source="symbolic (BODY_PARAMETERS)",
+    )  # fmt: skip

@@ -62,9 +62,10 @@ def muscle_names() -> tuple[str, ...]:
 
 def hip_muscle_outputs(activation: ca.SX, hip_flexion_rad: ca.SX, knee_flexion_rad: ca.SX,
                        hip_speed_rad_s: ca.SX, knee_speed_rad_s: ca.SX, strength_scale,
-                       height_m: float, mass_kg: float) -> HipMuscleOutputs:
-    """Eqs. 4.2-4.4 for the patient's size (``worker.engine.muscles.scaled_muscles``)."""
-    from worker.engine.muscles import MODEL_HEIGHT_M, sagittal_mtu_length_m, scaled_muscles
+                       height_m, mass_kg) -> HipMuscleOutputs:
+    """Eqs. 4.2-4.4 for the patient's size (``worker.engine.muscles.scaled_muscles``); height (m)
+    and mass (kg) may be numbers or CasADi symbols."""
+    from worker.engine.muscles import HIP_MUSCLES, MODEL_HEIGHT_M, MODEL_MASS_KG, sagittal_mtu_length_m
     from worker.engine.muscles.hill import (
         MAX_CONTRACTION_VELOCITY_OPTIMAL_LENGTHS_PER_S,
         active_force_length,
@@ -80,22 +81,26 @@ def hip_muscle_outputs(activation: ca.SX, hip_flexion_rad: ca.SX, knee_flexion_r
     mtu_speed = ca.mtimes(dlength_dangles, speeds)
     forces = []
     passive = passive_curves()
-    for i, m in enumerate(scaled_muscles(height_m, mass_kg)):
+    # ``worker.engine.muscles.scaled_muscles`` written out, so that height and mass may be symbols:
+    # lengths x height / MODEL_HEIGHT_M, F_max x (mass / MODEL_MASS_KG)^(2/3)
+    force_scale = (mass_kg / MODEL_MASS_KG) ** (2.0 / 3.0)
+    for i, m in enumerate(HIP_MUSCLES):
+        optimal_fibre_m = m.optimal_fiber_length_m * length_scale
+        tendon_slack_m = m.tendon_slack_length_m * length_scale
         # a rigid tendon longer than the MTU would give a negative fibre: a smooth floor at
         # MIN_FIBRE_ALONG (of l_opt) keeps the force and its derivatives finite there
-        floor = MIN_FIBRE_ALONG * m.optimal_fiber_length_m
-        height = max(m.optimal_fiber_length_m * math.sin(m.pennation_at_optimal_rad), 1e-3 * floor)
-        raw = mtu_length[i] - m.tendon_slack_length_m
+        floor = MIN_FIBRE_ALONG * optimal_fibre_m
+        height = optimal_fibre_m * max(math.sin(m.pennation_at_optimal_rad), 1e-3 * MIN_FIBRE_ALONG)
+        raw = mtu_length[i] - tendon_slack_m
         curve = passive[m.name]
-        raw = raw - _passive_tendon_stretch_m(raw, height, m.optimal_fiber_length_m, m.tendon_slack_length_m,
-                                              curve)
+        raw = raw - _passive_tendon_stretch_m(raw, height, optimal_fibre_m, tendon_slack_m, curve)
         along = floor + 0.5 * ((raw - floor) + ca.sqrt((raw - floor) ** 2 + (0.1 * floor) ** 2))
         fibre = ca.sqrt(height**2 + along**2)
         cos_pennation = along / fibre
-        fibre_norm = fibre / m.optimal_fiber_length_m
+        fibre_norm = fibre / optimal_fibre_m
         speed_norm = mtu_speed[i] * cos_pennation / (
-            MAX_CONTRACTION_VELOCITY_OPTIMAL_LENGTHS_PER_S * m.optimal_fiber_length_m)
-        force = (strength_scale * m.max_isometric_force_N
+            MAX_CONTRACTION_VELOCITY_OPTIMAL_LENGTHS_PER_S * optimal_fibre_m)
+        force = (strength_scale * m.max_isometric_force_N * force_scale
                  * (activation[i] * active_force_length(fibre_norm) * force_velocity(speed_norm)
                     + curve.force(fibre_norm, ca.exp)) * cos_pennation)
         forces.append(force)

@@ -88,8 +88,15 @@ def kinematics(body: SagittalBody, q: ca.SX) -> Kinematics:
     ]
     return Kinematics(
         segment_angles_rad=ca.vertcat(phi_shank, phi_thigh, phi_pelvis, phi_trunk, psi_arm, psi_forearm),
-        joints_m={"ankle": ankle, "knee": knee, "hip": hip, "lumbar": lumbar, "shoulder": shoulder,
-                      "elbow": elbow, "hand": hand},
+        joints_m={
+            "ankle": ankle,
+            "knee": knee,
+            "hip": hip,
+            "lumbar": lumbar,
+            "shoulder": shoulder,
+            "elbow": elbow,
+            "hand": hand,
+        },
         coms_m=coms,
         buttock_m=hip + _rotate(phi_thigh, body.seat_point_in_thigh_m),
     )
@@ -113,6 +120,7 @@ class DynamicsFunctions:
 
 
 #: joint angles -> segment angles: phi = B q (shank, thigh, pelvis, trunk, upper arm, forearm)
+# fmt: off
 JOINT_TO_SEGMENT = np.array([
     [1, 0, 0, 0, 0, 0],
     [1, -1, 0, 0, 0, 0],
@@ -121,25 +129,35 @@ JOINT_TO_SEGMENT = np.array([
     [1, -1, 1, 1, -1, 0],
     [1, -1, 1, 1, -1, -1],
 ], dtype=float)
+# fmt: on
 
 
-def _point_offsets(body: SagittalBody) -> np.ndarray:
+def _point_offsets(body: SagittalBody) -> ca.SX:
     """Signed distances d[c, j]: point c = ankle + sum_j d[c, j] (sin phi_j, cos phi_j).
 
     Rows: the six segment COMs, then the hand. Hanging arm segments point downwards (negative d).
+    Entries above the diagonal are structural zeros (numbers or, for a symbolic body, symbols).
     """
     s = body.segments
-    chain = [s[0].length_m, s[1].length_m, s[2].length_m, s[3].length_m,
-             -s[4].length_m, -s[5].length_m]
-    d = np.zeros((N_DOF + 1, N_DOF))
+    chain = [s[0].length_m, s[1].length_m, s[2].length_m, s[3].length_m, -s[4].length_m, -s[5].length_m]
+    d = ca.SX(N_DOF + 1, N_DOF)
     for c in range(N_DOF):
-        d[c, :c] = chain[:c]
+        for j in range(c):
+            d[c, j] = chain[j]
         d[c, c] = s[c].com_from_chain_start_m * (1.0 if c < 4 else -1.0)
-    d[N_DOF, :] = chain
+    for j in range(N_DOF):
+        d[N_DOF, j] = chain[j]
     return d
 
 
-def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFunctions:
+def _is_zero(x) -> bool:
+    """True for a number equal to 0 or a CasADi scalar that is a (structural or constant) zero."""
+    return x.is_zero() if isinstance(x, ca.SX) else float(x) == 0.0
+
+
+def build_dynamics(
+    body: SagittalBody, hand_load_kg: float = 0.0, parameters: ca.SX | None = None
+) -> DynamicsFunctions:
     """Closed-form planar-chain dynamics.
 
     With every point written as ankle + sum_j d_cj u(phi_j), u = (sin, cos), the kinetic energy is
@@ -151,6 +169,9 @@ def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFun
 
     and in joint angles (phi = B q, generalised forces B^T): B^T (M B q'' + c + g - J_b^T F_b) = tau.
     This is a few hundred operations per node, against thousands for a generic Lagrangian.
+
+    ``body`` may be numeric or symbolic (``body.symbolic_body(parameters)``); with ``parameters``
+    every function takes them as its last input.
     """
     q = ca.SX.sym("q", N_DOF)
     qd = ca.SX.sym("qd", N_DOF)
@@ -159,10 +180,10 @@ def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFun
     f_b = ca.SX.sym("f_buttock", 2)
 
     d = _point_offsets(body)
-    masses = np.array([seg.mass_kg for seg in body.segments] + [hand_load_kg])
-    inertias = np.array([seg.inertia_com_kgm2 for seg in body.segments])
-    K = d.T @ np.diag(masses) @ d
-    S = d.T @ masses
+    masses = [seg.mass_kg for seg in body.segments] + [hand_load_kg]
+    inertias = [seg.inertia_com_kgm2 for seg in body.segments]
+    K = ca.mtimes(ca.mtimes(d.T, ca.diag(ca.vertcat(*masses))), d)
+    S = ca.mtimes(d.T, ca.vertcat(*masses))
     B = ca.DM(JOINT_TO_SEGMENT)
 
     phi = ca.mtimes(B, q)
@@ -176,7 +197,7 @@ def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFun
     for i in range(N_DOF):
         acc = inertias[i] * phidd[i] + K[i, i] * phidd[i]
         for j in range(N_DOF):
-            if j == i or K[i, j] == 0.0:
+            if j == i or _is_zero(K[i, j]):
                 continue
             # cos/sin of the difference from the products, which the other rows share
             c_ij = cos_phi[i] * cos_phi[j] + sin_phi[i] * sin_phi[j]
@@ -188,8 +209,9 @@ def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFun
     kin = kinematics(body, q)
     # Jacobian of the seat point (on the thigh) with respect to the segment angles
     bx, by = body.seat_point_in_thigh_m
-    j_b = ca.horzcat(body.shank.length_m * du[0], body.thigh.length_m * du[1] - bx * u[1] + by * du[1],
-                     ca.SX.zeros(2, 4))
+    j_b = ca.horzcat(
+        body.shank.length_m * du[0], body.thigh.length_m * du[1] - bx * u[1] + by * du[1], ca.SX.zeros(2, 4)
+    )
     residual = ca.mtimes(B.T, generalised - ca.mtimes(j_b.T, f_b)) - tau
 
     gravity = ca.vertcat(0.0, -GRAVITY_M_S2)
@@ -198,7 +220,7 @@ def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFun
     for c in range(N_DOF + 1):
         a_c = ca.SX.zeros(2)
         for j in range(N_DOF):
-            if d[c, j] != 0.0:
+            if not _is_zero(d[c, j]):
                 a_c += d[c, j] * (du[j] * phidd[j] - u[j] * phid[j] ** 2)
         com_acc.append(a_c)
 
@@ -207,7 +229,7 @@ def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFun
         force = ca.SX.zeros(2)
         moment = ca.SX(0.0)
         for i in indices:
-            if masses[i] == 0.0:
+            if _is_zero(masses[i]):
                 continue
             f = masses[i] * (com_acc[i] - gravity)
             force += f
@@ -224,13 +246,18 @@ def build_dynamics(body: SagittalBody, hand_load_kg: float = 0.0) -> DynamicsFun
     above_knee, _ = momentum_rate(range(1, N_DOF + 1))
     above_hip, _ = momentum_rate(range(2, N_DOF + 1))
 
-    com_total = sum(m * c for m, c in zip(masses, kin.coms_m)) / masses.sum()
+    com_total = sum(m * c for m, c in zip(masses, kin.coms_m)) / sum(masses)
+    extra = [] if parameters is None else [parameters]
     return DynamicsFunctions(
-        residual=ca.Function("residual", [q, qd, qdd, tau, f_b], [residual]),
-        loads=ca.Function("loads", [q, qd, qdd, f_b],
-                          # the seat pushes on the thigh: below the hip cut, above the knee cut
-                          [ground_force, ground_moment, above_knee - f_b, above_hip]),
-        points=ca.Function("points", [q], [kin.buttock_m, kin.joints_m["hand"], kin.joints_m["hip"],
-                                            com_total]),
+        residual=ca.Function("residual", [q, qd, qdd, tau, f_b, *extra], [residual]),
+        loads=ca.Function(
+            "loads",
+            [q, qd, qdd, f_b, *extra],
+            # the seat pushes on the thigh: below the hip cut, above the knee cut
+            [ground_force, ground_moment, above_knee - f_b, above_hip],
+        ),
+        points=ca.Function(
+            "points", [q, *extra], [kin.buttock_m, kin.joints_m["hand"], kin.joints_m["hip"], com_total]
+        ),
         segment_angles=ca.Function("segment_angles", [q], [phi]),
     )

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import hip_muscles
 from .actuators import BUTTOCK_CONTACT, TORQUE_GENERATORS, TorqueGenerator
-from .body import JOINTS, SagittalBody
+from .body import BODY_PARAMETERS, JOINTS, SagittalBody, body_parameter_values, symbolic_body
 from .conditions import Condition
 from .model import N_DOF, build_dynamics
 
@@ -95,13 +95,18 @@ NODE_PARAMETERS = ("effort_weight", "ankle_knee_speed_weight_s2", "speed_weight_
                    "strength_scale", "seat_height_m")
 
 
-def node_parameter_values(condition: Condition, seat_height_m: float) -> np.ndarray:
+#: length of a node's parameter vector p: ``NODE_PARAMETERS`` then ``body.BODY_PARAMETERS``
+N_NODE_PARAMETERS = len(NODE_PARAMETERS) + len(BODY_PARAMETERS)
+
+
+def node_parameter_values(condition: Condition, seat_height_m: float, body: SagittalBody) -> np.ndarray:
+    """p of the node functions: the condition's weights, the seat height, then the patient's body."""
     values = {name: getattr(condition, name) for name in NODE_PARAMETERS if name != "seat_height_m"}
     values["seat_height_m"] = seat_height_m
-    return np.array([values[name] for name in NODE_PARAMETERS], dtype=float)
+    return np.array([values[name] for name in NODE_PARAMETERS] + body_parameter_values(body), dtype=float)
 
 
-def build_node_functions(body: SagittalBody, *, contact: bool,
+def build_node_functions(body: SagittalBody | None = None, *, contact: bool,
                          phase_cost: PhaseCost, final_posture_rad: np.ndarray,
                          hand_load_kg: float, layout: ActuatorLayout,
                          hip_adduction_rad: float, hip_rotation_rad: float,
@@ -112,12 +117,20 @@ def build_node_functions(body: SagittalBody, *, contact: bool,
     the largest part of the exact Hessian, and a healthy solve need not pay for it. With hip pain
     the force enters as the lifted variable ``hip_force_bw`` tied by the ``hip_force_gap``
     constraint (half the build time of the squared expression, measured).
+
+    ``body=None``: the patient's body is symbolic, the ``BODY_PARAMETERS`` part of p, so the
+    functions, and the NLP built from them, serve every patient; a given ``body`` is built in as
+    constants (smaller graphs; the body part of p is then ignored).
     """
-    dyn = build_dynamics(body, hand_load_kg=hand_load_kg)
+    weights_p = ca.SX.sym("p_condition", len(NODE_PARAMETERS))
+    body_p = ca.SX.sym("p_body", len(BODY_PARAMETERS))
+    p = ca.vertcat(weights_p, body_p)
+    if body is None:
+        body = symbolic_body(body_p)
+    dyn = build_dynamics(body, hand_load_kg=hand_load_kg, parameters=body_p)
     weight_N = body.body.weight_N
     mass, height = body.body.mass_kg, body.body.height_m
-    p = ca.SX.sym("p", len(NODE_PARAMETERS))
-    condition = _Weights(**{name: p[i] for i, name in enumerate(NODE_PARAMETERS)})
+    condition = _Weights(**{name: weights_p[i] for i, name in enumerate(NODE_PARAMETERS)})
     strength = condition.strength_scale
     seat_height_m = condition.seat_height_m
 
@@ -149,7 +162,7 @@ def build_node_functions(body: SagittalBody, *, contact: bool,
     tau_sx = ca.vertcat(*tau)
 
     # --- chair contact (eqs. 4.6-4.7) ---------------------------------------------------------------
-    buttock, hand, _hip_point, com = dyn.points(q)
+    buttock, hand, _hip_point, com = dyn.points(q, body_p)
     tissue = buttock[1] - seat_height_m
     reference = body.buttock_tissue_m
     contact_model = BUTTOCK_CONTACT.for_body_mass(mass)
@@ -160,8 +173,8 @@ def build_node_functions(body: SagittalBody, *, contact: bool,
     else:
         f_buttock = ca.SX.zeros(2)
 
-    residual = dyn.residual(q, qd, qdd, tau_sx, f_buttock) / (weight_N * height)
-    ground_force, ground_moment, knee_force, hip_force = dyn.loads(q, qd, qdd, f_buttock)
+    residual = dyn.residual(q, qd, qdd, tau_sx, f_buttock, body_p) / (weight_N * height)
+    ground_force, ground_moment, knee_force, hip_force = dyn.loads(q, qd, qdd, f_buttock, body_p)
     cop_heel = (ground_moment - body.heel_x_m * ground_force[1]) / (weight_N * height)
     cop_toe = (body.toe_x_m * ground_force[1] - ground_moment) / (weight_N * height)
     cop_x = ground_moment / ca.fmax(ground_force[1], 1e-3 * weight_N)

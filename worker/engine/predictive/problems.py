@@ -38,19 +38,26 @@ with the bending at its 3 s bound, so it was not kept.
 Everywhere: joint limits, activations in [0, 1], the centre of pressure within the foot and a
 non-negative vertical ground force (eq. 4.9).
 
-Solving: the NLP of a problem structure (activity, body, mesh, locked joints, which pain terms) is
-built once per process and cached; every other condition field is a parameter value, so a what-if
-re-solve skips the build and costs only IPOPT's iterations.
+Solving: the NLP of a problem structure (activity, mesh, locked joints, which pain terms, held hip
+adduction/rotation, and for the unexpanded solver the body) is built once per process and cached;
+every condition field is a parameter value, so a what-if re-solve skips the build and costs only
+IPOPT's iterations.
 
-Build time (measured, healthy sit-to-stand, 1.75 m / 75 kg, 2 x 25 intervals, this machine): the
-symbolic NLP takes 0.4-0.6 s; handing it to IPOPT with ``expand=True`` took another 4-6 s, nearly
-all of it CasADi deriving the exact Hessian of the fully expanded SX graph (261 k nodes; the expand
-itself is 0.09 s). Kept as MX (``SolverSettings.expand=False``, the default) the derivatives are
-those of the per-node SX functions, mapped over the mesh: the solver is ready in 0.7 s and each
-IPOPT iteration costs ~50 ms instead of ~13 ms. A new patient's first solve (every patient is a new
-structure, as are lumbar fusion and each pain term) then takes ~2.5-3 s instead of ~6.5 s, a
-what-if re-solve 1.5-2.5 s instead of 0.4-0.9 s. Serialising the expanded solver is no way round
-it: 300 MB and 2.7 s to load.
+Build time and the two solvers (measured, healthy sit-to-stand, 2 x 25 intervals, this machine):
+the symbolic NLP takes 0.15-0.6 s. Handed to IPOPT with ``expand=True`` it takes another ~5 s,
+nearly all of it CasADi deriving the exact Hessian of the fully expanded SX graph; then each IPOPT
+iteration costs ~15 ms. Kept as MX (``expand=False``) the derivatives are those of the per-node SX
+functions mapped over the mesh: ready in ~0.6 s, but ~55 ms per iteration. So:
+
+- ``SolverSettings(expand=True)`` (the worker's choice): the patient's body is a parameter of the
+  NLP (``body.BODY_PARAMETERS``), one ~5 s build per structure and process serves every patient;
+  after it a new patient's cold solve takes ~0.5 s and a what-if ~0.2-0.4 s. (With the body as
+  constants, the previous design, every patient was a new structure and paid the 5 s.)
+- ``expand=False`` (the library default, for one-off runs such as the CLI): the body is built in
+  as constants (symbolic, the per-node graphs grow by a third and iterate ~1.6x slower); a fresh
+  process solves a new patient in ~2.1 s including the 0.6 s build, a what-if in ~0.8 s.
+Both give the same optimum (tests/engine/predictive). Serialising an expanded solver to skip its
+build is no way round it: 340 MB, and CasADi cannot load it back with the iteration callback.
 """
 
 from __future__ import annotations
@@ -66,11 +73,20 @@ import numpy as np
 from . import guesses as guess_library
 from . import hip_muscles
 from .actuators import BUTTOCK_CONTACT
-from .body import JOINTS, REFERENCE_BODY, PatientBody, SagittalBody, sagittal_body
+from .body import (
+    BODY_PARAMETERS,
+    JOINTS,
+    REFERENCE_BODY,
+    PatientBody,
+    SagittalBody,
+    sagittal_body,
+    symbolic_body,
+)
 from .conditions import CHAIR_HEIGHT_SCALE_RANGE, HEALTHY, Condition
 from .model import N_DOF, build_dynamics
 from .musculoskeletal import (
     JOINT_INDEX,
+    N_NODE_PARAMETERS,
     NODE_PARAMETERS,
     ActuatorLayout,
     NodeFunctions,
@@ -224,7 +240,6 @@ class _BuiltProblem:
     layout: ActuatorLayout
     nodes: list[NodeFunctions]
     definitions: list[PhaseDefinition]
-    body: SagittalBody
     n_p: int
     build_time_s: float
     final_posture_rad: np.ndarray
@@ -251,19 +266,23 @@ def _bounds(layout: ActuatorLayout, locked: dict[str, float]) -> VariableBounds:
 
 # --- building --------------------------------------------------------------------------------------
 # Symbols of the problem-level parameters, after the node parameters in the NLP's p vector.
-_START_POSTURE = slice(len(NODE_PARAMETERS), len(NODE_PARAMETERS) + N_DOF)
-_BUTTOCK_X = len(NODE_PARAMETERS) + N_DOF
+_START_POSTURE = slice(N_NODE_PARAMETERS, N_NODE_PARAMETERS + N_DOF)
+_BUTTOCK_X = N_NODE_PARAMETERS + N_DOF
 _HAND_TARGET = _BUTTOCK_X + 1
 _N_PARAMETERS = _HAND_TARGET + 1
 
 
-@lru_cache(maxsize=8)
-def _build(activity: str, body: PatientBody, intervals: tuple[int, int], locked: tuple[tuple[str, float], ...],
+@lru_cache(maxsize=16)
+def _build(activity: str, body: PatientBody | None, intervals: tuple[int, int], locked: tuple[tuple[str, float], ...],
            hip_adduction_deg: float, hip_rotation_deg: float, use_hip_muscles: bool,
            pain_terms: tuple[bool, bool] = (False, False)) -> _BuiltProblem:
-    """Build (and cache) the NLP of ``activity``; conditions enter only as parameter values."""
+    """Build (and cache) the NLP of ``activity``; conditions enter only as parameter values.
+
+    ``body=None``: the patient's body is a parameter too, so one build serves every patient
+    (``SolverSettings.expand``); otherwise ``body`` is built in as constants.
+    """
     started = time.perf_counter()
-    sbody = sagittal_body(body)
+    sbody = None if body is None else sagittal_body(body)
     layout = actuator_layout(use_hip_muscles)
     locked_map = dict(locked)
     bounds = _bounds(layout, locked_map)
@@ -271,7 +290,8 @@ def _build(activity: str, body: PatientBody, intervals: tuple[int, int], locked:
     hand_load = 2.0 * STOOP_LOAD_PER_HAND_KG if activity == "stoop" else 0.0
     add, rot = math.radians(hip_adduction_deg), math.radians(hip_rotation_deg)
     p = ca.MX.sym("p", _N_PARAMETERS)
-    node_p = p[: len(NODE_PARAMETERS)]
+    node_p = p[:N_NODE_PARAMETERS]
+    body_p = p[len(NODE_PARAMETERS):N_NODE_PARAMETERS]
     # the last phase ends at QUIET_STANDING_UNTIL_S on a graded mesh: dense while moving, sparse
     # in the quiet standing at its end
     if activity == "sit_to_stand":
@@ -305,26 +325,30 @@ def _build(activity: str, body: PatientBody, intervals: tuple[int, int], locked:
         tr.add_constraint("lift_off.chair_force_zero", first.strain[-1], 0.0, 0.0)
         tr.add_constraint("rising.clear_of_chair", last.strain, -np.inf, 0.0)
     else:
-        hand_height = build_dynamics(sbody, hand_load).points(first.q[:, -1])[1][1]
+        symbol = ca.SX.sym("p_body", len(BODY_PARAMETERS))
+        hand_height = build_dynamics(sbody or symbolic_body(symbol), hand_load, parameters=symbol).points(
+            first.q[:, -1], body_p)[1][1]
         tr.add_constraint("bending.hand_at_target", hand_height - p[_HAND_TARGET], 0.0, 0.0)
         if STOOP_HANDS_AT_REST_AT_PICK_UP:
-            tr.add_constraint("bending.hands_at_rest", _hand_velocity(sbody, hand_load)(first.q[:, -1],
-                                                                                        first.qd[:, -1]), 0.0, 0.0)
+            tr.add_constraint("bending.hands_at_rest", _hand_velocity(hand_load, sbody)(
+                first.q[:, -1], first.qd[:, -1], body_p), 0.0, 0.0)
     tr.add_constraint("end.time", sum(ph.duration for ph in phases), QUIET_STANDING_UNTIL_S,
                       QUIET_STANDING_UNTIL_S)
     nlp = tr.nlp(p)
-    built = _BuiltProblem(activity, tr, None, nlp, layout, nodes, definitions, sbody, _N_PARAMETERS,
+    built = _BuiltProblem(activity, tr, None, nlp, layout, nodes, definitions, _N_PARAMETERS,
                           0.0, final, hand_load, add, rot)
     built.solver_factory = _solver_cache(nlp, nlp["x"].shape[0], nlp["g"].shape[0])
     built.build_time_s = time.perf_counter() - started
     return built
 
 
-def _hand_velocity(body: SagittalBody, hand_load_kg: float) -> ca.Function:
-    """(q, qd) -> the hand's velocity in the world (2, m/s)."""
+def _hand_velocity(hand_load_kg: float, body: SagittalBody | None = None) -> ca.Function:
+    """(q, qd, body parameters) -> the hand's velocity in the world (2, m/s); a given ``body`` is
+    built in (the body parameters are then ignored)."""
     q, qd = ca.SX.sym("q", N_DOF), ca.SX.sym("qd", N_DOF)
-    hand = build_dynamics(body, hand_load_kg).points(q)[1]
-    return ca.Function("hand_velocity", [q, qd], [ca.jtimes(hand, q, qd)])
+    symbol = ca.SX.sym("p_body", len(BODY_PARAMETERS))
+    hand = build_dynamics(body or symbolic_body(symbol), hand_load_kg, parameters=symbol).points(q, symbol)[1]
+    return ca.Function("hand_velocity", [q, qd, symbol], [ca.jtimes(hand, q, qd)])
 
 
 def _solver_cache(nlp: dict, n_x: int, n_g: int):
@@ -334,6 +358,10 @@ def _solver_cache(nlp: dict, n_x: int, n_g: int):
     and cancellation callbacks, so a what-if re-solve reuses the solver.
     """
     cache: dict = {}
+    #: the derivative functions IPOPT uses (exact Hessian of the Lagrangian, constraint Jacobian,
+    #: objective gradient), generated by the first solver and handed to the next one built with
+    #: other IPOPT options (warm-start settings): deriving them is nearly all of an expanded build
+    derivatives: dict[bool, dict[str, ca.Function]] = {}
 
     def make(settings: SolverSettings):
         if settings in cache:
@@ -358,13 +386,19 @@ def _solver_cache(nlp: dict, n_x: int, n_g: int):
             "ipopt.acceptable_iter": settings.acceptable_iterations,
             "ipopt.acceptable_constr_viol_tol": settings.constraint_tolerance,
             "iteration_callback": monitor,
+            # the parameters' multipliers are never used; computing them needs another derivative
+            "calc_lam_p": False,
         }
         if settings.mu_init is not None:
             opts["ipopt.mu_init"] = settings.mu_init
+        opts.update(derivatives.get(settings.expand, {}))
         if len(cache) >= 2:  # a couple of live solvers per problem keeps memory flat
             cache.pop(next(iter(cache)))
-        cache[settings] = (ca.nlpsol("predictive", "ipopt", nlp, opts), monitor)
-        return cache[settings][0], monitor, time.perf_counter() - started
+        solver = ca.nlpsol("predictive", "ipopt", nlp, opts)
+        derivatives.setdefault(settings.expand, {option: solver.get_function(name) for option, name in (
+            ("hess_lag", "nlp_hess_l"), ("jac_g", "nlp_jac_g"), ("grad_f", "nlp_grad_f"))})
+        cache[settings] = (solver, monitor)
+        return solver, monitor, time.perf_counter() - started
 
     return make
 
@@ -434,7 +468,9 @@ def _solve(activity: str, body: PatientBody, condition: Condition, *, on_progres
            hip_adduction_deg: float, hip_rotation_deg: float, settings: SolverSettings,
            use_hip_muscles: bool | None) -> Solution:
     use_muscles = hip_muscles.available() if use_hip_muscles is None else use_hip_muscles
-    build_key = (activity, body, (mesh_intervals, mesh_intervals), tuple(sorted(condition.locked_joints)),
+    # an expanded solver takes seconds to build but iterates ~5x faster: it is built once for every
+    # patient (body as a parameter); the unexpanded one builds in < 1 s for this body alone
+    build_key = (activity, None if settings.expand else body, (mesh_intervals, mesh_intervals), tuple(sorted(condition.locked_joints)),
                  float(hip_adduction_deg), float(hip_rotation_deg), use_muscles,
                  (condition.hip_force_weight_per_bw2 > 0, condition.knee_load_weight_per_bw2 > 0))
     build_started = time.perf_counter()
@@ -442,14 +478,15 @@ def _solve(activity: str, body: PatientBody, condition: Condition, *, on_progres
     built = _build(*build_key)
     build_time = (time.perf_counter() - build_started) if _build.cache_info().hits == cache_hits else 0.0
     locked = condition.locked
+    sbody = sagittal_body(body)
     if activity == "sit_to_stand":
-        start = seated_start(built.body, condition.chair_height_scale, locked)
+        start = seated_start(sbody, condition.chair_height_scale, locked)
         start_rad, seat_h, buttock_x = start.posture_rad, start.seat_height_m, start.buttock_x_m
     else:
         start_rad = built.final_posture_rad.copy()
         seat_h, buttock_x = -10.0, 0.0  # no chair
     hand_target = STOOP_HAND_HEIGHT_FRACTION * body.height_m
-    p = np.concatenate([node_parameter_values(condition, seat_h), start_rad, [buttock_x, hand_target]])
+    p = np.concatenate([node_parameter_values(condition, seat_h, sbody), start_rad, [buttock_x, hand_target]])
 
     tr = built.transcription
     lbx, ubx, lbg, ubg = tr.bounds()
@@ -487,7 +524,7 @@ def _solve(activity: str, body: PatientBody, condition: Condition, *, on_progres
     phases: list[PhaseResult] = []
     t0 = 0.0
     for d, node in zip(built.definitions, built.nodes):
-        ph = evaluate_phase(d, node, blocks, p[: len(NODE_PARAMETERS)], t0, built.layout)
+        ph = evaluate_phase(d, node, blocks, p[:N_NODE_PARAMETERS], t0, built.layout)
         phases.append(ph)
         t0 = ph.time_s[-1]
     return Solution(
