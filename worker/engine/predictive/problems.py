@@ -272,7 +272,12 @@ _HAND_TARGET = _BUTTOCK_X + 1
 _N_PARAMETERS = _HAND_TARGET + 1
 
 
-@lru_cache(maxsize=16)
+#: built problems kept per process: an expanded one (with its two solvers) holds ~0.35-0.45 GB, an
+#: unexpanded one ~80 MB (measured), so a worker stays within ~3.5 GB
+BUILD_CACHE_SIZE = 8
+
+
+@lru_cache(maxsize=BUILD_CACHE_SIZE)
 def _build(activity: str, body: PatientBody | None, intervals: tuple[int, int], locked: tuple[tuple[str, float], ...],
            hip_adduction_deg: float, hip_rotation_deg: float, use_hip_muscles: bool,
            pain_terms: tuple[bool, bool] = (False, False)) -> _BuiltProblem:
