@@ -11,6 +11,14 @@ normalised shortening speed omega / omega_max, and an exponential passive curve 
 beyond the joint's comfortable range. The peak torques are both-sides values of the order of the
 dynamometry that Millard's curves were fitted to (Anderson et al. 2007) scaled by body mass; the
 curve parameters are smooth surrogates of Millard's Bezier curves (same peak, width, slope).
+Not Anderson's totals as such: their Table 3 (55-65 years, male/female mean, both legs, 2 c1 m g H)
+gives 4.9 (knee extension), 2.4 (knee flexion), 3.6 (plantarflexion) and 0.9 N m/kg (dorsiflexion)
+at 1.75 m, but dynamometry measures every muscle crossing the joint, and here the biarticular
+ones (rectus femoris, the hamstrings, gracilis, sartorius) are Hill-type hip units already, so the
+knee MTGs stand for the rest. Measured with Anderson's totals in the MTGs (1.75 m / 75 kg, healthy
+sit-to-stand): rectus femoris takes over from the weaker knee extensors, its hip flexion moment is
+balanced by the hip extensors, and the peak hip contact force rises from 2.1 to 3.7 BW (OrthoLoad
+about 1.9-2.5 BW) while the peak hip flexion moves only from 79.6 to 81.8 deg.
 Activations are the controls, as in the thesis (no activation dynamics): this keeps the state at
 12 and the problem small, and the effort term ||a||^2 of J1/J2 is defined on them directly.
 """
