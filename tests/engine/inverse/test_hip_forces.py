@@ -43,21 +43,22 @@ BW_N = 712.206  # README
 STANCE = (0.6333 - 1e-3, 1.4000 + 1e-3)  # README: right stance frames
 
 
-@pytest.fixture(scope="module")
-def measured(gait_dir):
+def _walk_with_plates(gait_dir, **options):
+    """The shared walk with its measured GRFs and the subject's model (inertias, strengths)."""
     return hip_forces(
         gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
-        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
+        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim", **options,
     )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def measured(gait_dir):
+    return _walk_with_plates(gait_dir)
 
 
 @pytest.fixture(scope="module")
 def measured_hip_only(gait_dir):
-    return hip_forces(
-        gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
-        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
-        balance="hip",
-    )  # fmt: skip
+    return _walk_with_plates(gait_dir, balance="hip")
 
 
 @pytest.fixture(scope="module")
@@ -159,11 +160,7 @@ def test_stance_peak_within_15_percent_of_opensim(measured, reference):
 
 @pytest.fixture(scope="module")
 def measured_generic(gait_dir):
-    return hip_forces(
-        gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
-        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
-        muscle_strengths="generic",
-    )  # fmt: skip
+    return _walk_with_plates(gait_dir, muscle_strengths="generic")
 
 
 def test_the_models_strengths_explain_the_late_stance_peak(measured, measured_generic, reference):
@@ -261,10 +258,7 @@ def test_estimated_grf_keeps_the_single_support_hip_force(measured, estimated):
 
 
 def test_left_hip_is_mirrored_into_the_right_frame(gait_dir):
-    left = hip_forces(
-        gait_dir / "subject01_walk1_ik.mot", grf_mot=gait_dir / "subject01_walk1_grf.mot",
-        grf_xml=gait_dir / "subject01_walk1_grf.xml", model_osim=gait_dir / "subject01_simbody.osim", side="left",
-    )  # fmt: skip
+    left = _walk_with_plates(gait_dir, side="left")
     stance = (left.time_s > 1.30) & (left.time_s < 1.80)  # left single support
     assert (left.hip_force_on_head_femur_N[stance, 2] > 0).all()  # lateral after mirroring
     assert (left.hip_force_on_head_femur_N[stance, 1] < 0).all()
