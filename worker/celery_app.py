@@ -34,6 +34,9 @@ def make_celery(settings: Settings) -> Celery:
             "processed_folder": str(folder / "processed"),
             "control_folder": str(folder / "control"),
             "store_processed": False,
+            # the queue folder is polled (kombu's default: every 1 s); listing it 10 times a second
+            # costs nothing
+            "polling_interval": 0.1,
         }
     else:
         # Redelivery of an unacknowledged message only after the longest job could have finished.
@@ -44,7 +47,13 @@ def make_celery(settings: Settings) -> Celery:
         task_ignore_result=True,
         task_acks_late=True,
         task_reject_on_worker_lost=True,
-        worker_prefetch_multiplier=1,
+        # Redis: one message per pool process, so a busy worker never sits on a job another could
+        # run. The filesystem transport has no event loop: Celery's blocking loop acknowledges a
+        # finished late-acked job only when its 2 s drain times out, and with a window of one the
+        # next job waits for that (measured: a plan of two 0.2-0.3 s predictions and a 1 s cup
+        # optimisation took 5.9 s end to end, every job starting on a 2 s tick); a window of two
+        # lets the next job in while that acknowledgement is pending.
+        worker_prefetch_multiplier=2 if settings.embedded_broker else 1,
         task_time_limit=JOB_TIME_LIMIT_S + 60,
         task_soft_time_limit=JOB_TIME_LIMIT_S,
         task_default_queue=DEFAULT_QUEUE,
