@@ -223,9 +223,10 @@ class SolverSettings:
         218, 3e-5 167, **1e-5 152** (knee pain 26), 1e-6 145 (knee pain 33); monotone 1e-5 also
         at 1.6/90 180 vs 253, 1.95/120 175 vs 213, 1.5/50 175 vs 237, same optima."""
         return replace(self, bound_push=WARM_BOUND_PUSH, mu_strategy="monotone", mu_init=WARM_MU_INIT)
-    #: ``expand=True`` turns the whole NLP into one SX graph before IPOPT: faster iterations, but
-    #: CasADi then derives the exact Hessian of the full expanded graph, which is most of a cold
-    #: solve (see ``problems`` docstring, "Build time")
+    #: ``expand=True`` turns the whole NLP into one SX graph before IPOPT: ~4x faster iterations,
+    #: but ~5 s to derive the exact Hessian of the expanded graph; such a solver takes the body as
+    #: a parameter and is built once for every patient (the worker's choice). False: the body
+    #: built in, ready in ~0.6 s (see the module docstring, "Build time and the two solvers")
     expand: bool = False
 
 
