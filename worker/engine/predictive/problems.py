@@ -54,8 +54,9 @@ functions mapped over the mesh: ready in ~0.6 s, but ~55 ms per iteration. So:
   after it a new patient's cold solve takes ~0.5 s and a what-if ~0.2-0.4 s. (With the body as
   constants, the previous design, every patient was a new structure and paid the 5 s.)
 - ``expand=False`` (the library default, for one-off runs such as the CLI): the body is built in
-  as constants (symbolic, the per-node graphs grow by a third and iterate ~1.6x slower); a fresh
-  process solves a new patient in ~2.1 s including the 0.6 s build, a what-if in ~0.8 s.
+  as constants (with the body symbolic too, the unexpanded per-node graphs lose their constant
+  folding and iterate ~1.6x slower, measured); a fresh process solves a new patient in ~2.1-2.4 s
+  including the 0.6 s build, a what-if in ~0.8 s.
 Both give the same optimum (tests/engine/predictive). Serialising an expanded solver to skip its
 build is no way round it: 340 MB, and CasADi cannot load it back with the iteration callback.
 """
@@ -474,7 +475,7 @@ def _solve(activity: str, body: PatientBody, condition: Condition, *, on_progres
            hip_adduction_deg: float, hip_rotation_deg: float, settings: SolverSettings,
            use_hip_muscles: bool | None) -> Solution:
     use_muscles = hip_muscles.available() if use_hip_muscles is None else use_hip_muscles
-    # an expanded solver takes seconds to build but iterates ~5x faster: it is built once for every
+    # an expanded solver takes seconds to build but iterates ~4x faster: it is built once for every
     # patient (body as a parameter); the unexpanded one builds in < 1 s for this body alone
     build_key = (activity, None if settings.expand else body, (mesh_intervals, mesh_intervals), tuple(sorted(condition.locked_joints)),
                  float(hip_adduction_deg), float(hip_rotation_deg), use_muscles,
