@@ -42,6 +42,18 @@ def plan_public(session, plan: Plan) -> PlanPublic:  # noqa: ANN001
                       finished_at=plan.finished_at)
 
 
+def _check_activity(index: int, check, params, session, principal, patient: Patient,  # noqa: ANN001
+                    suffix: str = "") -> None:
+    """A job kind's reference check for activity ``index``; its "field: message" refusal becomes a
+    422 at ``activities.<index>.<field>``."""
+    try:
+        check(params, session, principal.organisation_id, patient.id)
+    except (LookupError, ValueError) as exc:
+        field, _, message = str(exc).strip("'\"").partition(": ")
+        raise RequestValidationError([{"loc": ("body", "activities", index, field),
+                                       "msg": (message or field) + suffix, "type": "value_error"}]) from exc
+
+
 def _validate_activities(session, principal, spec: dict, patient: Patient) -> None:  # noqa: ANN001
     """Refuse now what a later step could not use: unknown conditions, unreadable uploads."""
     uploaded: list[tuple[int, MotionInput]] = []
@@ -52,22 +64,12 @@ def _validate_activities(session, principal, spec: dict, patient: Patient) -> No
             except ValidationError as exc:
                 raise RequestValidationError([{**e, "loc": ("body", "activities", index, *e["loc"])}
                                               for e in exc.errors(include_url=False)]) from exc
-            if params.chair_height_m is not None:
-                try:
-                    predictive.check_chair_height(params.chair_height_m, patient.height_m)
-                except ValueError as exc:
-                    source = "" if activity.get("chair_height_m") is not None else " (the patient's chair height)"
-                    field, _, message = str(exc).partition(": ")
-                    raise RequestValidationError([{"loc": ("body", "activities", index, field),
-                                                   "msg": message + source, "type": "value_error"}]) from exc
+            # the seat defaults to the patient's chair: say so when that is what the model refuses
+            source = "" if activity.get("chair_height_m") is not None else " (the patient's chair height)"
+            _check_activity(index, predictive.check_references, params, session, principal, patient, source)
         elif activity["type"] == "recorded":
-            try:
-                inverse.check_references(flow.inverse_parameters(activity), session, principal.organisation_id,
-                                         patient.id)
-            except (LookupError, ValueError) as exc:
-                field, _, message = str(exc).strip("'\"").partition(": ")
-                raise RequestValidationError([{"loc": ("body", "activities", index, field), "msg": message or field,
-                                               "type": "value_error"}]) from exc
+            _check_activity(index, inverse.check_references, flow.inverse_parameters(activity), session,
+                            principal, patient)
         else:
             fields = {k: v for k, v in activity.items() if k != "type"} | {"name": flow.activity_name(activity)}
             uploaded.append((index, MotionInput.model_validate(fields)))

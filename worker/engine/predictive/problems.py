@@ -274,7 +274,7 @@ _HAND_TARGET = _BUTTOCK_X + 1
 _N_PARAMETERS = _HAND_TARGET + 1
 
 
-#: built problems kept per process: an expanded one (with its two solvers) holds ~0.35-0.45 GB, an
+#: built problems kept per process: an expanded one (with its two solvers) holds ~0.25-0.45 GB, an
 #: unexpanded one ~80 MB (measured), so a worker stays within ~3.5 GB
 BUILD_CACHE_SIZE = 8
 
@@ -402,8 +402,9 @@ def _solver_cache(nlp: dict, n_x: int, n_g: int):
         if len(cache) >= 2:  # a couple of live solvers per problem keeps memory flat
             cache.pop(next(iter(cache)))
         solver = ca.nlpsol("predictive", "ipopt", nlp, opts)
-        derivatives.setdefault(settings.expand, {option: solver.get_function(name) for option, name in (
-            ("hess_lag", "nlp_hess_l"), ("jac_g", "nlp_jac_g"), ("grad_f", "nlp_grad_f"))})
+        if settings.expand not in derivatives:
+            derivatives[settings.expand] = {option: solver.get_function(name) for option, name in (
+                ("hess_lag", "nlp_hess_l"), ("jac_g", "nlp_jac_g"), ("grad_f", "nlp_grad_f"))}
         cache[settings] = (solver, monitor)
         return solver, monitor, time.perf_counter() - started
 
