@@ -5,7 +5,8 @@
 inverse dynamics, static optimisation, contact force) with measured GRFs; ``..._estimated_grf``
 also estimates the ground reactions (double-support QP); both with the default whole-leg static
 optimisation (hip + knee + ankle, 36 muscles), ``..._hip_only`` with the thesis's hip-only one
-(eq. 3.14, 21 units). Median of 5 runs after a warm-up.
+(eq. 3.14, 21 units); all with the model's own muscle paths (via points evaluated on the 1,000
+frames), ``..._fit_paths`` with the engine's fitted Rajagopal paths. Median of 5 runs after a warm-up.
 Run on one core: set OMP/OPENBLAS/MKL_NUM_THREADS=1 before numpy is imported (done here when
 this module is imported first). Validation figures of issue 5 follow as extra lines.
 """
@@ -49,13 +50,14 @@ def _median_time(run, repeats: int = 5) -> float:
     return statistics.median(times)
 
 
-def _validation(balance: str = "leg") -> list[tuple[str, float, str]]:
-    """Issue-5 validation figures; names carry ``_hip_only`` for the eq. 3.14 balance."""
+def _validation(balance: str = "leg", geometry: str = "model") -> list[tuple[str, float, str]]:
+    """Issue-5 validation figures; names carry ``_hip_only`` for the eq. 3.14 balance and
+    ``_fit_paths`` for the engine's fitted Rajagopal muscle paths instead of the model's own."""
     from worker.engine.inverse import hip_forces
     from worker.engine.inverse.readers import read_storage
 
-    suffix = "" if balance == "leg" else "_hip_only"
-    kw = {"model_osim": SHARED / "subject01_simbody.osim", "balance": balance}
+    suffix = ("" if balance == "leg" else "_hip_only") + ("" if geometry == "model" else "_fit_paths")
+    kw = {"model_osim": SHARED / "subject01_simbody.osim", "balance": balance, "muscle_geometry": geometry}
     measured = hip_forces(SHARED / "subject01_walk1_ik.mot", grf_mot=SHARED / "subject01_walk1_grf.mot",
                           grf_xml=SHARED / "subject01_walk1_grf.xml", **kw)  # fmt: skip
     estimated = hip_forces(SHARED / "subject01_walk1_ik.mot", **kw)
@@ -92,7 +94,7 @@ def _validation(balance: str = "leg") -> list[tuple[str, float, str]]:
     out.append(
         ("hip.grf.double_support_hip_force_rms", float(np.sqrt(np.mean(np.sum(dF**2, 1))) / BW_N), "BW")
     )
-    if balance != "leg":  # inverse dynamics and GRF figures do not depend on the balance
+    if balance != "leg" or geometry != "model":  # inverse dynamics and GRF figures do not depend on these
         out = [
             (name, value, unit)
             for name, value, unit in out
@@ -115,12 +117,15 @@ def run() -> list[tuple[str, float, str]]:
         estimated = _median_time(lambda: hip_forces(motion, **kw))
         hip_only = _median_time(lambda: hip_forces(motion, grf_mot=SHARED / "subject01_walk1_grf.mot",
                                                    grf_xml=SHARED / "subject01_walk1_grf.xml", balance="hip", **kw))  # fmt: skip
+        fitted = _median_time(lambda: hip_forces(motion, grf_mot=SHARED / "subject01_walk1_grf.mot",
+                                                 grf_xml=SHARED / "subject01_walk1_grf.xml", muscle_geometry="fit", **kw))  # fmt: skip
     figures = [
         ("hip.forces.1000frames", measured, "s"),
         ("hip.forces.1000frames_estimated_grf", estimated, "s"),
         ("hip.forces.1000frames_hip_only", hip_only, "s"),
+        ("hip.forces.1000frames_fit_paths", fitted, "s"),
     ]
-    figures += _validation() + _validation("hip")
+    figures += _validation() + _validation("hip") + _validation(geometry="fit")
     print(f"{'figure':45s} {'value':>10s} unit")
     for name, value, unit in figures:
         print(f"{name:45s} {value:10.4f} {unit}")

@@ -99,18 +99,32 @@ def test_balance_flag_selects_the_static_optimisation(gait_dir, tmp_path):
     assert "vaslat" in runs["leg"]["muscle_names"]
 
 
-def test_strengths_flag_selects_the_muscle_strengths(gait_dir, tmp_path):
-    """Default: F_max from --model's muscles (gait2392 here); --strengths generic: Rajagopal's."""
+def _runs_with(gait_dir, tmp_path, flag: str, values: tuple[str, ...]) -> dict[str, dict]:
+    """The walk through ``arthroplan hip forces --model ...`` once per value of ``flag``: JSON outputs."""
     runs = {}
-    for strengths in ("model", "generic"):
-        out = tmp_path / f"{strengths}.json"
+    for value in values:
+        out = tmp_path / f"{value}.json"
         status = main([
             "hip", "forces", "--motion", str(gait_dir / "subject01_walk1_ik.mot"),
-            "--model", str(gait_dir / "subject01_simbody.osim"), "--strengths", strengths,
-            "--frames", str(tmp_path / f"{strengths}.csv"), "--json", str(out),
+            "--model", str(gait_dir / "subject01_simbody.osim"), flag, value,
+            "--frames", str(tmp_path / f"{value}.csv"), "--json", str(out),
         ])  # fmt: skip
         assert status == 0
-        runs[strengths] = json.loads(out.read_text())
+        runs[value] = json.loads(out.read_text())
+    return runs
+
+
+def test_strengths_flag_selects_the_muscle_strengths(gait_dir, tmp_path):
+    """Default: F_max from --model's muscles (gait2392 here); --strengths generic: Rajagopal's."""
+    runs = _runs_with(gait_dir, tmp_path, "--strengths", ("model", "generic"))
     assert runs["model"]["static_optimisation_strengths"] == "model"
     assert runs["generic"]["static_optimisation_strengths"] == "generic"
     assert runs["model"]["hip_force_on_head_femur_N"] != runs["generic"]["hip_force_on_head_femur_N"]
+
+
+def test_muscle_paths_flag_selects_the_geometry(gait_dir, tmp_path):
+    """Default: --model's own via-point paths (gait2392); --muscle-paths fit: the engine's fit."""
+    runs = _runs_with(gait_dir, tmp_path, "--muscle-paths", ("model", "fit"))
+    assert runs["model"]["muscle_geometry"] == "model" and runs["fit"]["muscle_geometry"] == "fit"
+    assert any("muscle paths from the model" in n for n in runs["model"]["notes"])
+    assert runs["model"]["hip_force_on_head_femur_N"] != runs["fit"]["hip_force_on_head_femur_N"]

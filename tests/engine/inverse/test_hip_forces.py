@@ -1,32 +1,31 @@
 """End to end on the shared OpenSim walk: hip contact force against OpenSim SO + JointReaction,
 ground-reaction estimation against the force plates, mirroring, exports.
 
-Measured (issue 5 validation, right stance 0.633–1.400 s, 47 frames), measured GRFs, with the
-muscle strengths (F_max) of the subject's own gait2392 model (default ``muscle_strengths="model"``,
-``worker/engine/inverse/strengths.py``; the geometry stays the Rajagopal fit):
-- whole-leg balance (default, hip + knee + ankle, 36 muscles): first peak 2.73 vs OpenSim
-  2.75 BW; stance peak 3.52 vs 3.48 BW (+1.1 %); RMS 0.35 BW; direction error mean 6.8°, max
-  11.6° (at toe-off, 1.40 s, where |F| is 0.7 BW). With OpenSim's own SO muscle forces put into
-  our eq. 3.16 the error is mean 4.8°, max 7.3° (mid-stance), toe-off 3.1–4.4°: the toe-off
-  excess is recruitment (our adductor longus / rectus femoris / piriformis vs OpenSim's psoas /
-  iliacus), not frames, joint centres or pull directions.
-- hip-only balance (thesis eq. 3.14, 21 units): first peak 2.73 BW; stance peak 2.73 BW (−22 %);
-  RMS 0.62 BW; direction error mean 9.1°, max 14.5°. Late stance there leans on rectus femoris
-  (323 N at 1.25 s), whose knee-extension moment nobody balances.
-- OpenSim's SO at 1.25 s: psoas + iliacus 1141 N, medial gastrocnemius at activation 0.94,
-  biceps short head 316 N, semimembranosus 134 N; ours (whole leg): psoas + iliacus 978 N,
-  biceps short head 264 N, semimembranosus 179 N, rectus femoris 0 N.
-- generic strengths (Rajagopal × mass^(2/3), ``muscle_strengths="generic"``, the engine before):
-  stance peak 2.87 BW (−17 %), RMS 0.44 BW, direction mean 7.9°, max 14.1°; psoas + iliacus 740 N
-  at 1.25 s. Cause: Rajagopal's gastrocnemii are about twice gait2392's (medial / lateral 3040 /
-  1537 vs 1558 / 683 N here), so they carry the push-off knee-flexion moment almost alone; with
-  the subject's strengths biceps short head and semimembranosus share it, and semimembranosus'
-  hip-extension moment has to be met by more iliopsoas force, as in OpenSim.
-  Neither the cost exponent (2 as OpenSim) nor an active force-length-velocity normaliser closes
-  the gap (generic strengths: peak 2.64 / 2.76 BW; see ``pipeline.NORMALISERS``).
+Measured (issue 5 validation, right stance 0.633–1.400 s, 47 frames), measured GRFs, the subject's
+own gait2392 model supplying inertias, joint centres, muscle strengths (F_max, ``strengths.py``)
+and muscle paths (its via points evaluated on the motion, ``muscle_paths.py``), lumped into the
+engine's 21 hip units + 15 knee/ankle muscles; our cost (thesis eq. 3.13, Σ (f/F)³):
+- whole-leg balance (default, hip + knee + ankle, 36 muscles): first peak 2.87 vs OpenSim
+  2.75 BW (+4 %); stance peak 3.89 vs 3.48 BW (+11.7 %); RMS 0.33 BW; direction error mean 2.7°,
+  max 7.7° (at toe-off, 1.40 s, |F| 0.7 BW). Psoas + iliacus 1066 N at 1.25 s (OpenSim 1141 N).
+  With OpenSim's exponent 2: peak 3.31 BW (−5 %), RMS 0.23 BW, mean 1.8°, max 6.4°.
+- hip-only balance (thesis eq. 3.14, 21 units): stance peak 2.91 BW (−16 %), RMS 0.44 BW,
+  direction mean 5.2°, max 9.0°. Late stance there leans on rectus femoris (370 N at 1.25 s),
+  whose knee-extension moment nobody balances.
+- the engine's shared geometry instead (``muscle_geometry="fit"``: the polynomial fit of the
+  Rajagopal model's wrapped paths, scaled by femur length, what every run without a via-point
+  model uses): stance peak 3.52 BW (+1.1 %), RMS 0.35 BW, direction mean 6.8°, max 11.6° at
+  toe-off. The toe-off excess is the two models' hip flexor moment arms: at 1.40 s (hip extended
+  11°) Rajagopal's psoas has 2.6 cm of flexion moment arm and adductor longus 4.5 cm, gait2392's
+  3.8 and 2.8 cm, so the fit puts the flexion moment on adductor longus / rectus femoris /
+  piriformis where OpenSim uses psoas and iliacus. With OpenSim's own SO forces in our eq. 3.16 and
+  the fit's pull directions the error is mean 4.8°, max 7.3°: the frames and eq. 3.16 are right.
+- generic strengths (Rajagopal × mass^(2/3)): with the fitted geometry stance peak 2.87 BW (−17 %),
+  RMS 0.44 BW, direction max 14.1° (Rajagopal's gastrocnemii, about twice gait2392's, carry the
+  push-off knee-flexion moment alone); with the model's paths 3.04 BW, RMS 0.31 BW, max 10.3°.
 - estimated GRFs (40 detected double-support frames, 0.5–2.5 s): vertical GRF r = 0.970, RMS
-  0.105 BW; the hip force moves by RMS 0.55 BW (|F| r = 0.92) in double support, 0.37 BW over
-  all frames (hip-only balance: 0.61 / 0.54 BW).
+  0.105 BW; the hip force moves by RMS 0.53 BW (|F| r = 0.95) in double support, 0.38 BW over
+  all frames.
 """
 
 from __future__ import annotations
@@ -54,6 +53,12 @@ def _walk_with_plates(gait_dir, **options):
 @pytest.fixture(scope="module")
 def measured(gait_dir):
     return _walk_with_plates(gait_dir)
+
+
+@pytest.fixture(scope="module")
+def measured_fit(gait_dir):
+    """The engine's shared (fitted Rajagopal) muscle geometry, the model's strengths."""
+    return _walk_with_plates(gait_dir, muscle_geometry="fit")
 
 
 @pytest.fixture(scope="module")
@@ -116,8 +121,8 @@ def test_stance_force_is_compressive_and_close_to_opensim(measured, reference):
     F = _on_reference_times(measured, time)[_stance(time)]
     assert (F[:, 1] < 0).all() and (F[:, 2] > 0).all()  # README: inferior and lateral, every frame
     rms_bw, angle_deg = _stance_errors(measured, reference)
-    assert rms_bw < 0.45  # measured 0.35 BW
-    assert angle_deg.mean() < 8.0  # measured 6.8°
+    assert rms_bw < 0.40  # measured 0.33 BW
+    assert angle_deg.mean() < 4.0  # measured 2.7°
     assert measured.static_optimisation_converged.all()
     assert measured.balance == "leg"
 
@@ -127,16 +132,16 @@ def test_whole_leg_balance_validates_better_than_hip_only(measured, measured_hip
     direction error against OpenSim; the thesis-faithful hip-only mode stays available."""
     rms_leg, angle_leg = _stance_errors(measured, reference)
     rms_hip, angle_hip = _stance_errors(measured_hip_only, reference)
-    assert rms_leg < rms_hip - 0.1  # measured 0.35 vs 0.62 BW
-    assert angle_leg.mean() < angle_hip.mean() - 1.5  # measured 6.8° vs 9.1°
+    assert rms_leg < rms_hip - 0.05  # measured 0.33 vs 0.44 BW (fitted paths: 0.35 vs 0.62)
+    assert angle_leg.mean() < angle_hip.mean() - 1.5  # measured 2.7° vs 5.2° (fitted paths: 6.8° vs 9.1°)
     assert measured_hip_only.static_optimisation_converged.all()
     assert len(measured_hip_only.muscle_names) == 21 and len(measured.muscle_names) == 36
 
 
 def test_late_stance_hip_flexion_goes_to_iliopsoas_not_rectus(measured, measured_hip_only):
     """OpenSim's SO at 1.25 s: psoas + iliacus 1141 N, rectus femoris ~0 N (its knee-extension
-    moment would oppose the knee flexion moment of push-off). Measured: whole leg 978 N and 0 N;
-    hip-only 622 N and 323 N (rectus is a "free" flexor when the knee is not balanced)."""
+    moment would oppose the knee flexion moment of push-off). Measured: whole leg 1066 N and 0 N;
+    hip-only 611 N and 370 N (rectus is a "free" flexor when the knee is not balanced)."""
 
     def at(result, name):
         i = np.argmin(np.abs(result.time_s - 1.25))
@@ -149,32 +154,36 @@ def test_late_stance_hip_flexion_goes_to_iliopsoas_not_rectus(measured, measured
     assert at(measured_hip_only, "psoas") + at(measured_hip_only, "iliacus") < iliopsoas - 200.0
 
 
-def test_stance_peak_within_15_percent_of_opensim(measured, reference):
-    """Measured 3.52 vs 3.48 BW (+1.1 %) with the model's strengths (hip-only balance: −22 %)."""
+def test_stance_peak_within_15_percent_of_opensim(measured, measured_fit, reference):
+    """Measured 3.89 vs 3.48 BW (+11.7 %) with the model's paths and strengths; 3.52 BW (+1.1 %)
+    with the fitted Rajagopal paths."""
     time, F_ref = reference
     stance = _stance(time)
-    ours = np.linalg.norm(_on_reference_times(measured, time)[stance], axis=1).max()
-    assert ours == pytest.approx(np.linalg.norm(F_ref[stance], axis=1).max(), rel=0.15)
-    assert measured.muscle_strengths == "model"
+    theirs = np.linalg.norm(F_ref[stance], axis=1).max()
+    for result in (measured, measured_fit):
+        ours = np.linalg.norm(_on_reference_times(result, time)[stance], axis=1).max()
+        assert ours == pytest.approx(theirs, rel=0.15)
+        assert result.muscle_strengths == "model"
+    assert (measured.muscle_geometry, measured_fit.muscle_geometry) == ("model", "fit")
 
 
 @pytest.fixture(scope="module")
-def measured_generic(gait_dir):
-    return _walk_with_plates(gait_dir, muscle_strengths="generic")
+def measured_fit_generic(gait_dir):
+    return _walk_with_plates(gait_dir, muscle_strengths="generic", muscle_geometry="fit")
 
 
-def test_the_models_strengths_explain_the_late_stance_peak(measured, measured_generic, reference):
-    """Same geometry, same moments: only F_max differs. With the generic Rajagopal strengths the
-    gastrocnemii carry the push-off knee-flexion moment alone and the stance peak is 2.87 BW
-    (−17 %, psoas + iliacus 740 N at 1.25 s); with the subject model's own (gait2392) strengths
-    3.52 BW and 978 N. The vector error falls too (RMS 0.44 → 0.35 BW)."""
+def test_the_models_strengths_explain_the_late_stance_peak(measured_fit, measured_fit_generic, reference):
+    """Same (fitted) geometry, same moments: only F_max differs. With the generic Rajagopal
+    strengths the gastrocnemii carry the push-off knee-flexion moment alone and the stance peak is
+    2.87 BW (−17 %, psoas + iliacus 740 N at 1.25 s); with the subject model's own (gait2392)
+    strengths 3.52 BW and 978 N. The vector error falls too (RMS 0.44 → 0.35 BW)."""
     time, _ = reference
     stance = _stance(time)
     peak = {k: np.linalg.norm(_on_reference_times(r, time)[stance], axis=1).max() / BW_N
-            for k, r in (("model", measured), ("generic", measured_generic))}  # fmt: skip
-    assert measured_generic.muscle_strengths == "generic"
+            for k, r in (("model", measured_fit), ("generic", measured_fit_generic))}  # fmt: skip
+    assert measured_fit_generic.muscle_strengths == "generic"
     assert peak["model"] > peak["generic"] + 0.4
-    assert _stance_errors(measured, reference)[0] < _stance_errors(measured_generic, reference)[0] - 0.05
+    assert _stance_errors(measured_fit, reference)[0] < _stance_errors(measured_fit_generic, reference)[0] - 0.05
 
 
 def _with_opensim_muscle_forces(result, gait_dir):
@@ -203,35 +212,46 @@ def _with_opensim_muscle_forces(result, gait_dir):
     return replace(result, hip_force_on_head_femur_N=swapped)
 
 
-def test_toe_off_direction_error_is_recruitment_not_geometry(measured, reference, gait_dir):
-    """Where the direction error of the xfail below comes from (issue 5). With OpenSim's muscle
-    forces in our eq. 3.16 the direction error drops from mean 6.8° / max 11.6° to mean 4.8° /
-    max 7.3° (at 0.87 s; RMS 0.22 vs 0.35 BW), and at toe-off (1.37–1.40 s) from 8.9–11.6° to
-    3.1–4.4°: so frames, joint-centre offsets and the pull directions û_i of the wrapped muscles
-    are not the cause there (the fit also matches OpenSim's Rajagopal paths within 0.3 mm / 0.7° for psoas,
-    iliacus, adductor longus, rectus femoris and piriformis at those postures). The toe-off
-    error is recruitment: ours puts the hip flexion moment on adductor longus, rectus femoris
-    and piriformis (1.40 s: 160 / 125 / 86 N) where OpenSim uses psoas and iliacus (225 / 187 N
-    vs our 107 / 112 N): the two models' different moment arms (Rajagopal vs gait2392) and costs
-    (eq. 3.13 vs OpenSim's Σ a², see ``pipeline.NORMALISERS``).
-    What remains with OpenSim's forces (mid-stance, 4.7–7.3°, our force less lateral) is the
-    difference between the two models' muscle paths."""
-    _, ours = _stance_errors(measured, reference)
-    _, swapped = _stance_errors(_with_opensim_muscle_forces(measured, gait_dir), reference)
+def test_fitted_paths_toe_off_error_is_their_flexor_moment_arms(measured_fit, reference, gait_dir):
+    """Where the fitted (Rajagopal) geometry's direction error comes from. With OpenSim's muscle
+    forces in our eq. 3.16 (the fit's pull directions û_i) the error drops from mean 6.8° / max
+    11.6° to mean 4.8° / max 7.3° (at 0.87 s; RMS 0.22 vs 0.35 BW), and at toe-off (1.37–1.40 s)
+    from 8.9–11.6° to 3.1–4.4°: so frames, joint-centre offsets and the pull directions are not the
+    cause there. The cause is recruitment: the fit puts the hip flexion moment on adductor longus,
+    rectus femoris and piriformis (1.40 s: 160 / 125 / 86 N) where OpenSim uses psoas and iliacus
+    (225 / 187 N vs 107 / 112 N), because Rajagopal's and gait2392's flexor moment arms differ
+    (module docstring; ``test_model_paths_...`` below)."""
+    _, ours = _stance_errors(measured_fit, reference)
+    _, swapped = _stance_errors(_with_opensim_muscle_forces(measured_fit, gait_dir), reference)
     time = reference[0][_stance(reference[0])]
     toe_off = time >= 1.35
     assert swapped.max() < 8.0 and swapped.mean() < ours.mean() - 2.0
     assert swapped[toe_off].max() < 5.0 and ours[toe_off].min() > 8.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured (whole-leg balance, model strengths): direction error mean 6.8°, "
-                   "max 11.6° at toe-off (1.40 s, |F| 0.7 BW), 9.6° at 1.38 s; generic strengths 7.9° / 14.1°; "
-                   "hip-only 9.1° / 14.5°. Our force is less posterior and less lateral than OpenSim's through "
-                   "stance (Rajagopal vs gait2392 muscle paths); with OpenSim's own muscle forces in our eq. 3.16: mean "
-                   "4.8°, max 7.3° (mid-stance), toe-off 3.1-4.4° (recruitment, not frames or pull directions)")  # fmt: skip
-def test_stance_direction_within_10_degrees_of_opensim(measured, reference):
+def test_model_paths_give_the_toe_off_flexion_moment_to_iliopsoas(measured, measured_fit):
+    """At toe-off (1.40 s, hip extended 11°) the subject's gait2392 paths give psoas and iliacus
+    the larger flexion moment arms (3.8 / 3.9 cm vs adductor longus 2.8 cm; the Rajagopal fit 2.6
+    / 3.7 vs 4.5 cm), and the static optimisation follows: measured psoas + iliacus 253 N vs
+    adductor longus 92 N (fit: 219 vs 160 N; OpenSim 412 vs 55 + 6 N)."""
+
+    def at(result, name):
+        i = np.argmin(np.abs(result.time_s - 1.40))
+        return result.muscle_forces_N[i, result.muscle_names.index(name)]
+
+    for result, ratio in ((measured, 2.2), (measured_fit, 1.0)):
+        assert at(result, "psoas") + at(result, "iliacus") > ratio * at(result, "addlong")
+    assert at(measured_fit, "psoas") + at(measured_fit, "iliacus") < 2.0 * at(measured_fit, "addlong")
+
+
+def test_stance_direction_within_10_degrees_of_opensim(measured, measured_fit, reference):
+    """The issue's criterion, with the subject model's own muscle paths: direction error mean
+    2.7°, max 7.7° (toe-off). The engine's shared fitted geometry misses it at toe-off (mean 6.8°,
+    max 11.6°), which is why a given via-point model's paths are the default."""
     _, angle_deg = _stance_errors(measured, reference)
     assert angle_deg.max() < 10.0
+    _, angle_fit = _stance_errors(measured_fit, reference)
+    assert angle_fit.mean() > angle_deg.mean() + 2.0
 
 
 def test_estimated_vertical_grf_tracks_the_force_plates(measured, estimated):

@@ -62,6 +62,11 @@ angles set where the feet stand, reported as ankle-centre separation / toe-out o
   by the thigh angle instead (chair height; tilt −20°): flexion 90° / 95° / 100° / 105° gives
   2.79 / 3.04 / 3.42 / 3.98 BW (sagittal).
 
+Not the Rajagopal geometry: the same synthetic rise built for the shared gait2392 subject
+(72.6 kg) and run with that model's own via-point muscle paths (``muscle_geometry="model"``)
+gives 3.62 BW at seat-off (its strengths with the fitted paths: 3.51 BW), 2.73 BW with the hips
+abducted 10° and externally rotated 5°.
+
 So the seat-off force is driven mostly by the out-of-plane hip posture (knees apart, hips
 externally rotated → less co-contraction against the extensors' off-axis moment arms) and by
 hip flexion; none of these angles is known for the OrthoLoad subjects, and the default motion
@@ -211,11 +216,29 @@ def test_abducted_externally_rotated_hips_lower_the_seat_off_force(sts, sts_abdu
     assert sts_abducted.hip_force_magnitude_bw.max() < sts.hip_force_magnitude_bw.max() - 0.6
 
 
+def test_seat_off_excess_is_not_the_rajagopal_geometry(tmp_path, gait_dir):
+    """The gait2392 subject's own muscle paths give the same sagittal seat-off excess (measured
+    3.62 BW; fitted paths 3.51 BW) and the same drop with abducted, rotated hips (2.73 BW)."""
+    from worker.engine.inverse.pipeline import load_model
+
+    osim = gait_dir / "subject01_simbody.osim"
+    model, feet = load_model(osim, None, None)
+    seat_off = {}
+    for name, posture in (("sagittal", {}), ("abducted", ABDUCTED)):
+        path = tmp_path / f"{name}.mot"
+        path.write_text(coordinates_mot_text(sit_to_stand(model, feet, **posture)))
+        result = hip_forces(path, model_osim=osim)
+        assert result.muscle_geometry == "model"
+        seat_off[name] = result.hip_force_magnitude_bw[0]
+    assert seat_off["sagittal"] > 3.0
+    assert seat_off["abducted"] < seat_off["sagittal"] - 0.5
+
+
 @pytest.mark.xfail(strict=True, reason="measured 3.42 BW at seat-off (hip-only balance 3.23 BW): the sagittal "
                    "moment alone costs ~1.9 BW, ~1.3 BW is co-contraction against the extensors' off-axis moment "
                    "arms at 100° hip flexion with adduction and rotation 0, 0.19 BW the knee balance (rectus femoris); "
                    "not a muscle-bound or passive-force effect; with the hips abducted 10° and externally rotated 5° "
                    "it is 2.23 BW (sensitivity table in the module docstring), but the default motion stays sagittal "
-                   "for want of published seat-off hip abduction/rotation")  # fmt: skip
+                   "for want of published seat-off hip abduction/rotation; gait2392's own paths give 3.62 BW too")  # fmt: skip
 def test_seat_off_force_in_orthoload_range(sts):
     assert 1.5 <= sts.hip_force_magnitude_bw[0] <= 2.5

@@ -8,7 +8,9 @@
 muscles (as OpenSim's static optimisation does); ``--balance hip`` the hip alone with the 21 hip
 units, exactly thesis eq. 3.14. ``--strengths model`` (default) takes the muscles' F_max from
 ``--model`` when its muscles cover the engine's (Rajagopal or gait2392 names); ``generic`` uses
-Rajagopal's, scaled by mass^(2/3).
+Rajagopal's, scaled by mass^(2/3). ``--muscle-paths model`` (default) evaluates ``--model``'s own
+via-point muscle paths on the motion (gait2392 and its scaled subjects); a model with wrapping
+surfaces (Rajagopal), no model or ``fit`` uses the engine's polynomial fit of Rajagopal's paths.
 The frames CSV feeds ``arthroplan hip optimise --frames``. Optional exports of the same run:
 ``--mot OUT.mot`` (joint torques, hip force, reserves, GRFs) and ``--osim OUT.osim`` (the model).
 """
@@ -46,6 +48,10 @@ def register(subparsers) -> None:
     p.add_argument(
         "--strengths", choices=("model", "generic"), default="model",
         help="muscle F_max: model = from --model's muscles when they map (default), generic = Rajagopal",
+    )  # fmt: skip
+    p.add_argument(
+        "--muscle-paths", choices=("model", "fit"), default="model",
+        help="muscle geometry: model = --model's via-point paths when it has them (default), fit = Rajagopal fit",
     )  # fmt: skip
     p.add_argument("--frames", required=True, help="output frames CSV (HIP-CONVENTIONS.md)")
     p.add_argument("--json", help="output JSON with every per-frame array")
@@ -92,6 +98,7 @@ def handle_forces(args: argparse.Namespace) -> int:
             cutoff_hz=args.cutoff,
             balance=args.balance,
             muscle_strengths=args.strengths,
+            muscle_geometry=args.muscle_paths,
         )
     except MotionMappingError as exc:
         raise UsageError(str(exc)) from exc

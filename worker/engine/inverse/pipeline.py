@@ -14,23 +14,32 @@ late-stance hip flexion moment without paying for its knee-extension moment, whi
 the "leg" problem) put it on psoas and iliacus (tests/engine/inverse/test_hip_forces.py). Only
 the 21 hip units enter eq. 3.16: the knee/ankle muscles are internal to the leg's free body.
 
-Muscle strengths, ``muscle_strengths``: the geometry is always the Rajagopal fit
-(``worker.engine.muscles``, lengths and moment arms scaled by femur length). F_max is by default
-("model") taken from the given ``.osim``'s own muscles when they cover the engine's units
-(``strengths.py``: Rajagopal or gait2392 names), exactly as that model's inertias are; otherwise
-(no model file, a model without muscles, or "generic") Rajagopal's F_max × (mass/75.337 kg)^(2/3).
-On the shared gait2392 walk this is what brings the late-stance peak from 2.87 to 3.52 BW
-against OpenSim's 3.48 (−17 % → +1 %): Rajagopal's gastrocnemii are about twice gait2392's, so
-with generic strengths they carry the push-off knee-flexion moment alone, while with the model's
-strengths biceps short head and semimembranosus share it and iliopsoas must balance the latter's
-hip-extension moment (978 N vs OpenSim's 1141 N at 1.25 s; 740 N with generic strengths).
+Muscle geometry, ``muscle_geometry``: the engine's one shared source is the polynomial fit of
+the Rajagopal model's wrapped paths (``worker.engine.muscles``, lengths and moment arms scaled by
+femur length), the same geometry as the predictive simulations; every run on the scaled §3.3.1
+model uses it. When an ``.osim`` is given whose muscles cover the 21 hip units and the 15
+knee/ankle muscles with plain via-point paths (gait2392 and the subjects scaled from it),
+"model" (default) evaluates those paths on the motion instead (``muscle_paths.py``), just as that
+model's inertias and joint centres are used; a wrapped model (Rajagopal) keeps the fit, with a note.
+On the shared gait2392 walk the model's paths bring the stance direction error against OpenSim
+from mean 6.8° / max 11.6° (fit) to 2.7° / 7.7°: at toe-off Rajagopal's psoas has 2.6 cm of hip
+flexion moment arm and adductor longus 4.5 cm, gait2392's 3.8 and 2.8 cm, so with the fit the
+flexion moment goes to adductor longus where OpenSim (and the model's paths) use iliopsoas.
+
+Muscle strengths, ``muscle_strengths``: F_max is by default ("model") taken from the given
+``.osim``'s own muscles when they cover the engine's units (``strengths.py``: Rajagopal or
+gait2392 names), exactly as that model's inertias are; otherwise (no model file, a model without
+muscles, or "generic") Rajagopal's F_max × (mass/75.337 kg)^(2/3). With the fitted geometry on the
+shared walk this brings the late-stance peak from 2.87 to 3.52 BW against OpenSim's 3.48: Rajagopal's
+gastrocnemii are about twice gait2392's, so with generic strengths they carry the push-off
+knee-flexion moment alone, while with the model's strengths biceps short head and
+semimembranosus share it and iliopsoas must balance the latter's hip-extension moment.
 
 Cost (``normaliser``, ``exponent``): thesis eq. 3.13, Σ (f/F_max)³, is the default. OpenSim's
-Σ a² with a = f / (F_max·f_l·f_v·cos α) is available ("active", 2) but is not the default: its
-rigid-tendon fibre lengths are unreliable for the long-tendon units and the knee/ankle muscles
-have no length tables (``_active_capacity_N``). On the walk (model strengths) the stance peak is
-3.17 / 3.09 / 2.71 BW for "active" / p = 2 / both vs 3.52 BW (OpenSim 3.48), the RMS error 0.37 /
-0.39 / 0.47 vs 0.35 BW; the largest direction error is 10.4° / 11.0° / 10.3° vs 11.6°.
+Σ a² with a = f / (F_max·f_l·f_v·cos α) is available ("active", 2): rigid-tendon fibre lengths
+are unreliable for the long-tendon units (``_active_capacity_N``). On the walk (model paths and
+strengths; stance peak, RMS, largest direction error; OpenSim peak 3.48 BW): default 3.89 BW,
+0.33 BW, 7.7°; "active" 3.15 / 0.30 / 11.9°; p = 2 3.31 / 0.23 / 6.4°; both 2.99 / 0.35 / 13.3°.
 """
 
 from __future__ import annotations
@@ -45,6 +54,7 @@ from .dynamics import ExternalWrench, inverse_dynamics
 from .filtering import DEFAULT_CUTOFF_HZ, smooth_and_differentiate
 from .grf import EstimatedGrf, GrfEstimationSettings, estimate_grf
 from .model import Model
+from .muscle_paths import PathGeometry, path_geometry, read_muscle_paths
 from .osim import read_osim
 from .readers import CoordinateMotion, MotionMappingError, read_external_loads, read_motion
 from .result import HipForcesResult
@@ -54,7 +64,7 @@ from .static_optimisation import (
     hip_contact_force_on_head,
     solve_static_optimisation,
 )
-from .strengths import ModelStrengths, model_strengths, read_max_isometric_forces
+from .strengths import ModelStrengths, model_strengths, model_units, read_max_isometric_forces
 
 ProgressCallback = Callable[[float, str], None]
 
@@ -71,6 +81,11 @@ DEFAULT_BALANCE = "leg"
 #: unit (``strengths.py``), else (and always for the scaled model) "generic" = Rajagopal × mass^(2/3)
 STRENGTH_SOURCES = ("model", "generic")
 DEFAULT_STRENGTH_SOURCE = "model"
+#: where the muscle paths come from: "model" = the given .osim's own via-point paths, evaluated on the
+#: motion (``muscle_paths.py``) when they cover every unit and have no wrapping surfaces (gait2392),
+#: else (a wrapped model such as Rajagopal, no model, or "fit") the Rajagopal polynomial fit
+GEOMETRY_SOURCES = ("model", "fit")
+DEFAULT_GEOMETRY_SOURCE = "model"
 #: normaliser of the cost: "isometric" = F_max (thesis eq. 3.13); "active" = the rigid-tendon active
 #: capacity F_max·f_l·f_v·cos α of the hip units (OpenSim's use_muscle_physiology), see _active_capacity_N
 NORMALISERS = ("isometric", "active")
@@ -181,6 +196,7 @@ def hip_forces(
     muscle_strengths: str = DEFAULT_STRENGTH_SOURCE,
     normaliser: str = DEFAULT_NORMALISER,
     exponent: float = DEFAULT_EXPONENT,
+    muscle_geometry: str = DEFAULT_GEOMETRY_SOURCE,
 ) -> HipForcesResult:
     """Per-frame hip angles and hip contact force (on the head, femur frame) of one hip.
 
@@ -206,6 +222,8 @@ def hip_forces(
         raise ValueError(f"balance must be one of {BALANCE_MODES}, got {balance!r}")
     if muscle_strengths not in STRENGTH_SOURCES:
         raise ValueError(f"muscle_strengths must be one of {STRENGTH_SOURCES}, got {muscle_strengths!r}")
+    if muscle_geometry not in GEOMETRY_SOURCES:
+        raise ValueError(f"muscle_geometry must be one of {GEOMETRY_SOURCES}, got {muscle_geometry!r}")
     if normaliser not in NORMALISERS:
         raise ValueError(f"normaliser must be one of {NORMALISERS}, got {normaliser!r}")
     s = {"right": "r", "left": "l", "r": "r", "l": "l"}.get(side)
@@ -264,7 +282,12 @@ def hip_forces(
             notes.append("the model's muscles do not cover the engine's units: generic strengths used")
         else:
             notes.append(f"muscle strengths from the model ({strengths.family} muscle names)")
-    hip = _hip_contact(model, s, q, qd, dyn, notes, balance, _SoSettings(strengths, normaliser, exponent))
+    paths = None
+    if model_osim is not None and muscle_geometry == "model":
+        paths = _model_paths(model, model_osim, s, q, notes)
+    hip = _hip_contact(
+        model, s, q, qd, dyn, notes, balance, _SoSettings(strengths, normaliser, exponent, paths)
+    )
     progress(0.9, "collecting results")
     root = model.joints[0]
     grf_force, grf_cop = _grf_by_side(model, loads, estimated, len(time_s))
@@ -295,6 +318,7 @@ def hip_forces(
         notes=notes,
         balance=balance,
         muscle_strengths="generic" if strengths is None else "model",
+        muscle_geometry="fit" if paths is None else "model",
     )
     progress(1.0, "done")
     return result
@@ -305,6 +329,39 @@ class _SoSettings:
     strengths: ModelStrengths | None  # None: generic Rajagopal strengths × mass^(2/3)
     normaliser: str
     exponent: float
+    paths: tuple[PathGeometry, PathGeometry] | None = None  # (21 hip units, 15 leg muscles); None: the fit
+
+
+def _model_paths(
+    model: Model, model_osim: str | Path, s: str, q: dict, notes: list[str]
+) -> tuple[PathGeometry, PathGeometry] | None:
+    """The model's own muscle paths for the engine's units on side ``s``, or None (noted) when the
+    model's muscles do not cover them or need wrapping: the fitted Rajagopal geometry is used then."""
+    from worker.engine import muscles
+
+    try:
+        paths = read_muscle_paths(model_osim)
+        found = model_units({n: p.max_isometric_force_N for n, p in paths.items()}, s)
+        if found is None:
+            if paths:
+                notes.append(
+                    "the model's muscles do not cover the engine's units: fitted Rajagopal muscle paths used"
+                )
+            return None
+        family, members = found
+        hip = {u: members[u] for u in muscles.MUSCLE_NAMES}
+        leg = {u: m for u, m in members.items() if u not in hip}
+        hip_coordinates = (f"hip_flexion_{s}", f"hip_adduction_{s}", f"hip_rotation_{s}", f"knee_angle_{s}")
+        bodies = {"pelvis": model.body("pelvis"), "femur": model.body(f"femur_{s}")}
+        hip_geometry = path_geometry(model, paths, hip, q, hip_coordinates, **bodies)
+        leg_geometry = path_geometry(model, paths, leg, q, (f"knee_angle_{s}", f"ankle_angle_{s}"), **bodies)
+    except (KeyError, ValueError) as exc:
+        notes.append(
+            f"the model's muscle paths cannot be evaluated here ({exc}): fitted Rajagopal paths used"
+        )
+        return None
+    notes.append(f"muscle paths from the model ({family}, via points evaluated on the motion)")
+    return hip_geometry, leg_geometry
 
 
 @dataclass(frozen=True)
@@ -319,8 +376,9 @@ class _HipContact:
 def _hip_contact(
     model: Model, s: str, q: dict, qd: dict, dyn, notes: list[str], balance: str, settings: _SoSettings
 ) -> _HipContact:
-    """Eqs. 3.13–3.16 for hip ``s`` with the engine's 21 hip muscles (Rajagopal geometry,
-    scaled by femur length; F_max by mass^(2/3) or the model's own), plus, for ``balance="leg"``,
+    """Eqs. 3.13–3.16 for hip ``s`` with the engine's 21 hip muscles (the fitted Rajagopal
+    geometry scaled by femur length, or the model's own paths in ``settings.paths``; F_max by
+    mass^(2/3) or the model's own), plus, for ``balance="leg"``,
     the knee and ankle moments with the 15 knee/ankle muscles; notes what had to be clamped or
     reserved."""
     from worker.engine import muscles  # loads the fitted muscle tables only when needed
@@ -328,34 +386,53 @@ def _hip_contact(
     angles = np.stack([q[f"hip_flexion_{s}"], q[f"hip_adduction_{s}"], q[f"hip_rotation_{s}"]], axis=1)
     knee_sign = knee_flexion_sign(model, s)
     geometry_angles = np.column_stack([angles, knee_sign * q[f"knee_angle_{s}"]])
-    fitted = np.deg2rad(np.asarray(muscles.FITTED_RANGE_DEG))
-    clipped = np.clip(geometry_angles, fitted[:, 0], fitted[:, 1])
-    outside = np.any(np.abs(clipped - geometry_angles) > np.deg2rad(1.0), axis=1)  # ignore filter ripple
-    if outside.any():
-        notes.append(
-            f"{int(outside.sum())} frames outside the muscle-geometry fit range {muscles.FITTED_RANGE_DEG} deg: clamped"
-        )
     length_scale = femur_length_m(model, s) / RAJAGOPAL_FEMUR_LENGTH_M
     units = muscles.scaled_muscles(muscles.MODEL_HEIGHT_M * length_scale, model.mass_kg)
     if settings.strengths is not None:
         units = tuple(
             replace(u, max_isometric_force_N=float(f)) for u, f in zip(units, settings.strengths.hip_N)
         )
-    hip_units_arms = muscles.moment_arms_m(*clipped.T, length_scale=length_scale)  # (n, 21, 4)
-    directions = muscles.force_direction_on_femur(*clipped.T)
+    if settings.paths is None:
+        fitted = np.deg2rad(np.asarray(muscles.FITTED_RANGE_DEG))
+        clipped = np.clip(geometry_angles, fitted[:, 0], fitted[:, 1])
+        outside = np.any(np.abs(clipped - geometry_angles) > np.deg2rad(1.0), axis=1)  # ignore filter ripple
+        if outside.any():
+            notes.append(
+                f"{int(outside.sum())} frames outside the muscle-geometry fit range {muscles.FITTED_RANGE_DEG} deg: clamped"
+            )
+        hip_units_arms = muscles.moment_arms_m(*clipped.T, length_scale=length_scale)  # (n, 21, 4)
+        directions = muscles.force_direction_on_femur(*clipped.T)
+        lengths = muscles.mtu_length_m(*clipped.T, length_scale=length_scale)  # (n, 21)
+    else:
+        hip_paths = settings.paths[0]
+        # the model's own fibre and tendon lengths belong to its paths
+        units = tuple(
+            replace(u, optimal_fiber_length_m=float(lo), tendon_slack_length_m=float(lt),
+                    pennation_at_optimal_rad=float(a))
+            for u, lo, lt, a in zip(units, hip_paths.optimal_fiber_length_m, hip_paths.tendon_slack_length_m,
+                                    hip_paths.pennation_at_optimal_rad)
+        )  # fmt: skip
+        hip_units_arms = hip_paths.moment_arm_m * np.array([1.0, 1.0, 1.0, knee_sign])  # knee column: flexion
+        directions = hip_paths.direction_femur.copy()
+        if s == "l":
+            directions[..., 2] *= -1.0  # mirror into the right-hip frame, as the net force below
+        lengths = hip_paths.length_m
     hip_moment = np.stack(
         [dyn.generalized_forces[f"hip_{k}_{s}"] for k in ("flexion", "adduction", "rotation")], 1
     )
-    n = len(clipped)
+    n = len(geometry_angles)
     max_force = np.broadcast_to(np.array([u.max_isometric_force_N for u in units]), (n, len(units)))
     if settings.normaliser == "active":
         rates = np.stack([qd[f"hip_flexion_{s}"], qd[f"hip_adduction_{s}"], qd[f"hip_rotation_{s}"],
                           knee_sign * qd[f"knee_angle_{s}"]], axis=1)  # fmt: skip
-        max_force = _active_capacity_N(units, clipped, rates, hip_units_arms, length_scale)
+        max_force = _active_capacity_N(units, lengths, rates, hip_units_arms)
     if balance == "hip":
         arms, moment = hip_units_arms[:, :, :3], hip_moment
     else:
-        arms, moment, leg_force = _leg_problem(model, s, q, dyn, hip_units_arms, knee_sign, length_scale)
+        leg_paths = None if settings.paths is None else settings.paths[1]
+        arms, moment, leg_force = _leg_problem(
+            model, s, q, dyn, hip_units_arms, knee_sign, length_scale, leg_paths
+        )
         if settings.strengths is not None:
             leg_force = settings.strengths.leg_N
         max_force = np.concatenate([max_force, np.broadcast_to(leg_force, (n, len(leg_force)))], axis=1)
@@ -384,15 +461,15 @@ def _hip_contact(
 
 
 def _active_capacity_N(
-    units, angles_rad: np.ndarray, rates_rad_s: np.ndarray, arms_m: np.ndarray, length_scale: float
+    units, lengths_m: np.ndarray, rates_rad_s: np.ndarray, arms_m: np.ndarray
 ) -> np.ndarray:
     """(n, 21) active strength of the hip units at activation 1: F_max·f_l(l~)·f_v(v~)·cos α (N).
 
     What OpenSim's static optimisation divides by with use_muscle_physiology
     (``Muscle::calcInextensibleTendonActiveFiberForce(s, 1)``): rigid tendon of slack length,
     fibre state from the musculotendon length and lengthening speed (``muscles.mtu``, De Groote
-    2016 curves, thesis eqs. 4.2–4.3); angles (n, 4) and rates (n, 4) rad, rad/s about [hip
-    flexion, adduction, internal rotation, knee flexion], arms (n, 21, 4) m. Floored at 0.1 % of
+    2016 curves, thesis eqs. 4.2–4.3); musculotendon lengths (n, 21) m, rates (n, 4) rad/s about
+    [hip flexion, adduction, internal rotation, knee flexion], arms (n, 21, 4) m. Floored at 0.1 % of
     F_max so a muscle far off its plateau stays expensive but finite.
 
     Not the default: (1) with a rigid tendon the fibre length of the long-tendon units is off by
@@ -403,10 +480,9 @@ def _active_capacity_N(
     would compete with de-rated hip units on unequal terms. The F_max-normalised cost of eq. 3.13
     stays the default; it also matches OpenSim's peak and vector error better (module docstring).
     """
-    from worker.engine import muscles
     from worker.engine.muscles import hill, mtu
 
-    length = muscles.mtu_length_m(*angles_rad.T, length_scale=length_scale)  # (n, 21)
+    length = lengths_m
     velocity = -np.einsum("nmj,nj->nm", arms_m, rates_rad_s)  # lengthening, m/s
     params = mtu.ParameterArrays.of(units)
     state = mtu.rigid_tendon_fiber_state(length, velocity, params)
@@ -416,16 +492,28 @@ def _active_capacity_N(
 
 
 def _leg_problem(
-    model: Model, s: str, q: dict, dyn, hip_units_arms: np.ndarray, knee_sign: float, length_scale: float
+    model: Model,
+    s: str,
+    q: dict,
+    dyn,
+    hip_units_arms: np.ndarray,
+    knee_sign: float,
+    length_scale: float,
+    leg_paths: PathGeometry | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Moment arms (n, 36, 5), moments (n, 5) about [hip flexion, adduction, internal rotation,
     knee flexion, ankle dorsiflexion] and F_max (15,) of the knee/ankle muscles, for the
-    whole-leg static optimisation (the hip units do not cross the ankle)."""
+    whole-leg static optimisation (the hip units do not cross the ankle). ``leg_paths``: the
+    model's own paths of the 15 muscles (moment arms about knee angle and ankle angle) instead of
+    the fitted Rajagopal tables."""
     from worker.engine.muscles import leg
 
     knee_flexion = knee_sign * q[f"knee_angle_{s}"]
     ankle = q.get(f"ankle_angle_{s}", np.zeros_like(knee_flexion))
-    leg_arms = leg.leg_moment_arms_m(knee_flexion, ankle, length_scale=length_scale)  # (n, 15, 2)
+    if leg_paths is None:
+        leg_arms = leg.leg_moment_arms_m(knee_flexion, ankle, length_scale=length_scale)  # (n, 15, 2)
+    else:
+        leg_arms = leg_paths.moment_arm_m * np.array([knee_sign, 1.0])
     n, m_hip = hip_units_arms.shape[:2]
     arms = np.zeros((n, m_hip + leg_arms.shape[1], 5))
     arms[:, :m_hip, :4] = hip_units_arms

@@ -61,6 +61,8 @@ class HipForcesResult:
     balance: str = "leg"
     #: F_max source: "model" (the given .osim's muscles) or "generic" (Rajagopal × mass^(2/3))
     muscle_strengths: str = "generic"
+    #: muscle paths: "model" (the given .osim's via-point paths) or "fit" (Rajagopal polynomial fit)
+    muscle_geometry: str = "fit"
 
     @property
     def n_frames(self) -> int:
@@ -116,6 +118,7 @@ class HipForcesResult:
             "grf_source": self.grf_source,
             "static_optimisation_balance": self.balance,
             "static_optimisation_strengths": self.muscle_strengths,
+            "muscle_geometry": self.muscle_geometry,
             "frame": "force on the femoral head, femur frame (HIP-CONVENTIONS.md); GRF in ground (Y up)",
             "summary": self.summary(),
             "notes": list(self.notes),

@@ -97,14 +97,14 @@ def solve_static_optimisation(
         upper[:m] = max_activation
     s_cap = p * upper ** (p - 1.0)  # where x(s) = (s/p)^{1/(p−1)} reaches the bound
 
-    def primal(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def primal(lam: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = (A @ lam[..., None])[..., 0]
         return np.minimum((np.maximum(s, 0.0) / p) ** (1.0 / (p - 1.0)), upper), s
 
-    def dual(lam: np.ndarray) -> np.ndarray:
+    def dual(lam: np.ndarray, A: np.ndarray, tau: np.ndarray) -> np.ndarray:
         # min over 0 ≤ x ≤ u of x^p − s·x: (1−p)(s/p)^{p/(p−1)} below the cap, u^p − s·u above
         # it (p = 3: −2(s/3)^{3/2})
-        _, s = primal(lam)
+        _, s = primal(lam, A)
         sp = np.maximum(s, 0.0)
         capped = sp >= s_cap
         bound = np.where(np.isfinite(upper), upper, 0.0)
@@ -118,28 +118,33 @@ def solve_static_optimisation(
     lam = np.linalg.solve(AtA + 1e-9 * np.eye(k), tau[..., None])[..., 0]
     scale = 1.0 + np.abs(tau).max()
     iterations = 0
+    todo = np.arange(n)  # frames still iterating: a converged frame leaves the batch
     for iterations in range(1, max_iterations + 1):
-        x, s = primal(lam)
-        grad = tau - (At @ x[..., None])[..., 0]
-        if np.all(np.abs(grad).max(axis=1) < tolerance_Nm * scale):
+        A_t, At_t, tau_t, lam_t = A[todo], At[todo], tau[todo], lam[todo]
+        x, s = primal(lam_t, A_t)
+        grad = tau_t - (At_t @ x[..., None])[..., 0]
+        going = np.abs(grad).max(axis=1) >= tolerance_Nm * scale
+        if not going.any():
             break
+        todo, A_t, At_t, tau_t, lam_t = todo[going], A_t[going], At_t[going], tau_t[going], lam_t[going]
+        x, s, grad = x[going], s[going], grad[going]
         active = (s > 0) & (s < s_cap)  # saturated muscles add no curvature
         # dx/ds = (s/p)^{(2−p)/(p−1)} / (p (p−1)); p = 3: 1/(2√(3s)), p = 2: 1/2
         s_active = np.where(active, s, 1.0)
         curvature = np.where(active, (s_active / p) ** ((2.0 - p) / (p - 1.0)) / (p * (p - 1.0)), 0.0)
-        H = At @ (curvature[..., None] * A) + 1e-12 * scale * np.eye(k)
+        H = At_t @ (curvature[..., None] * A_t) + 1e-12 * scale * np.eye(k)
         step = np.linalg.solve(H, grad[..., None])[..., 0]
         # backtracking on the concave dual, frame by frame but in one array operation
-        base = dual(lam)
-        t = np.ones(n)
+        base = dual(lam_t, A_t, tau_t)
+        t = np.ones(len(todo))
         for _ in range(30):
-            trial = dual(lam + t[:, None] * step)
+            trial = dual(lam_t + t[:, None] * step, A_t, tau_t)
             bad = trial < base - 1e-12 * np.abs(base)
             if not bad.any():
                 break
             t = np.where(bad, 0.5 * t, t)
-        lam = lam + t[:, None] * step
-    x, _ = primal(lam)
+        lam[todo] = lam_t + t[:, None] * step
+    x, _ = primal(lam, A)
     residual = (At @ x[..., None])[..., 0] - tau
     forces = x[:, :m] * F0
     reserve = RESERVE_STRENGTH_NM * (x[:, m : m + k] - x[:, m + k :])

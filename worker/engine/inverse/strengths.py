@@ -80,23 +80,36 @@ def _family_tables() -> dict[str, dict[str, tuple[str, ...]]]:
     return {"rajagopal": rajagopal, "gait2392": GAIT2392_UNITS}
 
 
-def model_strengths(forces_by_name: dict[str, float], side: str) -> ModelStrengths | None:
-    """The model's strengths for side ``"r"``/``"l"``, or None if its muscles miss any unit."""
+def model_units(forces_by_name: dict[str, float], side: str) -> tuple[str, dict[str, tuple[str, ...]]] | None:
+    """(family, engine unit → the model's muscle names of side ``"r"``/``"l"``) for the 21 hip
+    units then the 15 knee/ankle muscles, or None if the model's muscles miss any unit."""
     from worker.engine.muscles import MUSCLE_NAMES, leg
 
     leg_names = tuple(m.name for m in leg.leg_muscles())
     for family, table in _family_tables().items():
-        totals = {}
+        members = {}
         for unit in MUSCLE_NAMES + leg_names:
-            present = [forces_by_name[f"{n}_{side}"] for n in table[unit] if f"{n}_{side}" in forces_by_name]
+            present = tuple(f"{n}_{side}" for n in table[unit] if f"{n}_{side}" in forces_by_name)
             if not present:
                 break
-            totals[unit] = float(sum(present))
+            members[unit] = present
         else:
-            return ModelStrengths(
-                np.array([totals[u] for u in MUSCLE_NAMES]), np.array([totals[u] for u in leg_names]), family
-            )
+            return family, members
     return None
 
 
-__all__ = ["GAIT2392_UNITS", "ModelStrengths", "model_strengths", "read_max_isometric_forces"]
+def model_strengths(forces_by_name: dict[str, float], side: str) -> ModelStrengths | None:
+    """The model's strengths for side ``"r"``/``"l"``, or None if its muscles miss any unit."""
+    from worker.engine.muscles import MUSCLE_NAMES
+
+    found = model_units(forces_by_name, side)
+    if found is None:
+        return None
+    family, members = found
+    totals = {unit: float(sum(forces_by_name[n] for n in names)) for unit, names in members.items()}
+    hip = [totals[u] for u in MUSCLE_NAMES]
+    leg = [totals[u] for u in members if u not in MUSCLE_NAMES]
+    return ModelStrengths(np.array(hip), np.array(leg), family)
+
+
+__all__ = ["GAIT2392_UNITS", "ModelStrengths", "model_strengths", "model_units", "read_max_isometric_forces"]

@@ -1,0 +1,112 @@
+"""The model's own muscle paths (``muscle_paths.py``) on the shared gait2392 subject: analytic
+moment arms of straight-line muscles, moving and conditional via points, wrapping refused."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from worker.engine.inverse.dynamics import forward_kinematics
+from worker.engine.inverse.muscle_paths import path_geometry, read_muscle_paths
+from worker.engine.inverse.osim import read_osim
+
+HIP = ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r")
+RAJAGOPAL = Path("/work/shared/data/opensim-models/Rajagopal/RajagopalLaiUhlrich2023.osim")
+
+
+@pytest.fixture(scope="module")
+def subject(gait_dir):
+    osim = gait_dir / "subject01_simbody.osim"
+    return read_osim(osim), read_muscle_paths(osim)
+
+
+def _postures(model, n: int = 40, seed: int = 3) -> dict[str, np.ndarray]:
+    """Random hip and knee postures (rad) over the walk's range and beyond; the rest at 0."""
+    rng = np.random.default_rng(seed)
+    q = {c: np.zeros(n) for c in model.coordinates}
+    q["hip_flexion_r"] = rng.uniform(-0.5, 1.6, n)
+    q["hip_adduction_r"] = rng.uniform(-0.4, 0.3, n)
+    q["hip_rotation_r"] = rng.uniform(-0.5, 0.5, n)
+    q["knee_angle_r"] = rng.uniform(-1.8, 0.0, n)  # gait2392: negative in flexion
+    q["ankle_angle_r"] = rng.uniform(-0.4, 0.3, n)
+    return q
+
+
+def test_straight_muscle_moment_arms_equal_r_cross_u(subject):
+    """Adductor longus is one straight segment pelvis → femur: -dL/dq (central differences of
+    the path length over the model's kinematics) must equal axis · (r × û), r from the hip
+    centre to the femoral attachment, û its unit pull towards the pelvis, the axis the
+    coordinate's ground-frame rotation axis; and the pull on the femur is û in the femur frame."""
+    model, paths = subject
+    q = _postures(model)
+    g = path_geometry(model, paths, {"addlong": ("add_long_r",)}, q, HIP, pelvis="pelvis", femur="femur_r")
+    zeros = {c: np.zeros_like(v) for c, v in q.items()}
+    kin = forward_kinematics(model, q, zeros, zeros)
+    origin, insertion = (
+        kin.bodies[p.body].point_m(np.asarray(p.location_m)) for p in paths["add_long_r"].points
+    )
+    hip_joint = kin.joints[model.joint_of_child("femur_r").name]
+    r = insertion - hip_joint.point_m
+    u = (origin - insertion) / np.linalg.norm(origin - insertion, axis=1, keepdims=True)
+    for j, c in enumerate(HIP):
+        axis = hip_joint.partials[c][0]
+        np.testing.assert_allclose(g.moment_arm_m[:, 0, j], np.sum(axis * np.cross(r, u), axis=1), atol=1e-6)
+    R = kin.bodies["femur_r"].R_ground_body
+    np.testing.assert_allclose(g.direction_femur[:, 0], np.einsum("nji,nj->ni", R, u), atol=1e-9)
+    np.testing.assert_allclose(g.length_m[:, 0], np.linalg.norm(origin - insertion, axis=1), atol=1e-12)
+
+
+def test_moving_and_conditional_points_give_the_expected_knee_actions(subject):
+    """Rectus femoris (a MovingPathPoint on the tibia, driven by the knee angle) extends the
+    knee and flexes the hip; semimembranosus (a ConditionalPathPoint on the tibia) flexes the
+    knee and extends the hip, at every posture; moment arms of physical size (1–7 cm)."""
+    model, paths = subject
+    q = _postures(model)
+    units = {"recfem": ("rect_fem_r",), "semimem": ("semimem_r",)}
+    g = path_geometry(model, paths, units, q, HIP + ("knee_angle_r",), pelvis="pelvis", femur="femur_r")
+    recfem, semimem = g.moment_arm_m[:, 0], g.moment_arm_m[:, 1]
+    # knee_angle_r grows in extension: an extensor shortens with it (-dL/dq > 0)
+    assert (recfem[:, 3] > 0.01).all() and (recfem[:, 3] < 0.07).all()
+    assert (semimem[:, 3] < -0.01).all() and (semimem[:, 3] > -0.07).all()
+    assert (recfem[:, 0] > 0.0).all() and (semimem[:, 0] < 0.0).all()
+
+
+def test_lumped_unit_is_the_strength_weighted_mean_of_its_bundles(subject):
+    model, paths = subject
+    q = _postures(model, n=10)
+    bundles = ("glut_max1_r", "glut_max2_r", "glut_max3_r")
+    lumped = path_geometry(model, paths, {"glmax": bundles}, q, HIP, pelvis="pelvis", femur="femur_r")
+    single = path_geometry(model, paths, {b: (b,) for b in bundles}, q, HIP, pelvis="pelvis", femur="femur_r")
+    w = single.max_isometric_force_N / single.max_isometric_force_N.sum()
+    np.testing.assert_allclose(lumped.moment_arm_m[:, 0], np.einsum("nmj,m->nj", single.moment_arm_m, w))
+    assert lumped.max_isometric_force_N[0] == pytest.approx(single.max_isometric_force_N.sum())
+    np.testing.assert_allclose(np.linalg.norm(lumped.direction_femur, axis=2), 1.0)
+
+
+def test_wrapped_paths_and_unknown_muscles_are_refused(subject):
+    model, paths = subject
+    q = _postures(model, n=2)
+    with pytest.raises(ValueError, match="no muscles"):
+        path_geometry(model, paths, {"x": ("not_a_muscle_r",)}, q, HIP, pelvis="pelvis", femur="femur_r")
+    if not RAJAGOPAL.is_file():
+        pytest.skip(f"{RAJAGOPAL} not found")
+    rajagopal = read_muscle_paths(RAJAGOPAL)
+    assert rajagopal["psoas_r"].wrapped and not paths["psoas_r"].wrapped
+    with pytest.raises(ValueError, match="wrapping"):
+        path_geometry(model, rajagopal, {"psoas": ("psoas_r",)}, q, HIP, pelvis="pelvis", femur="femur_r")
+
+
+def test_a_wrapped_model_falls_back_to_the_fit_with_a_note():
+    """hip_forces' geometry step on the Rajagopal model (wrapped paths): no model paths, and the
+    run says why (the fitted Rajagopal geometry is then used)."""
+    from worker.engine.inverse.pipeline import _model_paths
+
+    if not RAJAGOPAL.is_file():
+        pytest.skip(f"{RAJAGOPAL} not found")
+    model = read_osim(RAJAGOPAL)
+    q = {c: np.zeros(3) for c in model.coordinates}
+    notes: list[str] = []
+    assert _model_paths(model, RAJAGOPAL, "r", q, notes) is None
+    assert len(notes) == 1 and "wrapping" in notes[0] and "fitted Rajagopal paths used" in notes[0]

@@ -1,0 +1,275 @@
+"""Muscle paths of an OpenSim model (via points, no wrapping), evaluated on a motion.
+
+The engine's hip units have one geometry by default: polynomials fitted offline to the
+Rajagopal model's wrapped paths (``worker.engine.muscles``), scaled by femur length. A subject's
+own OpenSim model may carry its own paths; when those are plain via-point paths (``PathPoint``,
+``ConditionalPathPoint``, ``MovingPathPoint``, no ``PathWrap``: gait2392 and its scaled
+subjects) this module evaluates them exactly on the motion, so that ``--model`` supplies the
+muscle geometry as it supplies the inertias, joint centres and strengths. A model with wrapped
+paths (Rajagopal) is refused here (``None``): wrapping needs OpenSim's geometry solver, and the
+fit already reproduces Rajagopal's paths.
+
+Per frame and per unit: musculotendon length (m), moment arms -dL/dq (m, OpenSim's
+``computeMomentArm``) about the coordinates asked for, by central differences of the path
+length over the model's own kinematics (couplers and knee splines included); and the unit
+vector of the force the unit applies on the leg where its path leaves the pelvis, in the femur
+frame (the û_i of eq. 3.16). Bundles of a unit (e.g. gait2392 glut_max1–3) are lumped with
+F_max weights, as ``muscles/fit_from_opensim.py`` lumps Rajagopal's.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .dynamics import apply_couplers
+from .model import GROUND, Function, Model, rotation_about
+from .osim import _floats, _parse_function
+
+#: the central-difference step of the moment arms (rad); lengths are smooth in q at this scale
+STEP_RAD = 1e-4
+
+
+@dataclass(frozen=True)
+class PathPoint:
+    """One point of a path: fixed in ``body`` (m), or moving with coordinates, or conditional."""
+
+    body: str
+    location_m: tuple[float, float, float]
+    #: MovingPathPoint: (coordinate, function) per axis x, y, z (None where the axis is fixed)
+    moving: tuple[tuple[str, Function] | None, ...] | None = None
+    #: ConditionalPathPoint: active while coordinate ∈ [low, high] (rad or m)
+    condition: tuple[str, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class MusclePath:
+    name: str
+    max_isometric_force_N: float
+    optimal_fiber_length_m: float
+    tendon_slack_length_m: float
+    pennation_at_optimal_rad: float
+    points: tuple[PathPoint, ...]
+    wrapped: bool
+
+
+def _socket_name(text: str | None) -> str:
+    """'/bodyset/femur_r' or '../femur_r' → 'femur_r'; '/jointset/knee_r/knee_angle_r' → 'knee_angle_r'."""
+    return (text or "").strip().rstrip("/").split("/")[-1]
+
+
+def _point(element: ET.Element) -> PathPoint:
+    body = _socket_name(element.findtext("socket_parent_frame") or element.findtext("body"))
+    location = tuple((_floats(element.findtext("location")) + [0.0, 0.0, 0.0])[:3])
+    if element.tag == "MovingPathPoint":
+        moving = []
+        for axis in "xyz":
+            function_el = element.find(f"{axis}_location")
+            if function_el is None or len(function_el) == 0:
+                moving.append(None)
+                continue
+            coordinate = _socket_name(element.findtext(f"socket_{axis}_coordinate"))
+            moving.append((coordinate, _parse_function(function_el[0])))
+        return PathPoint(body, location, moving=tuple(moving))
+    if element.tag == "ConditionalPathPoint":
+        low, high = (_floats(element.findtext("range")) + [-np.inf, np.inf])[:2]
+        coordinate = _socket_name(element.findtext("socket_coordinate") or element.findtext("coordinate"))
+        return PathPoint(body, location, condition=(coordinate, low, high))
+    return PathPoint(body, location)
+
+
+def read_muscle_paths(path: str | Path) -> dict[str, MusclePath]:
+    """Every muscle of an OpenSim 4 model with a ``GeometryPath``: parameters and path points."""
+    root = ET.parse(path).getroot()
+    paths: dict[str, MusclePath] = {}
+    for element in root.iter():
+        geometry = element.find("GeometryPath")
+        if geometry is None or element.find("max_isometric_force") is None:
+            continue
+        point_set = geometry.find("PathPointSet/objects")
+        points = tuple(
+            _point(p)
+            for p in (point_set if point_set is not None else [])
+            if p.tag in ("PathPoint", "ConditionalPathPoint", "MovingPathPoint")
+        )
+        wraps = geometry.find("PathWrapSet/objects")
+        paths[element.get("name")] = MusclePath(
+            name=element.get("name"),
+            max_isometric_force_N=float(element.findtext("max_isometric_force")),
+            optimal_fiber_length_m=float(element.findtext("optimal_fiber_length") or "nan"),
+            tendon_slack_length_m=float(element.findtext("tendon_slack_length") or "nan"),
+            pennation_at_optimal_rad=float(element.findtext("pennation_angle_at_optimal") or 0.0),
+            points=points,
+            wrapped=wraps is not None and len(wraps) > 0,
+        )
+    return paths
+
+
+@dataclass(frozen=True)
+class PathGeometry:
+    """Lumped units on n frames: lengths (n, m) m, moment arms (n, m, k) m about ``coordinates``,
+    pull on the leg where the path leaves the pelvis (n, m, 3) unit vectors, femur frame."""
+
+    units: tuple[str, ...]
+    coordinates: tuple[str, ...]
+    length_m: np.ndarray
+    moment_arm_m: np.ndarray
+    direction_femur: np.ndarray
+    max_isometric_force_N: np.ndarray  # (m,) sum over bundles
+    optimal_fiber_length_m: np.ndarray  # (m,) F_max-weighted means
+    tendon_slack_length_m: np.ndarray
+    pennation_at_optimal_rad: np.ndarray
+
+
+def _poses(model: Model, q: dict, bodies: set[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Ground rotation (n, 3, 3) and origin (n, 3) of ``bodies`` and their ancestors: the pose
+    part of ``dynamics.forward_kinematics`` (same joint algebra), without the other bodies."""
+    zeros = {c: np.zeros_like(v) for c, v in q.items()}
+    q = apply_couplers(model, q, zeros, zeros)[0]
+    parent_of = {j.child: j.parent for j in model.joints}
+    needed = set()
+    for body in bodies:
+        while body != GROUND and body not in needed:
+            needed.add(body)
+            body = parent_of[body]
+    n = len(next(iter(q.values())))
+    poses = {GROUND: (np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3)))}
+    for joint in model.joints:
+        if joint.child not in needed:
+            continue
+        R_FM = np.broadcast_to(np.eye(3), (n, 3, 3))
+        p_FM = np.zeros((n, 3))
+        for ax in joint.axes:
+            value = ax.function.evaluate(q[ax.coordinate] if ax.coordinate else np.zeros(n))[0]
+            if ax.kind == "rotation":
+                R_FM = R_FM @ rotation_about(np.asarray(ax.axis), value)
+            else:
+                p_FM = p_FM + value[:, None] * np.asarray(ax.axis)
+        R_parent, origin_parent = poses[joint.parent]
+        R_GF = R_parent @ np.asarray(joint.parent_offset_R)
+        point_M = (
+            origin_parent + R_parent @ np.asarray(joint.parent_offset_m) + np.einsum("nij,nj->ni", R_GF, p_FM)
+        )
+        R_GC = R_GF @ R_FM @ np.asarray(joint.child_offset_R).T
+        poses[joint.child] = (R_GC, point_M - R_GC @ np.asarray(joint.child_offset_m))
+    return poses
+
+
+def _points_ground(poses: dict, q: dict, point: PathPoint) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) ground position and (n,) active flag of one path point."""
+    R, origin = poses[point.body]
+    n = len(origin)
+    local = np.broadcast_to(np.asarray(point.location_m, float), (n, 3)).copy()
+    if point.moving is not None:
+        for axis, spec in enumerate(point.moving):
+            if spec is not None:
+                coordinate, function = spec
+                local[:, axis] = function.evaluate(q[coordinate])[0]
+    active = np.ones(n, dtype=bool)
+    if point.condition is not None:
+        coordinate, low, high = point.condition
+        active = (q[coordinate] >= low) & (q[coordinate] <= high)
+    return origin + np.einsum("nij,nj->ni", R, local), active
+
+
+def _lengths_and_pull(
+    model: Model, q: dict, muscles: list[MusclePath], pelvis: str, femur: str, with_pull: bool
+) -> tuple[np.ndarray, np.ndarray | None]:
+    n = len(next(iter(q.values())))
+    poses = _poses(model, q, {p.body for muscle in muscles for p in muscle.points} | {femur})
+    lengths = np.zeros((n, len(muscles)))
+    pull = np.zeros((n, len(muscles), 3)) if with_pull else None
+    R_femur = poses[femur][0]
+    for m, muscle in enumerate(muscles):
+        located = [_points_ground(poses, q, p) for p in muscle.points]
+        positions = np.stack([x for x, _ in located], axis=1)  # (n, p, 3)
+        active = np.stack([a for _, a in located], axis=1)  # (n, p)
+        on_pelvis = np.array([p.body == pelvis for p in muscle.points])
+        previous = positions[:, 0]
+        previous_on_pelvis = np.full(n, on_pelvis[0])
+        crossing = np.full((n, 3), np.nan)
+        for k in range(1, len(muscle.points)):
+            use = active[:, k]
+            step = np.linalg.norm(positions[:, k] - previous, axis=1)
+            lengths[:, m] += np.where(use, step, 0.0)
+            if with_pull and not on_pelvis[k]:
+                # where the path leaves the pelvis, the leg is pulled towards the pelvis point
+                first = use & previous_on_pelvis & np.isnan(crossing[:, 0])
+                crossing[first] = (previous - positions[:, k])[first]
+            previous = np.where(use[:, None], positions[:, k], previous)
+            previous_on_pelvis = np.where(use, on_pelvis[k], previous_on_pelvis)
+        if with_pull:
+            ground = crossing / np.linalg.norm(crossing, axis=1, keepdims=True)
+            pull[:, m] = np.einsum("nji,nj->ni", R_femur, ground)
+    return lengths, pull
+
+
+def path_geometry(
+    model: Model,
+    paths: dict[str, MusclePath],
+    unit_members: dict[str, tuple[str, ...]],
+    q: dict[str, np.ndarray],
+    coordinates: tuple[str, ...],
+    *,
+    pelvis: str,
+    femur: str,
+) -> PathGeometry:
+    """Evaluate the units ``unit_members`` (unit → model muscle names) on the frames of ``q``
+    (every model coordinate, rad or m, (n,) each). Moment arms by central differences of step
+    ``STEP_RAD`` in each of ``coordinates``. Raises ``ValueError`` when a member is missing or a
+    wrapped path is met (the caller then keeps the fitted geometry)."""
+    missing = sorted({n for members in unit_members.values() for n in members if n not in paths})
+    if missing:
+        raise ValueError(f"the model has no muscles {missing}")
+    wrapped = sorted({n for members in unit_members.values() for n in members if paths[n].wrapped})
+    if wrapped:
+        raise ValueError(
+            f"muscles with wrapping surfaces ({', '.join(wrapped[:4])}…) need OpenSim's path solver"
+        )
+    names = [n for members in unit_members.values() for n in members]
+    muscles = [paths[n] for n in names]
+    length, pull = _lengths_and_pull(model, q, muscles, pelvis, femur, with_pull=True)
+    arms = np.zeros(length.shape + (len(coordinates),))
+    for j, c in enumerate(coordinates):
+        plus = dict(q, **{c: q[c] + STEP_RAD})
+        minus = dict(q, **{c: q[c] - STEP_RAD})
+        arms[:, :, j] = -(
+            _lengths_and_pull(model, plus, muscles, pelvis, femur, False)[0]
+            - _lengths_and_pull(model, minus, muscles, pelvis, femur, False)[0]
+        ) / (2 * STEP_RAD)
+    column = {n: i for i, n in enumerate(names)}
+    out_len, out_arm, out_dir, f_max, l_opt, l_ts, alpha = [], [], [], [], [], [], []
+    for members in unit_members.values():
+        idx = [column[n] for n in members]
+        f = np.array([paths[n].max_isometric_force_N for n in members])
+        w = f / f.sum()
+        out_len.append(length[:, idx] @ w)
+        out_arm.append(np.einsum("nmj,m->nj", arms[:, idx], w))
+        crossing = [i for i in idx if np.isfinite(pull[:, i]).all()]
+        if crossing:
+            weights = np.array([paths[names[i]].max_isometric_force_N for i in crossing])
+            d = np.einsum("nmj,m->nj", pull[:, crossing], weights)
+            out_dir.append(d / np.linalg.norm(d, axis=1, keepdims=True))
+        else:  # a unit that does not leave the pelvis (knee/ankle muscles): no hip pull
+            out_dir.append(np.zeros((len(length), 3)))
+        f_max.append(f.sum())
+        l_opt.append(float(w @ [paths[n].optimal_fiber_length_m for n in members]))
+        l_ts.append(float(w @ [paths[n].tendon_slack_length_m for n in members]))
+        alpha.append(float(w @ [paths[n].pennation_at_optimal_rad for n in members]))
+    return PathGeometry(
+        units=tuple(unit_members),
+        coordinates=tuple(coordinates),
+        length_m=np.stack(out_len, axis=1),
+        moment_arm_m=np.stack(out_arm, axis=1),
+        direction_femur=np.stack(out_dir, axis=1),
+        max_isometric_force_N=np.array(f_max),
+        optimal_fiber_length_m=np.array(l_opt),
+        tendon_slack_length_m=np.array(l_ts),
+        pennation_at_optimal_rad=np.array(alpha),
+    )
+
+
+__all__ = ["MusclePath", "PathGeometry", "PathPoint", "path_geometry", "read_muscle_paths"]
