@@ -2,8 +2,9 @@
 
 The static optimisation (eqs. 3.13–3.15) normalises every muscle force by its strength, so the
 strengths decide how a joint moment is shared and hence the hip contact force (eq. 3.16). The
-engine's geometry (moment arms, pull directions) is always the Rajagopal fit of
-``worker.engine.muscles``; its default strengths are Rajagopal's (Handsfield et al. 2014 MRI
+engine's default geometry (moment arms, pull directions) is the Rajagopal fit of
+``worker.engine.muscles`` (a via-point model's own paths replace it, ``muscle_paths.py``); its
+default strengths are Rajagopal's (Handsfield et al. 2014 MRI
 volumes) scaled by (mass / 75.337 kg)^(2/3). When the caller supplies an ``.osim`` model, its
 muscles' ``max_isometric_force`` are subject-model data exactly like its segment inertias,
 which the pipeline already uses as they are: a study that brings a (scaled or calibrated) model
