@@ -110,3 +110,19 @@ def test_a_wrapped_model_falls_back_to_the_fit_with_a_note():
     notes: list[str] = []
     assert _model_paths(model, RAJAGOPAL, "r", q, notes) is None
     assert len(notes) == 1 and "wrapping" in notes[0] and "fitted Rajagopal paths used" in notes[0]
+
+
+def test_moment_arms_do_not_straddle_a_conditional_point_switch(subject):
+    """Semimembranosus' tibial via point is active for knee_angle_r in [−0.559, 0.175] rad. A frame
+    within the difference step of that switch keeps a physical knee moment arm (the switch is a
+    jump in path length, not a moment arm), close to the one a little further inside."""
+    model, paths = subject
+    low = paths["semimem_r"].points[1].condition[1]
+    q = _postures(model, n=4)
+    q["knee_angle_r"] = np.array([low + 2e-5, low + 1e-2, low - 2e-5, low - 1e-2])
+    g = path_geometry(
+        model, paths, {"semimem": ("semimem_r",)}, q, ("knee_angle_r",), pelvis="pelvis", femur="femur_r"
+    )
+    arm = g.moment_arm_m[:, 0, 0]
+    assert np.all((arm < -0.01) & (arm > -0.07))
+    assert abs(arm[0] - arm[1]) < 0.005 and abs(arm[2] - arm[3]) < 0.005

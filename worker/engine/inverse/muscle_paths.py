@@ -11,7 +11,9 @@ fit already reproduces Rajagopal's paths.
 
 Per frame and per unit: musculotendon length (m), moment arms -dL/dq (m, OpenSim's
 ``computeMomentArm``) about the coordinates asked for, by central differences of the path
-length over the model's own kinematics (couplers and knee splines included); and the unit
+length over the model's own kinematics (couplers and knee splines included), with the
+conditional points held as they are on the frame (a switch is a jump in length, not a moment
+arm; OpenSim's moment arm is likewise that of the current path); and the unit
 vector of the force the unit applies on the leg where its path leaves the pelvis, in the femur
 frame (the û_i of eq. 3.16). Bundles of a unit (e.g. gait2392 glut_max1–3) are lumped with
 F_max weights, as ``muscles/fit_from_opensim.py`` lumps Rajagopal's.
@@ -176,9 +178,19 @@ def _points_ground(poses: dict, q: dict, point: PathPoint) -> tuple[np.ndarray, 
 
 
 def _lengths_and_pull(
-    model: Model, q: dict, muscles: list[MusclePath], pelvis: str, femur: str, with_pull: bool
-) -> tuple[np.ndarray, np.ndarray | None]:
+    model: Model,
+    q: dict,
+    muscles: list[MusclePath],
+    pelvis: str,
+    femur: str,
+    with_pull: bool,
+    active_points: list[np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray | None, list[np.ndarray]]:
+    """Path lengths (n, m) m, pulls (n, m, 3) and each muscle's (n, p) active-point flags.
+    ``active_points``: flags to use instead of the conditions (the unperturbed path's, so that a
+    moment arm by differences never straddles a conditional point's switch)."""
     n = len(next(iter(q.values())))
+    flags = []
     poses = _poses(model, q, {p.body for muscle in muscles for p in muscle.points} | {femur})
     lengths = np.zeros((n, len(muscles)))
     pull = np.zeros((n, len(muscles), 3)) if with_pull else None
@@ -186,7 +198,10 @@ def _lengths_and_pull(
     for m, muscle in enumerate(muscles):
         located = [_points_ground(poses, q, p) for p in muscle.points]
         positions = np.stack([x for x, _ in located], axis=1)  # (n, p, 3)
-        active = np.stack([a for _, a in located], axis=1)  # (n, p)
+        active = (
+            np.stack([a for _, a in located], axis=1) if active_points is None else active_points[m]
+        )  # (n, p)
+        flags.append(active)
         on_pelvis = np.array([p.body == pelvis for p in muscle.points])
         previous = positions[:, 0]
         previous_on_pelvis = np.full(n, on_pelvis[0])
@@ -204,7 +219,7 @@ def _lengths_and_pull(
         if with_pull:
             ground = crossing / np.linalg.norm(crossing, axis=1, keepdims=True)
             pull[:, m] = np.einsum("nji,nj->ni", R_femur, ground)
-    return lengths, pull
+    return lengths, pull, flags
 
 
 def path_geometry(
@@ -231,14 +246,14 @@ def path_geometry(
         )
     names = [n for members in unit_members.values() for n in members]
     muscles = [paths[n] for n in names]
-    length, pull = _lengths_and_pull(model, q, muscles, pelvis, femur, with_pull=True)
+    length, pull, flags = _lengths_and_pull(model, q, muscles, pelvis, femur, with_pull=True)
     arms = np.zeros(length.shape + (len(coordinates),))
     for j, c in enumerate(coordinates):
         plus = dict(q, **{c: q[c] + STEP_RAD})
         minus = dict(q, **{c: q[c] - STEP_RAD})
         arms[:, :, j] = -(
-            _lengths_and_pull(model, plus, muscles, pelvis, femur, False)[0]
-            - _lengths_and_pull(model, minus, muscles, pelvis, femur, False)[0]
+            _lengths_and_pull(model, plus, muscles, pelvis, femur, False, flags)[0]
+            - _lengths_and_pull(model, minus, muscles, pelvis, femur, False, flags)[0]
         ) / (2 * STEP_RAD)
     column = {n: i for i, n in enumerate(names)}
     out_len, out_arm, out_dir, f_max, l_opt, l_ts, alpha = [], [], [], [], [], [], []
