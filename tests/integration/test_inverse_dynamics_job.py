@@ -24,6 +24,8 @@ def test_inverse_dynamics_job_with_measured_grfs(live, tenant):
     result = live.get(f"/api/v1/jobs/{job['id']}/result", headers=tenant.surgeon).json()["result"]
     frames = result["frames"]
     assert len(frames["time"]) == len(frames["force_y"]) > 50 and result["grf_source"] != "estimated"
+    # the uploaded gait2392 model supplies its inertias, strengths and via-point muscle paths
+    assert result["muscle_geometry"] == "model" and result["static_optimisation_strengths"] == "model"
     csv = live.get(f"/api/v1/jobs/{job['id']}/artifacts/frames.csv", headers=tenant.surgeon)
     assert csv.text.startswith("time,hip_flexion,hip_adduction,hip_rotation,force_x,force_y,force_z")
 
