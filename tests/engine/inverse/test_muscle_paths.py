@@ -1,5 +1,6 @@
-"""The model's own muscle paths (``muscle_paths.py``) on the shared gait2392 subject: analytic
-moment arms of straight-line muscles, moving and conditional via points, wrapping refused."""
+"""The model's own muscle paths (``muscle_paths.py``) on the shared gait2392 subject: against
+OpenSim itself (golden file), analytic moment arms of straight-line muscles, moving and
+conditional via points, wrapping refused."""
 
 from __future__ import annotations
 
@@ -126,3 +127,35 @@ def test_moment_arms_do_not_straddle_a_conditional_point_switch(subject):
     arm = g.moment_arm_m[:, 0, 0]
     assert np.all((arm < -0.01) & (arm > -0.07))
     assert abs(arm[0] - arm[1]) < 0.005 and abs(arm[2] - arm[3]) < 0.005
+
+
+def test_paths_match_opensim_itself(subject):
+    """Against OpenSim 4.6 on the same model (``make_opensim_path_golden.py``: 16 seeded postures
+    of the right hip, knee and ankle, all 43 right-leg muscles the units use): lengths and
+    moment arms about hip flexion / adduction / rotation, knee and ankle agree to 1e-5 mm (the
+    golden file's rounding), the pull where the path leaves the pelvis to 0.01°."""
+    import json
+
+    golden = json.loads((Path(__file__).parent / "data" / "opensim_paths_golden.json").read_text())
+    model, paths = subject
+    cases, coordinates = golden["cases"], tuple(golden["coordinates"])
+    names = sorted(cases[0]["muscles"])
+    q = {c: np.full(len(cases), model.coordinates[c].default_value) for c in model.coordinates}
+    for c in coordinates:
+        q[c] = np.array([case["q"][c] for case in cases])
+    ours = path_geometry(
+        model, paths, {m: (m,) for m in names}, q, coordinates, pelvis="pelvis", femur="femur_r"
+    )
+    length = np.array([[case["muscles"][m]["length_m"] for m in names] for case in cases])
+    arms = np.array([[case["muscles"][m]["moment_arm_m"] for m in names] for case in cases])
+    np.testing.assert_allclose(ours.length_m, length, atol=1e-8)
+    np.testing.assert_allclose(ours.moment_arm_m, arms, atol=1e-8)
+    assert np.abs(arms).max() > 0.05  # the postures exercise real moment arms
+    crossing = 0
+    for i, case in enumerate(cases):
+        for k, m in enumerate(names):
+            pull = case["muscles"][m]["pull_femur"]
+            if pull is not None:
+                crossing += 1
+                assert np.degrees(np.arccos(min(1.0, float(np.dot(pull, ours.direction_femur[i, k]))))) < 0.01
+    assert crossing >= 16 * 20  # every hip-crossing muscle at every posture
