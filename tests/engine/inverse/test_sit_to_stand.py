@@ -65,7 +65,11 @@ angles set where the feet stand, reported as ankle-centre separation / toe-out o
 Not the Rajagopal geometry: the same synthetic rise built for the shared gait2392 subject
 (72.6 kg) and run with that model's own via-point muscle paths (``muscle_geometry="model"``)
 gives 3.62 BW at seat-off (its strengths with the fitted paths: 3.51 BW), 2.73 BW with the hips
-abducted 10° and externally rotated 5°.
+abducted 10° and externally rotated 5°. Nor this implementation: OpenSim 4.6's own static
+optimisation and joint reaction of the same rise and ground reactions (all 92 muscles, our cubic
+cost, ``make_opensim_sts_golden.py``) give 3.43 BW at seat-off (2.92 BW with exponent 2; 2.86 /
+2.55 BW abducted), within 6 % of ours; with muscle physiology OpenSim's model is too weak for
+0–0.44 s of the rise (no SO solution) and reports 4.7 BW.
 
 So the seat-off force is driven mostly by the out-of-plane hip posture (knees apart, hips
 externally rotated → less co-contraction against the extensors' off-axis moment arms) and by
@@ -74,6 +78,8 @@ stays sagittal rather than being set to a value chosen for the target.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -234,11 +240,50 @@ def test_seat_off_excess_is_not_the_rajagopal_geometry(tmp_path, gait_dir):
     assert seat_off["abducted"] < seat_off["sagittal"] - 0.5
 
 
+OPENSIM_STS = Path(__file__).parent / "data" / "sts_gait2392"
+
+
+@pytest.mark.parametrize("posture", ["sagittal", "abducted"])
+@pytest.mark.parametrize("exponent", [3.0, 2.0])
+def test_opensim_static_optimisation_agrees_on_the_synthetic_rise(gait_dir, posture, exponent):
+    """OpenSim 4.6's own StaticOptimization + JointReaction (all 92 gait2392 muscles, no muscle
+    physiology, activation exponent 3 = our eq. 3.13, or 2) on the same synthetic rise and the
+    same (our estimated) ground reactions (``make_opensim_sts_golden.py``) against ours with
+    the model's paths lumped into the 21 + 15 units. Measured, seat-off ours / OpenSim:
+    sagittal p = 3 3.62 / 3.43 BW, p = 2 2.93 / 2.92; abducted 2.73 / 2.86, 2.44 / 2.55; peaks
+    within 7 %, RMS 0.22–0.25 BW, direction mean 1.9–3.5° over the rise. So OpenSim's own static
+    optimisation also puts the sagittal rise above the OrthoLoad range: the excess is the motion
+    (hips held at 0° adduction and rotation) and the method, not this implementation."""
+    import json
+
+    golden = json.loads((OPENSIM_STS / "opensim_sts.json").read_text())
+    reference = golden["runs"][f"{posture}_p{exponent:g}"]
+    weight = golden["mass_kg"] * 9.81
+    time = np.array(reference["time_s"])
+    theirs = np.array(reference["hip_force_on_femur_femur_N"])
+    result = hip_forces(
+        OPENSIM_STS / f"{posture}_ik.mot", grf_mot=OPENSIM_STS / f"{posture}_grf.mot",
+        grf_xml=OPENSIM_STS / f"{posture}_grf.xml", model_osim=gait_dir / "subject01_simbody.osim",
+        exponent=exponent,
+    )  # fmt: skip
+    assert result.muscle_geometry == "model" and reference["frames_without_solution"] == 0
+    ours = np.stack(
+        [np.interp(time, result.time_s, result.hip_force_on_head_femur_N[:, k]) for k in range(3)], 1
+    )
+    magnitude_ours, magnitude_theirs = (np.linalg.norm(f, axis=1) / weight for f in (ours, theirs))
+    assert magnitude_ours[0] == pytest.approx(magnitude_theirs[0], rel=0.1)
+    assert magnitude_ours.max() == pytest.approx(magnitude_theirs.max(), rel=0.1)
+    assert np.sqrt(np.mean(np.sum((ours - theirs) ** 2, axis=1))) / weight < 0.35
+    if posture == "sagittal" and exponent == 3.0:
+        assert magnitude_theirs[0] > 3.0  # OpenSim: 3.43 BW at seat-off
+
+
 @pytest.mark.xfail(strict=True, reason="measured 3.42 BW at seat-off (hip-only balance 3.23 BW): the sagittal "
                    "moment alone costs ~1.9 BW, ~1.3 BW is co-contraction against the extensors' off-axis moment "
                    "arms at 100° hip flexion with adduction and rotation 0, 0.19 BW the knee balance (rectus femoris); "
                    "not a muscle-bound or passive-force effect; with the hips abducted 10° and externally rotated 5° "
                    "it is 2.23 BW (sensitivity table in the module docstring), but the default motion stays sagittal "
-                   "for want of published seat-off hip abduction/rotation; gait2392's own paths give 3.62 BW too")  # fmt: skip
+                   "for want of published seat-off hip abduction/rotation; gait2392's own paths give 3.62 BW too, and "
+                   "OpenSim's own static optimisation of the same rise 3.43 BW")  # fmt: skip
 def test_seat_off_force_in_orthoload_range(sts):
     assert 1.5 <= sts.hip_force_magnitude_bw[0] <= 2.5
