@@ -109,7 +109,7 @@ def test_a_wrapped_model_falls_back_to_the_fit_with_a_note():
     model = read_osim(RAJAGOPAL)
     q = {c: np.zeros(3) for c in model.coordinates}
     notes: list[str] = []
-    assert _model_paths(model, RAJAGOPAL, "r", q, notes) is None
+    assert _model_paths(model, read_muscle_paths(RAJAGOPAL), "r", q, notes) is None
     assert len(notes) == 1 and "wrapping" in notes[0] and "fitted Rajagopal paths used" in notes[0]
 
 

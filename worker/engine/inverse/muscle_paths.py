@@ -267,13 +267,11 @@ def path_geometry(
         w = f / f.sum()
         out_len.append(length[:, idx] @ w)
         out_arm.append(np.einsum("nmj,m->nj", arms[:, idx], w))
-        crossing = [i for i in idx if np.isfinite(pull[:, i]).all()]
-        if crossing:
-            weights = np.array([paths[names[i]].max_isometric_force_N for i in crossing])
-            d = np.einsum("nmj,m->nj", pull[:, crossing], weights)
-            out_dir.append(d / np.linalg.norm(d, axis=1, keepdims=True))
-        else:  # a unit that does not leave the pelvis (knee/ankle muscles): no hip pull
-            out_dir.append(np.zeros((len(length), 3)))
+        # F_max-weighted over the members that leave the pelvis on each frame; zero where none
+        # does (the knee/ankle muscles: no pull on the leg at the hip)
+        d = np.einsum("nmj,m->nj", np.nan_to_num(pull[:, idx]), f)
+        norm = np.linalg.norm(d, axis=1, keepdims=True)
+        out_dir.append(np.divide(d, norm, out=np.zeros_like(d), where=norm > 0))
         f_max.append(f.sum())
         l_opt.append(float(w @ [paths[n].optimal_fiber_length_m for n in members]))
         l_ts.append(float(w @ [paths[n].tendon_slack_length_m for n in members]))

@@ -54,7 +54,7 @@ from .dynamics import ExternalWrench, inverse_dynamics
 from .filtering import DEFAULT_CUTOFF_HZ, smooth_and_differentiate
 from .grf import EstimatedGrf, GrfEstimationSettings, estimate_grf
 from .model import Model
-from .muscle_paths import PathGeometry, path_geometry, read_muscle_paths
+from .muscle_paths import MusclePath, PathGeometry, path_geometry, read_muscle_paths
 from .osim import read_osim
 from .readers import CoordinateMotion, MotionMappingError, read_external_loads, read_motion
 from .result import HipForcesResult
@@ -64,7 +64,7 @@ from .static_optimisation import (
     hip_contact_force_on_head,
     solve_static_optimisation,
 )
-from .strengths import ModelStrengths, model_strengths, model_units, read_max_isometric_forces
+from .strengths import ModelStrengths, model_strengths, model_units
 
 ProgressCallback = Callable[[float, str], None]
 
@@ -275,16 +275,17 @@ def hip_forces(
     progress(0.5, "inverse dynamics")
     dyn = inverse_dynamics(model, q, qd, qdd, loads)
     progress(0.7, "static optimisation")
+    model_muscles = read_muscle_paths(model_osim) if model_osim is not None else {}  # the file, parsed once
     strengths = None
     if model_osim is not None and muscle_strengths == "model":
-        strengths = model_strengths(read_max_isometric_forces(model_osim), s)
+        strengths = model_strengths({n: m.max_isometric_force_N for n, m in model_muscles.items()}, s)
         if strengths is None:
             notes.append("the model's muscles do not cover the engine's units: generic strengths used")
         else:
             notes.append(f"muscle strengths from the model ({strengths.family} muscle names)")
     paths = None
     if model_osim is not None and muscle_geometry == "model":
-        paths = _model_paths(model, model_osim, s, q, notes)
+        paths = _model_paths(model, model_muscles, s, q, notes)
     hip = _hip_contact(
         model, s, q, qd, dyn, notes, balance, _SoSettings(strengths, normaliser, exponent, paths)
     )
@@ -333,14 +334,13 @@ class _SoSettings:
 
 
 def _model_paths(
-    model: Model, model_osim: str | Path, s: str, q: dict, notes: list[str]
+    model: Model, paths: dict[str, MusclePath], s: str, q: dict, notes: list[str]
 ) -> tuple[PathGeometry, PathGeometry] | None:
     """The model's own muscle paths for the engine's units on side ``s``, or None (noted) when the
     model's muscles do not cover them or need wrapping: the fitted Rajagopal geometry is used then."""
     from worker.engine import muscles
 
     try:
-        paths = read_muscle_paths(model_osim)
         found = model_units({n: p.max_isometric_force_N for n, p in paths.items()}, s)
         if found is None:
             if paths:
@@ -402,7 +402,6 @@ def _hip_contact(
             )
         hip_units_arms = muscles.moment_arms_m(*clipped.T, length_scale=length_scale)  # (n, 21, 4)
         directions = muscles.force_direction_on_femur(*clipped.T)
-        lengths = muscles.mtu_length_m(*clipped.T, length_scale=length_scale)  # (n, 21)
     else:
         hip_paths = settings.paths[0]
         # the model's own fibre and tendon lengths belong to its paths
@@ -416,7 +415,6 @@ def _hip_contact(
         directions = hip_paths.direction_femur.copy()
         if s == "l":
             directions[..., 2] *= -1.0  # mirror into the right-hip frame, as the net force below
-        lengths = hip_paths.length_m
     hip_moment = np.stack(
         [dyn.generalized_forces[f"hip_{k}_{s}"] for k in ("flexion", "adduction", "rotation")], 1
     )
@@ -425,6 +423,11 @@ def _hip_contact(
     if settings.normaliser == "active":
         rates = np.stack([qd[f"hip_flexion_{s}"], qd[f"hip_adduction_{s}"], qd[f"hip_rotation_{s}"],
                           knee_sign * qd[f"knee_angle_{s}"]], axis=1)  # fmt: skip
+        lengths = (
+            muscles.mtu_length_m(*clipped.T, length_scale=length_scale)
+            if settings.paths is None
+            else settings.paths[0].length_m
+        )  # (n, 21) m
         max_force = _active_capacity_N(units, lengths, rates, hip_units_arms)
     if balance == "hip":
         arms, moment = hip_units_arms[:, :, :3], hip_moment

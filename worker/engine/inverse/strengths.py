@@ -31,7 +31,6 @@ the geometry and stay Rajagopal's.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -64,13 +63,9 @@ class ModelStrengths:
 
 def read_max_isometric_forces(path: str | Path) -> dict[str, float]:
     """``max_isometric_force`` (N) of every muscle in an ``.osim`` file, by muscle name."""
-    forces = {}
-    for element in ET.parse(path).getroot().iter():
-        if element.tag.endswith("Muscle") and element.get("name"):
-            value = element.findtext("max_isometric_force")
-            if value is not None:
-                forces[element.get("name")] = float(value)
-    return forces
+    from .muscle_paths import read_muscle_paths
+
+    return {name: muscle.max_isometric_force_N for name, muscle in read_muscle_paths(path).items()}
 
 
 def _family_tables() -> dict[str, dict[str, tuple[str, ...]]]:

@@ -171,9 +171,8 @@ def hip_moment_arms_m(
     length_scale: float = 1.0,
 ) -> np.ndarray:
     """Moment arms (m) about hip [flexion, adduction, internal rotation], shape (..., 21, 3)."""
-    t = tables()
-    shape, q = _broadcast(hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
-    return (length_scale * _arms(q, t, range(3))).reshape(shape + (len(t.units), 3))
+    q = (hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
+    return moment_arms_m(*q, length_scale=length_scale)[..., :3]
 
 
 def knee_moment_arms_m(
@@ -185,9 +184,8 @@ def knee_moment_arms_m(
     length_scale: float = 1.0,
 ) -> np.ndarray:
     """Knee flexion moment arms (m), shape (..., 21); exactly 0 for units not crossing the knee."""
-    t = tables()
-    shape, q = _broadcast(hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
-    return (length_scale * _arms(q, t, range(3, 4))[..., 0]).reshape(shape + (len(t.units),))
+    q = (hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
+    return moment_arms_m(*q, length_scale=length_scale)[..., 3]
 
 
 @dataclass(frozen=True)
