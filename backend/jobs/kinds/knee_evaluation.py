@@ -219,7 +219,22 @@ class KneeCalibrationSummary(JobResultModel):
     solve_time_s: float
 
 
-class KneeEvaluationResult(EngineBlock):
+class KneeResultProvenance(JobResultModel):
+    """What every knee result was computed with: the loads' co-simulation, the implant geometry,
+    the ligament set and their calibration (shared by the three knee result models)."""
+
+    co_simulation: CoSimulationSummary
+    implant: str = Field(description="The implant geometry used")
+    implant_geometry: ImplantProvenance | None = Field(None, description="Which geometry (null in results "
+                                                                         "from before uploads existed)")
+    ligaments: LigamentSetName
+    calibration: KneeCalibrationSummary | None = Field(None, description="The ligaments' calibration to measured "
+                                                                         "knee forces (for a sensitivity or a "
+                                                                         "placement: that of the evaluation whose "
+                                                                         "loads it used); null without one")
+
+
+class KneeEvaluationResult(KneeResultProvenance, EngineBlock):
     """``KneeEvaluation.to_json``: frames and band means at the requested placement."""
 
     converged: bool = Field(description="The co-simulation and every 12-DoF frame converged (band means use "
@@ -229,13 +244,6 @@ class KneeEvaluationResult(EngineBlock):
     placement: dict[str, dict[str, float]] = Field(description="{femoral|tibial: {dof: mm or deg}}")
     frames: list[KneeFrame]
     bands: KneeBands
-    co_simulation: CoSimulationSummary
-    implant: str = Field(description="The implant geometry used")
-    implant_geometry: ImplantProvenance | None = Field(None, description="Which geometry (null in results "
-                                                                         "from before uploads existed)")
-    ligaments: LigamentSetName
-    calibration: KneeCalibrationSummary | None = Field(None, description="The ligaments' calibration to "
-                                                                         "measured knee forces; null without one")
 
 
 # --- checks -----------------------------------------------------------------------------

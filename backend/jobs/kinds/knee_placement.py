@@ -12,14 +12,11 @@ from pydantic import Field, model_validator
 
 from backend.jobs.contract import EngineBlock, JobKind, JobParameters
 from backend.jobs.kinds.knee_evaluation import (
-    CoSimulationSummary,
-    ImplantProvenance,
     KneeBands,
-    KneeCalibrationSummary,
     KneeCaseFields,
     KneeFrame,
     KneeLoadsReference,
-    LigamentSetName,
+    KneeResultProvenance,
     check,
 )
 from backend.jobs.kinds.knee_sensitivity import FanOutSummary
@@ -78,7 +75,7 @@ class PlacementFanOut(FanOutSummary):
     batches: int = Field(description="Gradients whose solves were fanned out")
 
 
-class KneePlacementResult(EngineBlock):
+class KneePlacementResult(KneeResultProvenance, EngineBlock):
     """``OptimisationResult.to_json`` plus the frames before and after (for the index plots)."""
 
     displacement: dict[str, dict[str, float]] = Field(description="{femoral|tibial: {dof: mm or deg}}, "
@@ -100,14 +97,7 @@ class KneePlacementResult(EngineBlock):
     bounds_deg: float
     frames_before: list[KneeFrame]
     frames_after: list[KneeFrame]
-    co_simulation: CoSimulationSummary
     fan_out: PlacementFanOut | None = Field(None, description="Absent from results made before the fan-out")
-    implant: str
-    implant_geometry: ImplantProvenance | None = None
-    ligaments: LigamentSetName
-    calibration: KneeCalibrationSummary | None = Field(None, description="The calibration of the evaluation "
-                                                                         "whose loads (and calibrated ligaments) "
-                                                                         "this job used; null without one")
 
 
 KIND = JobKind("knee_placement", KneePlacementParameters, KneePlacementResult, SIMULATION_QUEUE, check)

@@ -12,12 +12,9 @@ from pydantic import Field
 from backend.core.errors import FieldError
 from backend.jobs.contract import EngineBlock, JobKind, JobResultModel
 from backend.jobs.kinds.knee_evaluation import (
-    CoSimulationSummary,
-    ImplantProvenance,
     KneeBands,
-    KneeCalibrationSummary,
     KneeEvaluationParameters,
-    LigamentSetName,
+    KneeResultProvenance,
     check,
 )
 from backend.jobs.queues import SIMULATION_QUEUE
@@ -60,7 +57,7 @@ class FanOutSummary(JobResultModel):
     wall_time_s: float
 
 
-class KneeSensitivityResult(EngineBlock):
+class KneeSensitivityResult(KneeResultProvenance, EngineBlock):
     """``Sensitivity.to_json``: 24 perturbations × 3 bands."""
 
     converged: bool
@@ -68,14 +65,7 @@ class KneeSensitivityResult(EngineBlock):
     baseline: SensitivityBaseline
     effects: list[SensitivityEffect] = Field(min_length=72, max_length=72)
     placement: dict[str, dict[str, float]] = Field(description="The base placement, mm / deg")
-    co_simulation: CoSimulationSummary
     fan_out: FanOutSummary
-    implant: str
-    implant_geometry: ImplantProvenance | None = None
-    ligaments: LigamentSetName
-    calibration: KneeCalibrationSummary | None = Field(None, description="The calibration of the evaluation "
-                                                                         "whose loads (and calibrated ligaments) "
-                                                                         "this job used; null without one")
 
 
 def check_sensitivity(params: KneeSensitivityParameters, ctx) -> None:

@@ -2143,7 +2143,7 @@ export interface components {
          */
         KneeEvaluationResult: {
             bands: components["schemas"]["KneeBands"];
-            /** @description The ligaments' calibration to measured knee forces; null without one */
+            /** @description The ligaments' calibration to measured knee forces (for a sensitivity or a placement: that of the evaluation whose loads it used); null without one */
             calibration?: components["schemas"]["KneeCalibrationSummary"] | null;
             co_simulation: components["schemas"]["CoSimulationSummary"];
             /**
@@ -2336,7 +2336,7 @@ export interface components {
             bounds_deg: number;
             /** Bounds Mm */
             bounds_mm: number;
-            /** @description The calibration of the evaluation whose loads (and calibrated ligaments) this job used; null without one */
+            /** @description The ligaments' calibration to measured knee forces (for a sensitivity or a placement: that of the evaluation whose loads it used); null without one */
             calibration?: components["schemas"]["KneeCalibrationSummary"] | null;
             co_simulation: components["schemas"]["CoSimulationSummary"];
             /**
@@ -2365,8 +2365,12 @@ export interface components {
             frames_after: components["schemas"]["KneeFrame"][];
             /** Frames Before */
             frames_before: components["schemas"]["KneeFrame"][];
-            /** Implant */
+            /**
+             * Implant
+             * @description The implant geometry used
+             */
             implant: string;
+            /** @description Which geometry (null in results from before uploads existed) */
             implant_geometry?: components["schemas"]["ImplantProvenance"] | null;
             /** Iterations */
             iterations: number;
@@ -2522,7 +2526,7 @@ export interface components {
          */
         KneeSensitivityResult: {
             baseline: components["schemas"]["SensitivityBaseline"];
-            /** @description The calibration of the evaluation whose loads (and calibrated ligaments) this job used; null without one */
+            /** @description The ligaments' calibration to measured knee forces (for a sensitivity or a placement: that of the evaluation whose loads it used); null without one */
             calibration?: components["schemas"]["KneeCalibrationSummary"] | null;
             co_simulation: components["schemas"]["CoSimulationSummary"];
             /** Converged */
@@ -2530,8 +2534,12 @@ export interface components {
             /** Effects */
             effects: components["schemas"]["SensitivityEffect"][];
             fan_out: components["schemas"]["FanOutSummary"];
-            /** Implant */
+            /**
+             * Implant
+             * @description The implant geometry used
+             */
             implant: string;
+            /** @description Which geometry (null in results from before uploads existed) */
             implant_geometry?: components["schemas"]["ImplantProvenance"] | null;
             /**
              * Ligaments
