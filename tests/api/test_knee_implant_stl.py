@@ -205,6 +205,26 @@ def test_a_fit_past_its_time_limit_is_a_422_on_the_three_files(client, tenant, d
     assert client.get("/api/v1/health").status_code == 200
 
 
+def test_no_database_connection_is_held_while_the_fit_runs(client, tenant, dm_stls, monkeypatch):
+    """The fit takes seconds: the request's sign-in transaction is ended before it, so no pooled
+    connection sits checked out (idle in a transaction) meanwhile; the implant is still stored."""
+    from backend.api.routes import implants as route
+    from backend.db.session import get_engine
+
+    fit = route.fit_uploaded_implant
+    checked_out = []
+
+    def watched_fit(*args, **kwargs):
+        checked_out.append(get_engine().pool.checkedout())
+        return fit(*args, **kwargs)
+
+    monkeypatch.setattr(route, "fit_uploaded_implant", watched_fit)
+    response = _post(client, tenant, _dm_files(dm_stls))
+    assert response.status_code == 201, response.text
+    assert checked_out == [0]
+    assert client.get(f"{URL}/{response.json()['id']}", headers=tenant.surgeon).status_code == 200
+
+
 def test_every_fit_slot_busy_is_a_503_with_retry_after(client, tenant, dm_stls, monkeypatch):
     import threading
 

@@ -157,6 +157,10 @@ def create_knee_implant_from_stl(
                            "msg": f"{COMPONENT_NAMES[component]} ({filenames[component]}): {exc}"})
     if errors:
         raise RequestValidationError(errors)
+    # The fit takes seconds: end the sign-in's read transaction first (keeping a throttled API-key
+    # write, if any) so no pooled connection sits idle in a transaction meanwhile; the rows below
+    # are written in the request's next transaction, committed when the endpoint returns.
+    session.commit()
     try:
         fitted = fit_uploaded_implant(meshes, f"uploaded: {', '.join(filenames.values())}")
     except FitBusy:
