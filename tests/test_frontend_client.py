@@ -4,6 +4,8 @@ openapi/openapi.json by openapi-typescript; they must be regenerated whenever th
 from __future__ import annotations
 
 import difflib
+import json
+import shlex
 import shutil
 import subprocess
 from pathlib import Path
@@ -17,6 +19,24 @@ COMMITTED = FRONTEND / "src" / "api" / "schema.d.ts"
 REGENERATE = "run `npm --prefix frontend run gen:api` and commit frontend/src/api/schema.d.ts"
 
 
+def generator_options() -> list[str]:
+    """The openapi-typescript options of `npm run gen:api` (package.json is their one source)."""
+    script = json.loads((FRONTEND / "package.json").read_text())["scripts"]["gen:api"]
+    words = shlex.split(script)
+    assert words[0] == "openapi-typescript", script
+    options, skip = [], False
+    for word in words[1:]:
+        if skip:
+            skip = False
+        elif word in ("-o", "--output"):
+            skip = True
+        elif word.startswith("-"):
+            options.append(word)
+        elif options and options[-1].startswith("--") and word in ("true", "false"):
+            options.append(word)
+    return options
+
+
 def test_generated_api_client_types_match_the_openapi_spec(tmp_path: Path) -> None:
     if shutil.which("node") is None or shutil.which("npx") is None:
         pytest.skip("node/npx is not installed, so openapi-typescript cannot run")
@@ -28,7 +48,7 @@ def test_generated_api_client_types_match_the_openapi_spec(tmp_path: Path) -> No
     fresh = tmp_path / "schema.d.ts"
     # --no-install: use exactly the version pinned in package-lock.json, never download one.
     completed = subprocess.run(
-        ["npx", "--no-install", "openapi-typescript", str(SPEC), "-o", str(fresh)],
+        ["npx", "--no-install", "openapi-typescript", str(SPEC), *generator_options(), "-o", str(fresh)],
         check=False,
         cwd=FRONTEND,
         capture_output=True,

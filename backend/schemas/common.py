@@ -39,4 +39,7 @@ class Message(BaseModel):
 
 
 class ORMModel(BaseModel):
-    model_config = ConfigDict(from_attributes=True)
+    """Base of every response model read from a row. Every field is always in the response, so the
+    spec marks a field with a default as required too (the generated client then needs no guess)."""
+
+    model_config = ConfigDict(from_attributes=True, json_schema_serialization_defaults_required=True)

@@ -1008,7 +1008,7 @@ export interface components {
              * Patient Mrn
              * @description The patient's MRN (external_id) for patient and plan records
              */
-            patient_mrn?: string | null;
+            patient_mrn: string | null;
         };
         /** AuditPage */
         AuditPage: {
@@ -1062,12 +1062,12 @@ export interface components {
              * Geometry Description
              * @default
              */
-            geometry_description: string;
+            geometry_description?: string;
             /**
              * Manufacturer
              * @default
              */
-            manufacturer: string;
+            manufacturer?: string;
             /**
              * Name
              * @description The implant's name
@@ -1116,7 +1116,7 @@ export interface components {
              * @default general
              * @enum {string}
              */
-            purpose: "general" | "knee_forces";
+            purpose?: "general" | "knee_forces";
         };
         /** CalibratedBundle */
         CalibratedBundle: {
@@ -1244,27 +1244,27 @@ export interface components {
              * Anteversion Max Deg
              * @default 50
              */
-            anteversion_max_deg: number;
+            anteversion_max_deg?: number;
             /**
              * Anteversion Min Deg
              * @default 0
              */
-            anteversion_min_deg: number;
+            anteversion_min_deg?: number;
             /**
              * Inclination Max Deg
              * @default 70
              */
-            inclination_max_deg: number;
+            inclination_max_deg?: number;
             /**
              * Inclination Min Deg
              * @default 20
              */
-            inclination_min_deg: number;
+            inclination_min_deg?: number;
             /**
              * Step Deg
              * @default 1
              */
-            step_deg: number;
+            step_deg?: number;
         };
         /**
          * CupGrids
@@ -1399,7 +1399,7 @@ export interface components {
              * @description Distance from the Lewinnek zone (0 inside)
              * @default 0
              */
-            lewinnek_distance_deg: number;
+            lewinnek_distance_deg?: number;
             limiting_frames: components["schemas"]["LimitingFrames"];
             /**
              * Objective Deg
@@ -1613,44 +1613,44 @@ export interface components {
              * Cup Opening Deg
              * @default 180
              */
-            cup_opening_deg: number;
+            cup_opening_deg?: number;
             /**
              * Head Diameter Mm
              * @default 28
              */
-            head_diameter_mm: number;
+            head_diameter_mm?: number;
             /**
              * Manufacturer
              * @default
              */
-            manufacturer: string;
+            manufacturer?: string;
             /** Name */
             name: string;
             /**
              * Neck Diameter Mm
              * @default 12
              */
-            neck_diameter_mm: number;
+            neck_diameter_mm?: number;
             /**
              * Neck Shaft Angle Deg
              * @default 130
              */
-            neck_shaft_angle_deg: number;
+            neck_shaft_angle_deg?: number;
             /**
              * Stem Adduction Deg
              * @default 5
              */
-            stem_adduction_deg: number;
+            stem_adduction_deg?: number;
             /**
              * Stem Antetorsion Deg
              * @default 15
              */
-            stem_antetorsion_deg: number;
+            stem_antetorsion_deg?: number;
             /**
              * Stem Flexion Deg
              * @default 3
              */
-            stem_flexion_deg: number;
+            stem_flexion_deg?: number;
         };
         /** HipImplantPublic */
         HipImplantPublic: {
@@ -1851,47 +1851,47 @@ export interface components {
              * Cup Opening Deg
              * @default 180
              */
-            cup_opening_deg: number;
+            cup_opening_deg?: number;
             /**
              * Head Diameter Mm
              * @default 28
              */
-            head_diameter_mm: number;
+            head_diameter_mm?: number;
             /**
              * Manufacturer
              * @default
              */
-            manufacturer: string;
+            manufacturer?: string;
             /**
              * Name
              * @default inline
              */
-            name: string;
+            name?: string;
             /**
              * Neck Diameter Mm
              * @default 12
              */
-            neck_diameter_mm: number;
+            neck_diameter_mm?: number;
             /**
              * Neck Shaft Angle Deg
              * @default 130
              */
-            neck_shaft_angle_deg: number;
+            neck_shaft_angle_deg?: number;
             /**
              * Stem Adduction Deg
              * @default 5
              */
-            stem_adduction_deg: number;
+            stem_adduction_deg?: number;
             /**
              * Stem Antetorsion Deg
              * @default 15
              */
-            stem_antetorsion_deg: number;
+            stem_antetorsion_deg?: number;
             /**
              * Stem Flexion Deg
              * @default 3
              */
-            stem_flexion_deg: number;
+            stem_flexion_deg?: number;
         };
         /** InverseDynamicsSummary */
         InverseDynamicsSummary: {
@@ -2230,12 +2230,12 @@ export interface components {
              * Geometry Description
              * @default
              */
-            geometry_description: string;
+            geometry_description?: string;
             /**
              * Manufacturer
              * @default
              */
-            manufacturer: string;
+            manufacturer?: string;
             /** Name */
             name: string;
         };
@@ -2409,19 +2409,19 @@ export interface components {
              * @description ± bound of each rotation, deg
              * @default 3
              */
-            bounds_deg: number;
+            bounds_deg?: number;
             /**
              * Bounds Mm
              * @description ± bound of each translation, mm
              * @default 2
              */
-            bounds_mm: number;
+            bounds_mm?: number;
             /**
              * Calibration Max Iterations
              * @description Optimiser iterations of the calibration (each one 12-DoF solve per ligament bundle)
              * @default 10
              */
-            calibration_max_iterations: number;
+            calibration_max_iterations?: number;
             /**
              * Calibration Upload Id
              * @description Calibrate the ligaments to these measured medial/lateral knee forces (an upload with purpose knee_forces) before the evaluation: one slack-length factor per ligament bundle within ±10 %; the evaluation then uses the calibrated ligaments
@@ -2453,7 +2453,7 @@ export interface components {
              * @default dm
              * @enum {string}
              */
-            ligaments: "dm" | "thesis";
+            ligaments?: "dm" | "thesis";
             /**
              * Mass Kg
              * @description Default: the patient's mass
@@ -2464,7 +2464,7 @@ export interface components {
              * @description L-BFGS-B iterations
              * @default 15
              */
-            max_iterations: number;
+            max_iterations?: number;
             /**
              * Preset
              * @description Table 5.3: 1 load distribution, 2 ligament balance, 3 varus/valgus, 4 all three
@@ -2559,19 +2559,19 @@ export interface components {
              * @description I_LB*, dimensionless
              * @default 0
              */
-            I_LB: number;
+            I_LB?: number;
             /**
              * I Ld
              * @description I_LD*, dimensionless
              * @default 0
              */
-            I_LD: number;
+            I_LD?: number;
             /**
              * Alpha Vv Deg
              * @description α_VV*, deg, varus positive
              * @default 0
              */
-            alpha_VV_deg: number;
+            alpha_VV_deg?: number;
         };
         /** KneeWeights */
         KneeWeights: {
@@ -2776,17 +2776,17 @@ export interface components {
              * Hip Pain
              * @default false
              */
-            hip_pain: boolean;
+            hip_pain?: boolean;
             /**
              * Knee Pain
              * @default false
              */
-            knee_pain: boolean;
+            knee_pain?: boolean;
             /**
              * Lumbar Fusion
              * @default false
              */
-            lumbar_fusion: boolean;
+            lumbar_fusion?: boolean;
             /**
              * Mass Kg
              * @description Body mass, kg
@@ -2796,7 +2796,7 @@ export interface components {
              * Notes
              * @default
              */
-            notes: string;
+            notes?: string;
             /**
              * Operated Side
              * @enum {string}
@@ -2823,7 +2823,7 @@ export interface components {
             /** Birth Year */
             birth_year: number;
             /** Chair Height M */
-            chair_height_m?: number | null;
+            chair_height_m: number | null;
             /**
              * Created At
              * Format: date-time
@@ -2991,7 +2991,7 @@ export interface components {
              * @default 1
              * @enum {integer}
              */
-            criterion: 1 | 2 | 3;
+            criterion?: 1 | 2 | 3;
             /** @description The searched orientations; widen it when an optimum is at the search limit */
             grid?: components["schemas"]["CupGridSpec"];
             /**
@@ -3007,7 +3007,7 @@ export interface components {
              * Name
              * @default
              */
-            name: string;
+            name?: string;
             /**
              * Patient Id
              * Format: uuid
@@ -3018,26 +3018,26 @@ export interface components {
              * @description Anterior pelvic tilt offset, deg
              * @default 0
              */
-            pelvic_tilt_deg: number;
+            pelvic_tilt_deg?: number;
             /**
              * Placement Error
              * @description Placement error of the robust safe zone: freehand or robotic (published SDs)
              * @default freehand
              * @enum {string}
              */
-            placement_error: "freehand" | "robotic";
+            placement_error?: "freehand" | "robotic";
             /**
              * Threshold Aed Deg
              * @description θ̃_AED of criterion 2
              * @default 10
              */
-            threshold_aed_deg: number;
+            threshold_aed_deg?: number;
             /**
              * Threshold Aid Deg
              * @description θ̃_AID of criterion 3
              * @default 10
              */
-            threshold_aid_deg: number;
+            threshold_aid_deg?: number;
             /**
              * Tilt Offsets Deg
              * @description Pelvic-tilt study offsets, deg
@@ -3229,7 +3229,7 @@ export interface components {
              * @description The patient's standing and sitting pelvic tilts set the pelvis at rest (sit-to-stand: seated start, standing end; stoop: standing at both ends); false: the model's own pelvis
              * @default true
              */
-            use_pelvic_tilts: boolean;
+            use_pelvic_tilts?: boolean;
         };
         /**
          * PredictedMotion
@@ -3415,7 +3415,7 @@ export interface components {
              * @description Zero-lag low-pass cut-off, Hz
              * @default 6
              */
-            cutoff_hz: number;
+            cutoff_hz?: number;
             /**
              * Grf Mot Upload Id
              * @description Measured external loads (OpenSim .mot)
@@ -3695,7 +3695,7 @@ export interface components {
              * Token Type
              * @default bearer
              */
-            token_type: string;
+            token_type?: string;
         };
         /** UploadPublic */
         UploadPublic: {
@@ -3783,7 +3783,7 @@ export interface components {
              * Full Name
              * @default
              */
-            full_name: string;
+            full_name?: string;
             /**
              * Organisation Id
              * @description Defaults to the admin's organisation
@@ -3792,7 +3792,7 @@ export interface components {
             /** Password */
             password: string;
             /** @default surgeon */
-            role: components["schemas"]["Role"];
+            role?: components["schemas"]["Role"];
         };
         /** UserPublic */
         UserPublic: {
