@@ -1,10 +1,12 @@
 """The browser's API client types (frontend/src/api/schema.d.ts) are generated from
-openapi/openapi.json by openapi-typescript; they must be regenerated whenever the spec changes."""
+openapi/openapi.json by openapi-typescript; they must be regenerated whenever the spec changes, and
+the UI uses them as they are (no cast that would hide a body or a response the types refuse)."""
 
 from __future__ import annotations
 
 import difflib
 import json
+import re
 import shlex
 import shutil
 import subprocess
@@ -17,6 +19,11 @@ FRONTEND = REPO_ROOT / "frontend"
 SPEC = REPO_ROOT / "openapi" / "openapi.json"
 COMMITTED = FRONTEND / "src" / "api" / "schema.d.ts"
 REGENERATE = "run `npm --prefix frontend run gen:api` and commit frontend/src/api/schema.d.ts"
+SOURCES = FRONTEND / "src"
+#: Casts that make the compiler accept any value: a request body or result read through one is not
+#: checked against the generated types at all. (A multipart upload's FormData is passed `as never`:
+#: the spec types a file as a string, which a File is not.)
+UNCHECKED_CAST = re.compile(r"\bas\s+(?:unknown\s+as|any)\b")
 
 
 def generator_options() -> list[str]:
@@ -69,3 +76,18 @@ def test_generated_api_client_types_match_the_openapi_spec(tmp_path: Path) -> No
         )
         excerpt = "\n".join(list(diff)[:60])
         pytest.fail(f"frontend/src/api/schema.d.ts is stale: {REGENERATE}\n{excerpt}")
+
+
+def test_the_ui_has_no_unchecked_casts() -> None:
+    """Request bodies are built as the generated types (forms.ts reads the number boxes), results
+    are read as them; `as unknown as` or `as any` would let a wrong shape through unseen."""
+    sources = [path for path in sorted(SOURCES.rglob("*.ts")) if path.name != "schema.d.ts"]
+    assert len(sources) > 10, f"found only {len(sources)} TypeScript files under {SOURCES}"
+    assert UNCHECKED_CAST.search("body: body as unknown as PlanCreate") and UNCHECKED_CAST.search("x as  any;")
+    found = [
+        f"{path.relative_to(REPO_ROOT)}:{number}: {line.strip()}"
+        for path in sources
+        for number, line in enumerate(path.read_text().splitlines(), start=1)
+        if UNCHECKED_CAST.search(line)
+    ]
+    assert not found, "unchecked casts in frontend/src (build the value as its generated type):\n" + "\n".join(found)

@@ -3,7 +3,7 @@
  * it inline. The patient form has its own richer controls (src/patients/); these are the plain
  * ones: a text/number/select/file input, its label, an optional unit and hint, and an error slot.
  */
-import { ApiProblem, describeError } from "./api/errors";
+import { ApiProblem, FIELDS_NEED_CORRECTING, FIELD_REQUIRED, describeError } from "./api/errors";
 import { type Child, h, uniqueId } from "./dom";
 import { errorNotice } from "./ui";
 
@@ -91,11 +91,77 @@ export function numberInput(attributes: {
   });
 }
 
-/** A number box's value for the API: undefined when empty (leave it out), NaN when unreadable. */
-export function readNumber(input: HTMLInputElement): number | undefined {
-  if (input.validity.badInput) return Number.NaN;
-  if (input.value.trim() === "") return undefined;
-  return Number(input.value);
+/** A box holding a number: its text and whether the browser could read it (`validity.badInput`). */
+export type NumberBox = Pick<HTMLInputElement, "value" | "validity">;
+
+/** What a form says at a number box the browser cannot read as one (the API: "Input should be a valid number"). */
+export const NOT_A_NUMBER = "Enter a number.";
+
+/**
+ * Reads a form's boxes into a typed request body. What cannot be sent (text in a number box, an
+ * empty box the API requires) is noted under its body path in the API's own words, and `check()`
+ * throws the notes as a 422-shaped ApiProblem before any request is made, so each form shows them
+ * where and as it shows the API's field errors. Ranges are left to the API. A value noted as
+ * unreadable reads as NaN or "": it fills the body's type and is never sent, as `check()` throws.
+ */
+export class FormReader {
+  private constructor(
+    private readonly notes: Map<string, string>,
+    private readonly prefix: string,
+  ) {}
+
+  static start(): FormReader {
+    return new FormReader(new Map(), "");
+  }
+
+  /** A reader for the part of the body under `path` ("activities.0"), sharing these notes. */
+  within(path: string): FormReader {
+    return new FormReader(this.notes, this.path(path));
+  }
+
+  /** Note a problem of the form's own at `path` (the first note for a path is kept). */
+  note(path: string, message: string): void {
+    const full = this.path(path);
+    if (!this.notes.has(full)) this.notes.set(full, message);
+  }
+
+  /** The number in a box the API requires. */
+  number(path: string, input: NumberBox): number {
+    const value = this.optionalNumber(path, input);
+    if (value === undefined) this.note(path, FIELD_REQUIRED);
+    return value ?? Number.NaN;
+  }
+
+  /** The number in a box, or undefined when it is empty (the field is left out of the body). */
+  optionalNumber(path: string, input: NumberBox): number | undefined {
+    if (input.validity.badInput || (input.value.trim() !== "" && !Number.isFinite(Number(input.value)))) {
+      this.note(path, NOT_A_NUMBER);
+      return Number.NaN;
+    }
+    return input.value.trim() === "" ? undefined : Number(input.value);
+  }
+
+  /** Text the API requires (trimmed). */
+  text(path: string, value: string): string {
+    if (value.trim() === "") this.note(path, FIELD_REQUIRED);
+    return value.trim();
+  }
+
+  /** A choice the API requires, as one of `allowed` (its type), from a select box's value. */
+  choice<T extends string | number>(path: string, value: string, allowed: readonly T[]): T {
+    const chosen = allowed.find((option) => String(option) === value);
+    if (chosen === undefined) this.note(path, FIELD_REQUIRED);
+    return chosen ?? allowed[0];
+  }
+
+  /** Throw the notes, if any, as the API would have refused them. */
+  check(): void {
+    if (this.notes.size > 0) throw new ApiProblem(422, FIELDS_NEED_CORRECTING, new Map(this.notes));
+  }
+
+  private path(path: string): string {
+    return [this.prefix, path].filter(Boolean).join(".");
+  }
 }
 
 /**

@@ -23,7 +23,7 @@ from tests.browser.demo import (
     SURGEON_EMAIL,
     SURGEON_PASSWORD,
 )
-from tests.browser.test_ui import field, fill_patient, patient_row, sign_in, signed_in
+from tests.browser.test_ui import field, fill_patient, patient_row, sign_in, signed_in, type_unreadable_number
 
 pytestmark = pytest.mark.browser
 
@@ -231,6 +231,53 @@ def test_wizard_points_api_errors_at_the_right_control(
     expect(cards.nth(1).locator(".field:has([data-field='frames_upload_id']) .field-error")).to_contain_text(
         "exactly one of"
     )
+    assert page_errors == []
+
+
+def test_wizard_shows_text_in_a_number_box_at_its_field_and_sends_nothing(
+    page: Page, base_url: str, page_errors: list[str]
+) -> None:
+    signed_in(page, base_url)
+    patient_row(page, DEMO_PATIENT_MRN).get_by_role("link", name=DEMO_PATIENT_MRN, exact=True).click()
+    page.get_by_role("link", name="New plan").click()
+    page.get_by_label("Plan name").fill("unreadable numbers")
+    page.get_by_role("button", name="3. Activities").click()
+    cards = page.locator(".activity-card")
+    type_unreadable_number(cards.nth(0).locator("[data-field='chair_height_m']"), "0.4-5")
+    # a file to upload: it must not be sent while a box cannot be read
+    page.get_by_role("button", name="Add uploaded frames CSV").click()
+    cards.nth(1).locator("[data-field='name']").fill("stairs")
+    cards.nth(1).locator("[data-field='frames_upload_id']").set_input_files(
+        {"name": "stairs.csv", "mimeType": "text/csv", "buffer": BROKEN_FRAMES_CSV}
+    )
+    page.get_by_role("button", name="4. Thresholds").click()
+    type_unreadable_number(field(page, "threshold_aed_deg"), "1e")
+    sent: list[str] = []
+    page.on("request", lambda request: sent.append(f"{request.method} {request.url}"))
+    page.get_by_role("button", name="Start planning").click()
+
+    # the wizard goes to the first step with a message (the activities), every box is marked
+    chair_error = cards.nth(0).locator(".field:has([data-field='chair_height_m']) .field-error")
+    expect(chair_error).to_have_text("⚠ Enter a number.")
+    expect(page.get_by_text("Step 3 of 4: Activities")).to_be_visible()
+    expect(cards.nth(0).locator("[data-field='chair_height_m']")).to_be_focused()
+    aed_error = page.locator(".field:has([data-field='threshold_aed_deg']) .field-error")
+    expect(aed_error).to_have_text("⚠ Enter a number.")
+    expect(page.get_by_role("alert").first).to_contain_text("The plan was not started")
+    assert [r for r in sent if r.startswith("POST ")] == [], "sent although a box could not be read"
+
+    cards.nth(1).get_by_role("button", name="Remove activity").click()
+    cards.nth(0).locator("[data-field='chair_height_m']").fill("0.45")
+    page.get_by_role("button", name="4. Thresholds").click()
+    field(page, "threshold_aed_deg").fill("12")
+    page.get_by_role("button", name="Start planning").click()
+    expect(page.get_by_role("heading", name="Plan unreadable numbers")).to_be_visible()
+    plan_id = page.url.rstrip("/").split("/")[-1]
+    with api_client(base_url) as client:
+        specification = client.get(f"/api/v1/plans/{plan_id}").json()["specification"]
+        assert specification["threshold_aed_deg"] == 12
+        assert [a["chair_height_m"] for a in specification["activities"]] == [0.45]
+        client.post(f"/api/v1/plans/{plan_id}/cancel")  # the simulation is not what this test is about
     assert page_errors == []
 
 

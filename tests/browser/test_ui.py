@@ -194,6 +194,55 @@ def test_create_with_inline_validation_then_edit(page: Page, base_url: str, page
     assert page_errors == []
 
 
+def type_unreadable_number(box, text: str = "1.7e") -> None:
+    """Type what chromium cannot read as a number (`fill` refuses text in a number box; typed
+    letters other than e are dropped, so "1.7e" or "1-2" is what a slip leaves)."""
+    box.fill("")
+    box.press_sequentially(text)
+    assert box.evaluate("input => input.validity.badInput"), f"chromium read {text!r} as a number"
+
+
+def test_text_in_a_number_box_is_shown_at_its_field_and_nothing_is_sent(
+    page: Page, base_url: str, page_errors: list[str]
+) -> None:
+    mrn = f"NAN-{uuid.uuid4().hex[:8].upper()}"
+    signed_in(page, base_url)
+    page.get_by_role("link", name="New patient").click()
+    fill_patient(page, mrn=mrn, height_m="1.72")
+    type_unreadable_number(field(page, "height_m"))
+    field(page, "mass_kg").fill("")  # required, left empty
+    sent: list[str] = []
+    page.on("request", lambda request: sent.append(f"{request.method} {request.url}"))
+    page.get_by_role("button", name="Save patient").click()
+
+    # at the field, as the API's own field errors are shown; the summary names the field
+    expect(error_of(page, "height_m")).to_have_text("⚠ Enter a number.")
+    expect(field(page, "height_m")).to_have_attribute("aria-invalid", "true")
+    expect(error_of(page, "mass_kg")).to_have_text("⚠ This field is required.")
+    expect(page.get_by_role("alert")).to_contain_text("Height: Enter a number.")
+    expect(page.get_by_role("alert")).to_contain_text("Some fields need correcting")
+    expect(error_of(page, "birth_year")).to_be_hidden()
+    assert [r for r in sent if "/api/" in r] == [], "the form sent a request it could not read"
+    with httpx.Client(base_url=base_url, timeout=30) as client:
+        token = client.post(
+            "/api/v1/auth/token", data={"username": SURGEON_EMAIL, "password": SURGEON_PASSWORD}
+        ).json()["access_token"]
+        found = client.get("/api/v1/patients", params={"q": mrn}, headers={"Authorization": f"Bearer {token}"})
+        assert found.json()["count"] == 0
+
+    # an out-of-range value still goes to the API, whose message lands at the same place
+    field(page, "height_m").fill("2.6")
+    field(page, "mass_kg").fill("81.5")
+    page.get_by_role("button", name="Save patient").click()
+    expect(error_of(page, "height_m")).to_have_text(re.compile(r"between 1 and 2\.3 m"))
+    expect(error_of(page, "mass_kg")).to_be_hidden()
+    field(page, "height_m").fill("1.72")
+    page.get_by_role("button", name="Save patient").click()
+    expect(page.get_by_role("heading", name=f"Patient {mrn}")).to_be_visible()
+    expect(page.get_by_role("status").first).to_contain_text(f"Patient {mrn} added")
+    assert page_errors == []
+
+
 def test_system_check_runs_a_diagnostic_job_to_success(
     page: Page, base_url: str, page_errors: list[str]
 ) -> None:

@@ -28,6 +28,12 @@ interface ValidationIssue {
   msg?: string;
 }
 
+/** The API's "Field required" in plain words (also said by the forms before sending). */
+export const FIELD_REQUIRED = "This field is required.";
+
+/** The summary of a refusal whose messages are all at their fields (the API's 422, or the form's own). */
+export const FIELDS_NEED_CORRECTING = "Some fields need correcting. See the messages next to them.";
+
 const GENERIC_BY_STATUS: Record<number, string> = {
   400: "The request could not be processed. Please check what you entered.",
   401: "Your session has ended. Please sign in again.",
@@ -35,7 +41,7 @@ const GENERIC_BY_STATUS: Record<number, string> = {
   404: "This record could not be found. It may have been deleted.",
   409: "This conflicts with an existing record.",
   413: "What you sent is too large for the server to accept.",
-  422: "Some fields need correcting. See the messages next to them.",
+  422: FIELDS_NEED_CORRECTING,
   429: "Too many requests in a short time. Please wait a moment and try again.",
   503: "ArthroPlan is temporarily unavailable. Please try again in a minute.",
 };
@@ -53,8 +59,8 @@ export const UNREACHABLE =
  */
 export function plainFieldMessage(message: string): string {
   const text = message.replace(/^Value error,\s*/i, "").trim();
-  if (/^field required$/i.test(text)) return "This field is required.";
-  if (/^string should have at least 1 character$/i.test(text)) return "This field is required.";
+  if (/^field required$/i.test(text)) return FIELD_REQUIRED;
+  if (/^string should have at least 1 character$/i.test(text)) return FIELD_REQUIRED;
   const sentence = text.charAt(0).toUpperCase() + text.slice(1);
   return /[.!?]$/.test(sentence) ? sentence : `${sentence}.`;
 }

@@ -23,6 +23,8 @@ export type HipImplantCreate = Schemas["HipImplantCreate"];
 export type HipImplantUpdate = Schemas["HipImplantUpdate"];
 export type HipImplantPublic = Schemas["HipImplantPublic"];
 export type PlanCreate = Schemas["PlanCreate"];
+/** One entry of a plan's `activities`: predicted, uploaded or recorded. */
+export type PlanActivity = NonNullable<PlanCreate["activities"]>[number];
 export type PlanPublic = Schemas["PlanPublic"];
 export type PlanStatus = Schemas["PlanStatus"];
 export type PlanResult = Schemas["PlanResult"];

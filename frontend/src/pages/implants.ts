@@ -6,9 +6,9 @@
  */
 import { api, unwrap } from "../api/client";
 import { describeError } from "../api/errors";
-import type { HipImplantCreate, HipImplantPublic } from "../api/types";
+import type { HipImplantCreate, HipImplantPublic, HipImplantUpdate } from "../api/types";
 import { h, replaceChildren } from "../dom";
-import { type Field, failureNotice, field, numberInput, readNumber } from "../forms";
+import { type Field, FormReader, failureNotice, field, numberInput } from "../forms";
 import type { Page, RouteContext } from "../router";
 import { errorNotice, pageHeading } from "../ui";
 import { type Column, dataTable } from "../table";
@@ -180,25 +180,25 @@ function implantForm(existing: HipImplantPublic | null, onSaved: () => Promise<v
 
   async function submit(event: Event): Promise<void> {
     event.preventDefault();
-    const body: Record<string, unknown> = {
-      name: name.input.value.trim(),
-      manufacturer: manufacturer.input.value.trim(),
-    };
-    for (const { spec, field: f } of numbers) {
-      const value = readNumber(f.input as HTMLInputElement);
-      if (value !== undefined) body[spec.name] = Number.isNaN(value) ? f.input.value : value;
-    }
     replaceChildren(feedback);
     try {
+      // An empty number box is left out: the reference value on a new implant, unchanged on an edit.
+      const reader = FormReader.start();
+      const body: HipImplantCreate & HipImplantUpdate = {
+        name: name.input.value.trim(),
+        manufacturer: manufacturer.input.value.trim(),
+      };
+      for (const { spec, field: f } of numbers) body[spec.name] = reader.optionalNumber(spec.name, f.input);
+      reader.check();
       if (existing) {
         await unwrap(
           api.PATCH("/api/v1/implants/hip/{implant_id}", {
             params: { path: { implant_id: existing.id } },
-            body: body as never,
+            body,
           }),
         );
       } else {
-        await unwrap(api.POST("/api/v1/implants/hip", { body: body as unknown as HipImplantCreate }));
+        await unwrap(api.POST("/api/v1/implants/hip", { body }));
       }
       await onSaved();
     } catch (error) {

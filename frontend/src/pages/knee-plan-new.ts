@@ -7,21 +7,21 @@
  */
 import { api, unwrap } from "../api/client";
 import { ApiProblem, describeError } from "../api/errors";
-import type { PatientPublic, PlanCreate, UploadPublic } from "../api/types";
+import type { KneePlanPart, PatientPublic, PlanCreate, UploadPublic } from "../api/types";
 import { h, replaceChildren } from "../dom";
-import { type Field, clearFieldErrors, field, numberInput, readNumber, showFieldErrors } from "../forms";
+import { type Field, FormReader, clearFieldErrors, field, numberInput, showFieldErrors } from "../forms";
 import { setFlash } from "../flash";
 import { type Page, type RouteContext, navigate } from "../router";
 import { errorNotice, pageHeading } from "../ui";
 
 /** Table 5.3's weightings, as the knee_placement kind's schema describes them (labels only). */
-const PRESETS: { value: string; label: string }[] = [
-  { value: "4", label: "4 · all three indices (w_LD 4, w_LB 4, w_VV 1)" },
-  { value: "1", label: "1 · load distribution only (w_LD 4)" },
-  { value: "2", label: "2 · ligament balance only (w_LB 4)" },
-  { value: "3", label: "3 · varus/valgus only (w_VV 1)" },
-  { value: "custom", label: "Custom weights" },
-];
+const PRESETS = [
+  { value: 4, label: "4 · all three indices (w_LD 4, w_LB 4, w_VV 1)" },
+  { value: 1, label: "1 · load distribution only (w_LD 4)" },
+  { value: 2, label: "2 · ligament balance only (w_LB 4)" },
+  { value: 3, label: "3 · varus/valgus only (w_VV 1)" },
+] as const satisfies readonly { value: NonNullable<KneePlanPart["preset"]>; label: string }[];
+const CUSTOM_WEIGHTS = "custom";
 
 export async function newKneePlanPage(context: RouteContext): Promise<Page> {
   const patients = await unwrap(
@@ -126,6 +126,7 @@ function kneeForm(patients: PatientPublic[], wanted: string | null, signal: Abor
         "select",
         { name: "preset" },
         PRESETS.map((p) => h("option", { value: p.value }, p.label)),
+        h("option", { value: CUSTOM_WEIGHTS }, "Custom weights"),
       ),
     ),
   );
@@ -143,7 +144,7 @@ function kneeForm(patients: PatientPublic[], wanted: string | null, signal: Abor
     Object.values(weights).map((w) => w.element),
   );
   preset.input.addEventListener("change", () => {
-    custom.hidden = preset.input.value !== "custom";
+    custom.hidden = preset.input.value !== CUSTOM_WEIGHTS;
   });
   const boundsMm = add(
     "knee.bounds_mm",
@@ -166,41 +167,48 @@ function kneeForm(patients: PatientPublic[], wanted: string | null, signal: Abor
     "Start the knee plan",
   );
 
-  const number = (f: Field): number | string | undefined => {
-    const value = readNumber(f.input as HTMLInputElement);
-    return value !== undefined && Number.isNaN(value) ? f.input.value : value;
-  };
-
   async function onSubmit(event: Event): Promise<void> {
     event.preventDefault();
     clearFieldErrors(fields.values());
     replaceChildren(feedback);
     submit.disabled = true;
     try {
-      if (!patient.input.value) {
-        throw new ApiProblem(
-          422,
-          "Choose a patient.",
-          new Map([["patient_id", "Choose the patient this plan is for."]]),
-        );
-      }
-      const knee: Record<string, unknown> = {
-        targets: Object.fromEntries(Object.entries(targets).map(([k, f]) => [k, number(f)])),
-        bounds_mm: number(boundsMm),
-        bounds_deg: number(boundsDeg),
-        max_iterations: number(iterations),
+      // An empty box is left out (the API's default); text in a number box stops here, unsent.
+      const reader = FormReader.start();
+      if (!patient.input.value) reader.note("patient_id", "Choose the patient this plan is for.");
+      const inKnee = reader.within("knee");
+      const inTargets = inKnee.within("targets");
+      const inWeights = inKnee.within("weights");
+      const knee: KneePlanPart = {
+        targets: {
+          I_LD: inTargets.optionalNumber("I_LD", targets.I_LD.input),
+          I_LB: inTargets.optionalNumber("I_LB", targets.I_LB.input),
+          alpha_VV_deg: inTargets.optionalNumber("alpha_VV_deg", targets.alpha_VV_deg.input),
+        },
+        bounds_mm: inKnee.optionalNumber("bounds_mm", boundsMm.input),
+        bounds_deg: inKnee.optionalNumber("bounds_deg", boundsDeg.input),
+        max_iterations: inKnee.optionalNumber("max_iterations", iterations.input),
       };
       if (implant.input.value) knee.knee_implant_id = implant.input.value;
       if (!calibration.element.hidden && calibration.input.value) {
         knee.calibration_upload_id = calibration.input.value;
       }
-      if (preset.input.value === "custom") {
-        knee.weights = Object.fromEntries(Object.entries(weights).map(([k, f]) => [k, number(f)]));
+      if (preset.input.value === CUSTOM_WEIGHTS) {
+        knee.weights = {
+          w_LD: inWeights.number("w_LD", weights.w_LD.input),
+          w_LB: inWeights.number("w_LB", weights.w_LB.input),
+          w_VV: inWeights.number("w_VV", weights.w_VV.input),
+        };
       } else {
-        knee.preset = Number(preset.input.value);
+        knee.preset = inKnee.choice(
+          "preset",
+          preset.input.value,
+          PRESETS.map((p) => p.value),
+        );
       }
-      const body = { patient_id: patient.input.value, knee };
-      const plan = await unwrap(api.POST("/api/v1/plans", { body: body as unknown as PlanCreate, signal }));
+      reader.check();
+      const body: PlanCreate = { patient_id: patient.input.value, knee };
+      const plan = await unwrap(api.POST("/api/v1/plans", { body, signal }));
       setFlash(
         "Knee planning started: the co-simulation, the sensitivity and the optimisation run in the background.",
       );

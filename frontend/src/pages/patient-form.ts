@@ -1,18 +1,66 @@
 /**
- * Create or edit a patient profile. Values go to the API as typed; the API validates the
+ * Create or edit a patient profile. The form is read into the API's PatientCreate (text in a
+ * number box or an empty required field is shown at the field, unsent); the API validates the
  * physiological ranges and its 422 messages are shown inline next to each field.
  */
 import { api, unwrap } from "../api/client";
 import { ApiProblem, describeError } from "../api/errors";
-import type { PatientCreate, PatientPublic, PatientUpdate } from "../api/types";
+import type { PatientCreate, PatientPublic } from "../api/types";
 import { h, replaceChildren } from "../dom";
 import { setFlash } from "../flash";
-import { PATIENT_FIELD_GROUPS, fieldLabel, withUnit } from "../patients/fields";
-import { type FieldControl, type FieldValue, createControl } from "../patients/form-controls";
+import { FormReader } from "../forms";
+import {
+  PATIENT_FIELD_GROUPS,
+  type PatientField,
+  SEX_OPTIONS,
+  SIDE_OPTIONS,
+  fieldLabel,
+  withUnit,
+} from "../patients/fields";
+import { type FieldControl, createControl } from "../patients/form-controls";
 import { type Page, type RouteContext, navigate } from "../router";
 import { errorNotice, pageHeading } from "../ui";
 
-type Body = Record<string, FieldValue>;
+/**
+ * The form's values as the API's body (the same for a new patient and for an edit); what cannot
+ * be sent is noted in `reader` at its field.
+ */
+function patientBody(controls: ReadonlyMap<PatientField, FieldControl>, reader: FormReader): PatientCreate {
+  const input = (name: PatientField) => {
+    const control = controls.get(name);
+    if (!control) throw new Error(`the patient form has no ${name} field`);
+    return control.input;
+  };
+  const ticked = (name: PatientField) => {
+    const box = input(name);
+    return box instanceof HTMLInputElement && box.checked;
+  };
+  const notes = input("notes").value; // free text keeps its line breaks; blank is sent as "" (cleared)
+  return {
+    external_id: reader.text("external_id", input("external_id").value),
+    sex: reader.choice(
+      "sex",
+      input("sex").value,
+      SEX_OPTIONS.map((o) => o.value),
+    ),
+    birth_year: reader.number("birth_year", input("birth_year")),
+    height_m: reader.number("height_m", input("height_m")),
+    mass_kg: reader.number("mass_kg", input("mass_kg")),
+    operated_side: reader.choice(
+      "operated_side",
+      input("operated_side").value,
+      SIDE_OPTIONS.map((o) => o.value),
+    ),
+    standing_pelvic_tilt_deg: reader.number("standing_pelvic_tilt_deg", input("standing_pelvic_tilt_deg")),
+    sitting_pelvic_tilt_deg: reader.number("sitting_pelvic_tilt_deg", input("sitting_pelvic_tilt_deg")),
+    lumbar_fusion: ticked("lumbar_fusion"),
+    hip_pain: ticked("hip_pain"),
+    knee_pain: ticked("knee_pain"),
+    // empty means "no usual chair height", sent as null
+    chair_height_m: reader.optionalNumber("chair_height_m", input("chair_height_m")) ?? null,
+    notes: notes.trim() === "" ? "" : notes,
+  };
+}
 
 export async function newPatientPage(): Promise<Page> {
   return { title: "New patient", content: patientForm(null) };
@@ -46,7 +94,7 @@ export async function editPatientPage(context: RouteContext): Promise<Page> {
 }
 
 function patientForm(patient: PatientPublic | null): HTMLElement {
-  const controls = new Map<string, FieldControl>();
+  const controls = new Map<PatientField, FieldControl>();
   const summary = h("div", { class: "form-feedback", tabindex: "-1" });
   const saveButton = h(
     "button",
@@ -65,7 +113,7 @@ function patientForm(patient: PatientPublic | null): HTMLElement {
         group.fields.map((spec) => {
           const control = createControl(spec);
           controls.set(spec.name, control);
-          if (patient) control.write((patient as unknown as Body)[spec.name]);
+          if (patient) control.write(patient[spec.name]);
           else if (spec.kind === "number" && spec.newPatientValue !== undefined)
             control.write(spec.newPatientValue);
           return control.element;
@@ -85,7 +133,7 @@ function patientForm(patient: PatientPublic | null): HTMLElement {
     const orphans: string[] = [];
     for (const [field, rawMessage] of fieldErrors) {
       const fieldMessage = withUnit(field, rawMessage);
-      const control = controls.get(field);
+      const control = [...controls.values()].find((c) => c.spec.name === field);
       if (control) {
         control.showError(fieldMessage);
         links.push(
@@ -95,10 +143,10 @@ function patientForm(patient: PatientPublic | null): HTMLElement {
             h(
               "a",
               {
-                href: `#${control.focusTarget.id}`,
+                href: `#${control.input.id}`,
                 onclick: (event: Event) => {
                   event.preventDefault();
-                  control.focusTarget.focus();
+                  control.input.focus();
                 },
               },
               `${fieldLabel(field)}: ${fieldMessage}`,
@@ -126,35 +174,22 @@ function patientForm(patient: PatientPublic | null): HTMLElement {
     summary.focus();
   }
 
-  function collect(): { body: Body; unreadable: Map<string, string> } {
-    const body: Body = {};
-    const unreadable = new Map<string, string>();
-    for (const [name, control] of controls) {
-      const result = control.read();
-      if (result.kind === "value") body[name] = result.value;
-      else if (result.kind === "invalid") unreadable.set(name, result.message);
-    }
-    return { body, unreadable };
-  }
-
   async function onSubmit(event: Event): Promise<void> {
     event.preventDefault();
     clearErrors();
-    const { body, unreadable } = collect();
-    if (unreadable.size > 0) {
-      showProblem("Some fields need correcting. See the messages next to them.", unreadable);
-      return;
-    }
     saveButton.disabled = true;
     try {
+      const reader = FormReader.start();
+      const body = patientBody(controls, reader);
+      reader.check();
       const saved = patient
         ? await unwrap(
             api.PATCH("/api/v1/patients/{patient_id}", {
               params: { path: { patient_id: patient.id } },
-              body: body as PatientUpdate,
+              body,
             }),
           )
-        : await unwrap(api.POST("/api/v1/patients", { body: body as PatientCreate }));
+        : await unwrap(api.POST("/api/v1/patients", { body }));
       setFlash(
         patient ? `Changes to patient ${saved.external_id} saved.` : `Patient ${saved.external_id} added.`,
       );

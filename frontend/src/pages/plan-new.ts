@@ -8,7 +8,7 @@ import { api, unwrap } from "../api/client";
 import { ApiProblem, describeError } from "../api/errors";
 import type { ConditionPublic, HipImplantPublic, PatientPublic, PlanCreate } from "../api/types";
 import { h, replaceChildren } from "../dom";
-import { type Field, clearFieldErrors, showFieldErrors } from "../forms";
+import { type Field, FormReader, clearFieldErrors, showFieldErrors } from "../forms";
 import {
   type WizardStep,
   activitiesStep,
@@ -162,10 +162,18 @@ function wizard(
     replaceChildren(feedback);
     submit.disabled = true;
     try {
+      // Every box is read before anything is sent: an unreadable one stops the plan with no upload.
+      const reader = FormReader.start();
+      const patientBody = patientPart.body(reader);
+      const pending = activitiesPart.cards.map((card, index) =>
+        card.read(reader.within(`activities.${index}`)),
+      );
+      const thresholdsBody = thresholdsPart.body(reader);
+      reader.check();
       const activities = [];
-      for (const [index, card] of activitiesPart.cards.entries()) {
+      for (const [index, finish] of pending.entries()) {
         try {
-          activities.push(await card.build());
+          activities.push(await finish());
         } catch (error) {
           if (error instanceof ApiProblem) {
             const prefixed = new Map([...error.fieldErrors].map(([k, v]) => [`activities.${index}.${k}`, v]));
@@ -174,20 +182,8 @@ function wizard(
           throw error;
         }
       }
-      const body: Record<string, unknown> = {
-        ...patientPart.body(),
-        ...implantPart.body(),
-        activities,
-        ...thresholdsPart.body(),
-      };
-      if (!body.patient_id) {
-        throw new ApiProblem(
-          422,
-          "Choose a patient.",
-          new Map([["patient_id", "Choose the patient this plan is for."]]),
-        );
-      }
-      const plan = await unwrap(api.POST("/api/v1/plans", { body: body as unknown as PlanCreate, signal }));
+      const body: PlanCreate = { ...patientBody, ...implantPart.body(), activities, ...thresholdsBody };
+      const plan = await unwrap(api.POST("/api/v1/plans", { body, signal }));
       setFlash("Planning started. The calculations run in the background; this page follows them.");
       navigate(`/plans/${plan.id}`);
     } catch (error) {

@@ -34,7 +34,7 @@ export interface NumberField extends FieldBase {
 
 export interface ChoiceField extends FieldBase {
   kind: "choice";
-  options: { value: string; label: string }[];
+  options: readonly { value: string; label: string }[];
 }
 
 export interface FlagField extends FieldBase {
@@ -47,6 +47,16 @@ export interface FieldGroup {
   legend: string;
   fields: FieldSpec[];
 }
+
+export const SEX_OPTIONS = [
+  { value: "female", label: "Female" },
+  { value: "male", label: "Male" },
+] as const satisfies readonly { value: PatientCreate["sex"]; label: string }[];
+
+export const SIDE_OPTIONS = [
+  { value: "left", label: "Left" },
+  { value: "right", label: "Right" },
+] as const satisfies readonly { value: PatientCreate["operated_side"]; label: string }[];
 
 const thisYear = new Date().getFullYear();
 
@@ -67,10 +77,7 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         kind: "choice",
         label: "Sex",
         required: true,
-        options: [
-          { value: "female", label: "Female" },
-          { value: "male", label: "Male" },
-        ],
+        options: SEX_OPTIONS,
       },
       {
         name: "birth_year",
@@ -126,10 +133,7 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         kind: "choice",
         label: "Operated side",
         required: true,
-        options: [
-          { value: "left", label: "Left" },
-          { value: "right", label: "Right" },
-        ],
+        options: SIDE_OPTIONS,
       },
       {
         name: "standing_pelvic_tilt_deg",

@@ -1,25 +1,18 @@
 /**
- * One labelled control per patient field, each able to read its value for the API, show a value
- * from the API, and show or clear its own inline error message.
+ * One labelled control per patient field, each able to show a value from the API and show or
+ * clear its own inline error message; the form reads the inputs into its typed body (FormReader).
  */
 import { h, uniqueId } from "../dom";
 import type { FieldSpec } from "./fields";
 
 export type FieldValue = string | number | boolean | null;
 
-/** What a control holds: a value for the API, "absent" (leave the field out), or unreadable text. */
-export type ReadResult =
-  | { kind: "value"; value: FieldValue }
-  | { kind: "absent" }
-  | { kind: "invalid"; message: string };
-
 export interface FieldControl {
   spec: FieldSpec;
   /** The wrapper element placed in the form. */
   element: HTMLElement;
-  /** The element to focus when this field has an error. */
-  focusTarget: HTMLElement;
-  read(): ReadResult;
+  /** The input itself: the element to read and to focus when this field has an error. */
+  input: HTMLInputElement | HTMLSelectElement | HTMLTextAreaElement;
   write(value: FieldValue | undefined): void;
   showError(message: string | null): void;
 }
@@ -35,7 +28,6 @@ export function createControl(spec: FieldSpec): FieldControl {
   const requiredMark = spec.required ? h("span", { class: "required", "aria-hidden": "true" }, " *") : null;
 
   let input: HTMLInputElement | HTMLSelectElement | HTMLTextAreaElement;
-  let read: () => ReadResult;
   let write: (value: FieldValue | undefined) => void;
   let element: HTMLElement;
 
@@ -43,7 +35,6 @@ export function createControl(spec: FieldSpec): FieldControl {
     case "flag": {
       const box = h("input", { ...common, type: "checkbox" });
       input = box;
-      read = () => ({ kind: "value", value: box.checked });
       write = (value) => {
         box.checked = value === true;
       };
@@ -64,7 +55,6 @@ export function createControl(spec: FieldSpec): FieldControl {
         spec.options.map((option) => h("option", { value: option.value }, option.label)),
       );
       input = select;
-      read = () => (select.value === "" ? { kind: "absent" } : { kind: "value", value: select.value });
       write = (value) => {
         select.value = typeof value === "string" ? value : "";
       };
@@ -82,12 +72,6 @@ export function createControl(spec: FieldSpec): FieldControl {
         "aria-required": spec.required ? "true" : null,
       });
       input = numberInput;
-      read = () => {
-        if (numberInput.validity.badInput) return { kind: "invalid", message: "Please enter a number." };
-        if (numberInput.value.trim() === "")
-          return spec.clearable ? { kind: "value", value: null } : { kind: "absent" };
-        return { kind: "value", value: Number(numberInput.value) };
-      };
       write = (value) => {
         numberInput.value = typeof value === "number" ? String(value) : "";
       };
@@ -115,12 +99,6 @@ export function createControl(spec: FieldSpec): FieldControl {
               "aria-required": spec.required ? "true" : null,
             });
       input = text;
-      read = () => {
-        // Free text keeps its line breaks; an empty optional text is sent as "" (cleared).
-        const value = spec.kind === "textarea" ? text.value : text.value.trim();
-        if (value.trim() === "" && spec.required) return { kind: "absent" };
-        return { kind: "value", value: value.trim() === "" ? "" : value };
-      };
       write = (value) => {
         text.value = typeof value === "string" ? value : "";
       };
@@ -145,7 +123,7 @@ export function createControl(spec: FieldSpec): FieldControl {
     }
   }
 
-  return { spec, element, focusTarget: input, read, write, showError };
+  return { spec, element, input, write, showError };
 }
 
 function labelled(

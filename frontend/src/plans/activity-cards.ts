@@ -5,21 +5,23 @@
  * Files are uploaded when the plan is submitted; the card then sends their upload ids.
  */
 import { api, unwrap } from "../api/client";
-import { ApiProblem } from "../api/errors";
+import { ApiProblem, FIELD_REQUIRED } from "../api/errors";
 import type {
   ConditionPublic,
   PatientPublic,
+  PlanActivity,
   PredictedActivity,
   RecordedActivity,
   UploadedActivity,
 } from "../api/types";
 import { h } from "../dom";
-import { type Field, field, numberInput, readNumber } from "../forms";
+import { type Field, type FormReader, field, numberInput } from "../forms";
 
 export type ConditionName = NonNullable<PredictedActivity["conditions"]>[number];
 
-/** Plain-language labels of the predictive library's conditions (names from GET /jobs/kinds). */
-export const CONDITION_LABELS: Record<string, string> = {
+/** Plain-language labels of the predictive library's conditions (names from GET /jobs/kinds; the
+ * type makes a condition the API adds a compile error here until it has a label). */
+const CONDITION_LABELS: Record<Exclude<ConditionName, "healthy">, string> = {
   "lumbar-fusion": "Lumbar fusion (stiff lower back)",
   "hip-pain": "Hip pain",
   "knee-pain": "Knee pain",
@@ -28,15 +30,23 @@ export const CONDITION_LABELS: Record<string, string> = {
   weakness: "Muscle weakness",
 };
 
+const conditionLabels = new Map<string, string>(Object.entries(CONDITION_LABELS));
+
+function isConditionName(name: string): name is ConditionName {
+  return name === "healthy" || conditionLabels.has(name);
+}
+
 /** Library conditions that only say the seat height, which the sit-to-stand card sets as a number. */
 const SEAT_CONDITIONS = ["low-chair", "high-chair"];
 
 /** Which conditions the patient profile implies (the API's own default for `conditions`,
  * from the mapping GET /jobs/kinds publishes). */
 export function profileConditions(patient: PatientPublic, library: ConditionPublic[]): Set<string> {
-  const profile = patient as unknown as Record<string, unknown>;
+  const profile = new Map<string, unknown>(Object.entries(patient));
   return new Set(
-    library.filter((c) => c.implied_by_profile_flag && profile[c.implied_by_profile_flag]).map((c) => c.name),
+    library
+      .filter((c) => c.implied_by_profile_flag && profile.get(c.implied_by_profile_flag) === true)
+      .map((c) => c.name),
   );
 }
 
@@ -44,8 +54,11 @@ export interface ActivityCard {
   element: HTMLElement;
   /** Field paths inside the activity ("name", "frames_upload_id", "" for the whole activity). */
   fields: Map<string, Field>;
-  /** Uploads the card's files if needed, then returns the activity for the plan body. */
-  build(): Promise<PredictedActivity | UploadedActivity | RecordedActivity>;
+  /**
+   * Reads the card's boxes into `reader` (paths inside the activity), before anything is sent; the
+   * function it returns uploads the card's files if needed and gives the activity for the plan body.
+   */
+  read(reader: FormReader): () => Promise<PlanActivity>;
   setIndex(index: number): void;
 }
 
@@ -72,6 +85,7 @@ function cardFrame(title: HTMLElement, body: Node[], onRemove: () => void): HTML
 export function predictedCard(activity: "sit-to-stand" | "stoop", context: CardContext): ActivityCard {
   const fields = new Map<string, Field>();
   const title = h("span", {});
+  const kinds = ["sit-to-stand", "stoop"] as const satisfies readonly PredictedActivity["activity"][];
   const kind = field(
     "Motion",
     h(
@@ -93,7 +107,7 @@ export function predictedCard(activity: "sit-to-stand" | "stoop", context: CardC
   const shown = context.conditions.filter((c) => !SEAT_CONDITIONS.includes(c.name));
   const boxes = shown.map(({ name: condition }) => {
     const box = field(
-      CONDITION_LABELS[condition] ?? condition,
+      conditionLabels.get(condition) ?? condition,
       h("input", {
         type: "checkbox",
         value: condition,
@@ -154,20 +168,22 @@ export function predictedCard(activity: "sit-to-stand" | "stoop", context: CardC
       () => context.onRemove(card),
     ),
     fields,
-    async build() {
-      const body: Record<string, unknown> = {
+    read(reader) {
+      const activity = reader.choice("activity", kind.input.value, kinds);
+      const checked = boxes.filter((b) => b.input.checked).map((b) => b.input.value);
+      if (!checked.every(isConditionName))
+        reader.note("conditions", "A condition is not known to this page: reload it and tick them again.");
+      const body: PredictedActivity = {
         type: "predicted",
-        activity: kind.input.value,
+        activity,
         name: name.input.value.trim() || null,
-        conditions: boxes.filter((b) => (b.input as HTMLInputElement).checked).map((b) => b.input.value),
+        conditions: checked.filter(isConditionName),
+        // a stoop has no chair: its (hidden) box is not read
+        chair_height_m:
+          activity === "sit-to-stand" ? reader.optionalNumber("chair_height_m", chair.input) : undefined,
+        strength_scale: reader.optionalNumber("strength_scale", strength.input),
       };
-      const chairValue = readNumber(chair.input as HTMLInputElement);
-      if (chairValue !== undefined && kind.input.value === "sit-to-stand")
-        body.chair_height_m = Number.isNaN(chairValue) ? chair.input.value : chairValue;
-      const strengthValue = readNumber(strength.input as HTMLInputElement);
-      if (strengthValue !== undefined)
-        body.strength_scale = Number.isNaN(strengthValue) ? strength.input.value : strengthValue;
-      return body as unknown as PredictedActivity;
+      return async () => body;
     },
     setIndex(index) {
       card.element.dataset.activityIndex = String(index);
@@ -268,14 +284,17 @@ export function uploadedCard(source: "frames" | "opensim", context: CardContext)
       () => context.onRemove(card),
     ),
     fields,
-    async build() {
-      const body: Record<string, unknown> = { type: "uploaded", name: name.input.value.trim() };
-      if (slots.frames) body.frames_upload_id = await slots.frames.upload();
-      else {
-        body.motion_upload_id = await slots.motion!.upload();
-        body.forces_upload_id = await slots.forces!.upload();
-      }
-      return body as unknown as UploadedActivity;
+    read() {
+      // A missing file or name is the API's to explain (it says which files go together).
+      return async () => {
+        const body: UploadedActivity = { type: "uploaded", name: name.input.value.trim() };
+        if (slots.frames) body.frames_upload_id = await slots.frames.upload();
+        else {
+          body.motion_upload_id = await slots.motion!.upload();
+          body.forces_upload_id = await slots.forces!.upload();
+        }
+        return body;
+      };
     },
     setIndex(index) {
       card.element.dataset.activityIndex = String(index);
@@ -339,13 +358,21 @@ export function recordedCard(context: CardContext): ActivityCard {
       () => context.onRemove(card),
     ),
     fields,
-    async build() {
-      const body: Record<string, unknown> = { type: "recorded", name: name.input.value.trim() };
-      for (const [key, slot] of Object.entries(slots)) {
-        const id = await slot.upload();
-        if (id !== null || key === "motion_upload_id") body[key] = id;
-      }
-      return body as unknown as RecordedActivity;
+    read(reader) {
+      if (!slots.motion_upload_id.field.input.files?.length) reader.note("motion_upload_id", FIELD_REQUIRED);
+      return async () => {
+        const body: RecordedActivity = {
+          type: "recorded",
+          name: name.input.value.trim(),
+          // chosen: read() noted it otherwise, and nothing is sent then
+          motion_upload_id: (await slots.motion_upload_id.upload()) ?? "",
+        };
+        for (const key of ["grf_mot_upload_id", "grf_xml_upload_id", "model_upload_id"] as const) {
+          const id = await slots[key].upload();
+          if (id !== null) body[key] = id;
+        }
+        return body;
+      };
     },
     setIndex(index) {
       card.element.dataset.activityIndex = String(index);

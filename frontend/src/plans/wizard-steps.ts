@@ -3,9 +3,9 @@
  * builds its controls, registers them under the body path the API names in a 422
  * (`patient_id`, `activities.0.chair_height_m`, …) and contributes its part of the plan body.
  */
-import type { ConditionPublic, HipImplantPublic, PatientPublic } from "../api/types";
+import type { ConditionPublic, HipImplantPublic, PatientPublic, PlanCreate } from "../api/types";
 import { h, replaceChildren } from "../dom";
-import { type Field, field, numberInput, readNumber } from "../forms";
+import { type Field, type FormReader, field, numberInput } from "../forms";
 import { IMPLANT_NUMBERS, implantSummary } from "../pages/implants";
 import { type ActivityCard, predictedCard, recordedCard, uploadedCard } from "./activity-cards";
 import { CRITERION_STYLE } from "./plotly";
@@ -25,7 +25,7 @@ export function patientStep(
 ): WizardStep & {
   patient: Field;
   selected: () => PatientPublic | undefined;
-  body: () => Record<string, unknown>;
+  body: (reader: FormReader) => Pick<PlanCreate, "patient_id" | "name">;
 } {
   const patient = field(
     "Patient",
@@ -55,7 +55,10 @@ export function patientStep(
       ]),
     patient,
     selected: () => patients.find((p) => p.id === patient.input.value),
-    body: () => ({ patient_id: patient.input.value, name: planName.input.value.trim() }),
+    body: (reader) => {
+      if (!patient.input.value) reader.note("patient_id", "Choose the patient this plan is for.");
+      return { patient_id: patient.input.value, name: planName.input.value.trim() };
+    },
   };
 }
 
@@ -66,7 +69,7 @@ function isReferenceDesign(implant: HipImplantPublic): boolean {
 
 export function implantStep(
   implants: HipImplantPublic[],
-): WizardStep & { body: () => Record<string, unknown> } {
+): WizardStep & { body: () => Pick<PlanCreate, "hip_implant_id"> } {
   const implant = field(
     "Hip implant",
     h(
@@ -214,13 +217,25 @@ const GRID = [
   { key: "inclination_max_deg", label: "Inclination to", value: 70, min: 0, max: 90 },
 ] as const;
 
-function select(options: [string, string][], value: string): HTMLSelectElement {
-  const element = h("select", {}, options.map(([v, text]) => h("option", { value: v }, text))) as HTMLSelectElement;
+const CRITERIA = [1, 2, 3] as const satisfies readonly PlanCreate["criterion"][];
+
+const PLACEMENTS = [
+  ["freehand", "Freehand (placement error SD about 8°)"],
+  ["robotic", "Robotic or navigated (SD about 3.5°)"],
+] as const satisfies readonly (readonly [PlanCreate["placement_error"], string])[];
+
+function select(options: readonly (readonly [string, string])[], value: string): HTMLSelectElement {
+  const element = h("select", {}, options.map(([v, text]) => h("option", { value: v }, text)));
   element.value = value;
   return element;
 }
 
-export function thresholdsStep(): WizardStep & { body: () => Record<string, unknown> } {
+type ThresholdsPart = Pick<
+  PlanCreate,
+  "threshold_aid_deg" | "threshold_aed_deg" | "pelvic_tilt_deg" | "criterion" | "placement_error" | "grid"
+>;
+
+export function thresholdsStep(): WizardStep & { body: (reader: FormReader) => ThresholdsPart } {
   const controls = THRESHOLDS.map((t) => {
     const control = field(t.label, numberInput({ value: t.value, min: t.min, max: t.max, step: 1 }), {
       unit: "°",
@@ -229,35 +244,26 @@ export function thresholdsStep(): WizardStep & { body: () => Record<string, unkn
     control.input.setAttribute("data-field", t.key);
     return [t.key, control] as const;
   });
+  const threshold = new Map(controls);
   const criterion = field(
     "Recommend by",
     select(
-      ([1, 2, 3] as const).map((c) => [String(c), CRITERION_STYLE[c].label]),
+      CRITERIA.map((c) => [String(c), CRITERION_STYLE[c].label]),
       "1",
     ),
     { hint: "The recommendation follows this criterion over all activities; the others are shown as alternatives." },
   );
   const placement = field(
     "Placement",
-    select(
-      [
-        ["freehand", "Freehand (placement error SD about 8°)"],
-        ["robotic", "Robotic or navigated (SD about 3.5°)"],
-      ],
-      "freehand",
-    ),
+    select(PLACEMENTS, "freehand"),
     { hint: "For the safe zone robust to placement error." },
   );
   const grid = GRID.map((g) => {
     const control = field(g.label, numberInput({ value: g.value, min: g.min, max: g.max, step: 1 }), { unit: "°" });
     control.input.setAttribute("data-field", `grid.${g.key}`);
-    return [`grid.${g.key}`, control] as const;
+    return [g.key, control] as const;
   });
-  const readInto = (target: Record<string, unknown>, key: string, control: Field): void => {
-    // an unreadable entry is sent as typed, so the API's message names the field
-    const value = readNumber(control.input as HTMLInputElement);
-    if (value !== undefined) target[key] = Number.isNaN(value) ? control.input.value : value;
-  };
+  const gridBox = new Map(grid);
   return {
     title: "Thresholds",
     content: h(
@@ -278,17 +284,35 @@ export function thresholdsStep(): WizardStep & { body: () => Record<string, unkn
       ),
     ),
     fields: () =>
-      new Map<string, Field>([...controls, ["criterion", criterion], ["placement_error", placement], ...grid]),
-    body: () => {
-      const body: Record<string, unknown> = {
-        criterion: Number(criterion.input.value),
-        placement_error: placement.input.value,
+      new Map<string, Field>([
+        ...controls,
+        ["criterion", criterion],
+        ["placement_error", placement],
+        ...grid.map(([key, control]) => [`grid.${key}`, control] as const),
+      ]),
+    body: (reader) => {
+      // an empty box is left out: the API's default
+      const degrees = (key: (typeof THRESHOLDS)[number]["key"]) =>
+        reader.optionalNumber(key, threshold.get(key)!.input);
+      const inGrid = reader.within("grid");
+      const gridDegrees = (key: (typeof GRID)[number]["key"]) => inGrid.optionalNumber(key, gridBox.get(key)!.input);
+      return {
+        criterion: reader.choice("criterion", criterion.input.value, CRITERIA),
+        placement_error: reader.choice(
+          "placement_error",
+          placement.input.value,
+          PLACEMENTS.map(([value]) => value),
+        ),
+        threshold_aid_deg: degrees("threshold_aid_deg"),
+        threshold_aed_deg: degrees("threshold_aed_deg"),
+        pelvic_tilt_deg: degrees("pelvic_tilt_deg"),
+        grid: {
+          anteversion_min_deg: gridDegrees("anteversion_min_deg"),
+          anteversion_max_deg: gridDegrees("anteversion_max_deg"),
+          inclination_min_deg: gridDegrees("inclination_min_deg"),
+          inclination_max_deg: gridDegrees("inclination_max_deg"),
+        },
       };
-      for (const [key, control] of controls) readInto(body, key, control);
-      const gridBody: Record<string, unknown> = {};
-      for (const [key, control] of grid) readInto(gridBody, key.replace("grid.", ""), control);
-      body.grid = gridBody;
-      return body;
     },
   };
 }
