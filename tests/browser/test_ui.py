@@ -425,9 +425,10 @@ def test_messages_have_symbols_and_readable_contrast(page: Page, base_url: str) 
     page.get_by_label("Password").fill(SURGEON_PASSWORD)
     page.get_by_role("button", name="Sign in").click()
     page.get_by_role("link", name="New patient").click()
-    field(page, "mass_kg").fill("20")
+    # an otherwise complete form, so that the API's own 422 is the message shown
+    fill_patient(page, mrn=f"CONTRAST-{uuid.uuid4().hex[:8].upper()}", height_m="1.70", mass_kg="20")
     page.get_by_role("button", name="Save patient").click()
-    expect(error_of(page, "mass_kg")).to_contain_text("⚠")
+    expect(error_of(page, "mass_kg")).to_contain_text("⚠ Must be between 25 and 250 kg")
     for selector in (".field-error:not([hidden])", ".field-hint", ".main-nav a", ".user-detail", "label"):
         ratios = page.evaluate(CONTRAST_OF, selector)
         assert ratios and min(ratios) >= 4.5, f"{selector}: contrast {min(ratios):.2f}"
