@@ -25,7 +25,7 @@ import { errorNotice, pageHeading } from "../ui";
  * The form's values as the API's body (the same for a new patient and for an edit); what cannot
  * be sent is noted in `reader` at its field.
  */
-function patientBody(controls: ReadonlyMap<PatientField, FieldControl>, reader: FormReader): PatientCreate {
+function patientBody(controls: ReadonlyMap<string, FieldControl>, reader: FormReader): PatientCreate {
   const input = (name: PatientField) => {
     const control = controls.get(name);
     if (!control) throw new Error(`the patient form has no ${name} field`);
@@ -56,7 +56,7 @@ function patientBody(controls: ReadonlyMap<PatientField, FieldControl>, reader: 
     lumbar_fusion: ticked("lumbar_fusion"),
     hip_pain: ticked("hip_pain"),
     knee_pain: ticked("knee_pain"),
-    // empty means "no usual chair height", sent as null
+    // the one field an empty box clears: "no usual chair height", sent as null
     chair_height_m: reader.optionalNumber("chair_height_m", input("chair_height_m")) ?? null,
     notes: notes.trim() === "" ? "" : notes,
   };
@@ -94,7 +94,7 @@ export async function editPatientPage(context: RouteContext): Promise<Page> {
 }
 
 function patientForm(patient: PatientPublic | null): HTMLElement {
-  const controls = new Map<PatientField, FieldControl>();
+  const controls = new Map<string, FieldControl>();
   const summary = h("div", { class: "form-feedback", tabindex: "-1" });
   const saveButton = h(
     "button",
@@ -133,7 +133,7 @@ function patientForm(patient: PatientPublic | null): HTMLElement {
     const orphans: string[] = [];
     for (const [field, rawMessage] of fieldErrors) {
       const fieldMessage = withUnit(field, rawMessage);
-      const control = [...controls.values()].find((c) => c.spec.name === field);
+      const control = controls.get(field);
       if (control) {
         control.showError(fieldMessage);
         links.push(

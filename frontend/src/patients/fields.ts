@@ -22,8 +22,6 @@ export interface TextField extends FieldBase {
 export interface NumberField extends FieldBase {
   kind: "number";
   unit: string;
-  /** Empty means "no value" (sent as null); otherwise an empty box leaves the field out. */
-  clearable: boolean;
   /** Pre-filled on a new patient: the API's own default for the field. */
   newPatientValue?: number;
   min: number;
@@ -90,7 +88,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: thisYear,
         step: 1,
         integer: true,
-        clearable: false,
       },
     ],
   },
@@ -108,7 +105,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 2.3,
         step: "any",
         integer: false,
-        clearable: false,
       },
       {
         name: "mass_kg",
@@ -121,7 +117,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 250,
         step: "any",
         integer: false,
-        clearable: false,
       },
     ],
   },
@@ -147,7 +142,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 40,
         step: "any",
         integer: false,
-        clearable: false,
       },
       {
         name: "sitting_pelvic_tilt_deg",
@@ -161,7 +155,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 40,
         step: "any",
         integer: false,
-        clearable: false,
       },
       { name: "lumbar_fusion", kind: "flag", label: "Lumbar fusion", required: false },
     ],
@@ -182,7 +175,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 0.7,
         step: "any",
         integer: false,
-        clearable: true,
       },
     ],
   },
