@@ -22,8 +22,6 @@ export interface TextField extends FieldBase {
 export interface NumberField extends FieldBase {
   kind: "number";
   unit: string;
-  /** Empty means "no value" (sent as null); otherwise an empty box leaves the field out. */
-  clearable: boolean;
   /** Pre-filled on a new patient: the API's own default for the field. */
   newPatientValue?: number;
   min: number;
@@ -34,7 +32,7 @@ export interface NumberField extends FieldBase {
 
 export interface ChoiceField extends FieldBase {
   kind: "choice";
-  options: { value: string; label: string }[];
+  options: readonly { value: string; label: string }[];
 }
 
 export interface FlagField extends FieldBase {
@@ -47,6 +45,16 @@ export interface FieldGroup {
   legend: string;
   fields: FieldSpec[];
 }
+
+export const SEX_OPTIONS = [
+  { value: "female", label: "Female" },
+  { value: "male", label: "Male" },
+] as const satisfies readonly { value: PatientCreate["sex"]; label: string }[];
+
+export const SIDE_OPTIONS = [
+  { value: "left", label: "Left" },
+  { value: "right", label: "Right" },
+] as const satisfies readonly { value: PatientCreate["operated_side"]; label: string }[];
 
 const thisYear = new Date().getFullYear();
 
@@ -67,10 +75,7 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         kind: "choice",
         label: "Sex",
         required: true,
-        options: [
-          { value: "female", label: "Female" },
-          { value: "male", label: "Male" },
-        ],
+        options: SEX_OPTIONS,
       },
       {
         name: "birth_year",
@@ -83,7 +88,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: thisYear,
         step: 1,
         integer: true,
-        clearable: false,
       },
     ],
   },
@@ -101,7 +105,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 2.3,
         step: "any",
         integer: false,
-        clearable: false,
       },
       {
         name: "mass_kg",
@@ -114,7 +117,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 250,
         step: "any",
         integer: false,
-        clearable: false,
       },
     ],
   },
@@ -126,10 +128,7 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         kind: "choice",
         label: "Operated side",
         required: true,
-        options: [
-          { value: "left", label: "Left" },
-          { value: "right", label: "Right" },
-        ],
+        options: SIDE_OPTIONS,
       },
       {
         name: "standing_pelvic_tilt_deg",
@@ -143,7 +142,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 40,
         step: "any",
         integer: false,
-        clearable: false,
       },
       {
         name: "sitting_pelvic_tilt_deg",
@@ -157,7 +155,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 40,
         step: "any",
         integer: false,
-        clearable: false,
       },
       { name: "lumbar_fusion", kind: "flag", label: "Lumbar fusion", required: false },
     ],
@@ -178,7 +175,6 @@ export const PATIENT_FIELD_GROUPS: FieldGroup[] = [
         max: 0.7,
         step: "any",
         integer: false,
-        clearable: true,
       },
     ],
   },
