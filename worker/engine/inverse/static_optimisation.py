@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 RESERVE_STRENGTH_NM = 0.1
@@ -102,65 +103,15 @@ def solve_static_optimisation(
     def primal_of(s: np.ndarray) -> np.ndarray:
         return np.minimum(_root(np.maximum(s, 0.0) / p, p), upper)
 
-    def dual_of(
-        lam: np.ndarray, s: np.ndarray, tau: np.ndarray, free: np.ndarray | None = None
-    ) -> np.ndarray:
-        # min over 0 ≤ x ≤ u of x^p − s·x: (1−p)(s/p)^{p/(p−1)} below the cap, u^p − s·u above
-        # it (p = 3: −2(s/3)^{3/2}); s = Aᵀλ is passed in, so a line search costs no matmul;
-        # ``free``: the below-cap value if already known (wherever s is below the cap)
-        sp = np.maximum(s, 0.0)
-        capped = sp >= s_cap
-        if free is None:
-            free = (1.0 - p) * _power_ratio(np.minimum(sp, s_cap) / p, p)
-        inner = np.where(capped, bound**p - sp * bound, free)
-        return np.einsum("nj,nj->n", lam, tau) + np.sum(inner, axis=1)
-
     # start from the multipliers of the minimum-Σx² problem: close, and a valid ascent start
     At = np.transpose(A, (0, 2, 1))
     AtA = At @ A
     lam = np.linalg.solve(AtA + 1e-9 * np.eye(k), tau[..., None])[..., 0]
-    scale = 1.0 + np.abs(tau).max()
-    iterations = 0
-    todo = np.arange(n)  # frames still iterating: a converged frame leaves the batch
-    A_t, At_t, tau_t, lam_t = A, At, tau, lam
-    for iterations in range(1, max_iterations + 1):
-        s = (A_t @ lam_t[..., None])[..., 0]
-        # the primal x(s), and from the same root the curvature and the dual below the cap
-        v = np.maximum(s, 0.0) / p
-        root = _root(v, p)
-        x = np.minimum(root, upper)
-        grad = tau_t - (At_t @ x[..., None])[..., 0]
-        going = np.abs(grad).max(axis=1) >= tolerance_Nm * scale
-        lam[todo[~going]] = lam_t[~going]
-        if not going.any():
-            break
-        if not going.all():
-            todo, A_t, At_t, tau_t, lam_t = todo[going], A_t[going], At_t[going], tau_t[going], lam_t[going]
-            x, s, grad, v, root = x[going], s[going], grad[going], v[going], root[going]
-        active = (s > 0) & (s < s_cap)  # saturated muscles add no curvature
-        # dx/ds = (s/p)^{(2−p)/(p−1)} / (p (p−1)); p = 3: 1/(2√(3s)), p = 2: 1/2
-        curvature = np.where(active, _curvature(v, p, root, active) / (p * (p - 1.0)), 0.0)
-        H = At_t @ (curvature[..., None] * A_t) + 1e-12 * scale * np.eye(k)
-        step = np.linalg.solve(H, grad[..., None])[..., 0]
-        # backtracking on the concave dual, frame by frame: each trial evaluates only the
-        # frames whose step is still too long
-        s_step = (A_t @ step[..., None])[..., 0]
-        base = dual_of(lam_t, s, tau_t, (1.0 - p) * _power_ratio(v, p, root))
-        t = np.ones(len(todo))
-        trial = dual_of(lam_t + step, s + s_step, tau_t)  # the full step, on every frame
-        trying = np.flatnonzero(trial < base - 1e-12 * np.abs(base))
-        for _ in range(29):
-            if not len(trying):
-                break
-            t[trying] *= 0.5
-            tt = t[trying, None]
-            trial = dual_of(lam_t[trying] + tt * step[trying], s[trying] + tt * s_step[trying], tau_t[trying])
-            bad = trial < base[trying] - 1e-12 * np.abs(base[trying])
-            trying = trying[bad]
-        t[trying] *= 0.5  # still too long after 30 trials
-        lam_t = lam_t + t[:, None] * step
-    else:
-        lam[todo] = lam_t
+    scale = 1.0 + np.abs(tau).max() if n else 1.0
+    frame_iterations = np.zeros(n, dtype=np.int64)
+    _dual_newton(np.ascontiguousarray(A), np.ascontiguousarray(tau), lam, upper, s_cap, bound, p,
+                 tolerance_Nm * scale, 1e-12 * scale, max_iterations, frame_iterations)  # fmt: skip
+    iterations = int(frame_iterations.max()) if n else 1
     x = primal_of((A @ lam[..., None])[..., 0])
     residual = (At @ x[..., None])[..., 0] - tau
     forces = x[:, :m] * F0
@@ -174,19 +125,130 @@ def _root(v: np.ndarray, p: float) -> np.ndarray:
     return np.sqrt(v) if p == 3.0 else v ** (1.0 / (p - 1.0))
 
 
-def _power_ratio(v: np.ndarray, p: float, root: np.ndarray | None = None) -> np.ndarray:
-    """v^{p/(p−1)} for v ≥ 0 (p = 3: v·√v; ``root``: √v if known)."""
-    if p == 3.0:
-        return v * (np.sqrt(v) if root is None else root)
-    return v ** (p / (p - 1.0))
+@numba.njit(cache=True, nogil=True)
+def _dual_newton(A, tau, lam, upper, s_cap, bound, p, tolerance, ridge, max_iterations, iterations):
+    """Damped Newton ascent on the concave dual D(λ), frame by frame, in place on ``lam`` (n, k).
+
+    A (n, M, k) actuator moment arms × strengths, tau (n, k); upper, s_cap, bound (M,): the cap on
+    x, the s = Aᵀλ where x(s) reaches it, and the cap where finite (else 0). A frame stops when
+    max |∇D| < ``tolerance``; ``iterations[f]``: the iteration that found it so (max_iterations if
+    none did). The Newton matrix gets ``ridge``·I; the step is halved while the dual decreases
+    (30 trials, then halved once more)."""
+    n, M, k = A.shape
+    s = np.empty(M)
+    v = np.empty(M)
+    root = np.empty(M)
+    s_step = np.empty(M)
+    curvature = np.empty(M)
+    grad = np.empty(k)
+    step = np.empty(k)
+    trial_lam = np.empty(k)
+    H = np.empty((k, k))
+    for f in range(n):
+        Af = A[f]
+        lf = lam[f]
+        iterations[f] = max_iterations
+        for iteration in range(1, max_iterations + 1):
+            for i in range(M):
+                acc = 0.0
+                for j in range(k):
+                    acc += Af[i, j] * lf[j]
+                s[i] = acc
+                v[i] = max(acc, 0.0) / p
+                root[i] = np.sqrt(v[i]) if p == 3.0 else v[i] ** (1.0 / (p - 1.0))
+            # the primal x(s) = min((s/p)^{1/(p−1)}, cap) and the dual's gradient τ − A x
+            worst = 0.0
+            for j in range(k):
+                acc = 0.0
+                for i in range(M):
+                    acc += Af[i, j] * min(root[i], upper[i])
+                grad[j] = tau[f, j] - acc
+                worst = max(worst, abs(grad[j]))
+            if worst < tolerance:
+                iterations[f] = iteration
+                break
+            # dx/ds = (s/p)^{(2−p)/(p−1)} / (p (p−1)) below the cap (p = 3: 1/(2√(3s))); saturated
+            # or inactive actuators add no curvature
+            for i in range(M):
+                if s[i] > 0.0 and s[i] < s_cap[i]:
+                    c = 1.0 / root[i] if p == 3.0 else v[i] ** ((2.0 - p) / (p - 1.0))
+                    curvature[i] = c / (p * (p - 1.0))
+                else:
+                    curvature[i] = 0.0
+            for a in range(k):
+                for b in range(k):
+                    acc = 0.0
+                    for i in range(M):
+                        acc += Af[i, a] * curvature[i] * Af[i, b]
+                    H[a, b] = acc + (ridge if a == b else 0.0)
+            _solve_in_place(H, grad, step)
+            for i in range(M):
+                acc = 0.0
+                for j in range(k):
+                    acc += Af[i, j] * step[j]
+                s_step[i] = acc
+            # backtracking: the dual at λ (its below-cap part from the roots above) and along the step
+            base = 0.0
+            for j in range(k):
+                base += lf[j] * tau[f, j]
+            for i in range(M):
+                sp = max(s[i], 0.0)
+                if sp >= s_cap[i]:
+                    base += bound[i] ** p - sp * bound[i]
+                else:
+                    base += (1.0 - p) * (v[i] * root[i] if p == 3.0 else v[i] ** (p / (p - 1.0)))
+            floor = base - 1e-12 * abs(base)
+            t = 1.0
+            for _ in range(30):  # t = 1, 1/2, …, 2^−29; 2^−30 if none is accepted
+                for j in range(k):
+                    trial_lam[j] = lf[j] + t * step[j]
+                if not _dual(trial_lam, tau[f], s, s_step, t, s_cap, bound, p) < floor:
+                    break
+                t *= 0.5
+            for j in range(k):
+                lf[j] += t * step[j]
 
 
-def _curvature(v: np.ndarray, p: float, root: np.ndarray, where: np.ndarray) -> np.ndarray:
-    """v^{(2−p)/(p−1)} where ``where`` (v > 0 there), 0 elsewhere (p = 3: 1/√v from
-    ``root`` = √v)."""
-    if p == 3.0:
-        return np.divide(1.0, root, out=np.zeros_like(root), where=where)
-    return np.where(where, np.where(where, v, 1.0) ** ((2.0 - p) / (p - 1.0)), 0.0)
+@numba.njit(cache=True, nogil=True)
+def _dual(lam, tau, s, s_step, t, s_cap, bound, p):
+    """D at λ with Aᵀλ = s + t·s_step: λ·τ + Σ min over 0 ≤ x ≤ cap of (x^p − s·x), i.e.
+    (1−p)(s/p)^{p/(p−1)} below the cap (p = 3: −2(s/3)^{3/2}) and cap^p − s·cap above it."""
+    value = 0.0
+    for j in range(len(lam)):
+        value += lam[j] * tau[j]
+    for i in range(len(s)):
+        sp = max(s[i] + t * s_step[i], 0.0)
+        if sp >= s_cap[i]:
+            value += bound[i] ** p - sp * bound[i]
+        else:
+            w = min(sp, s_cap[i]) / p
+            value += (1.0 - p) * (w * np.sqrt(w) if p == 3.0 else w ** (p / (p - 1.0)))
+    return value
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_in_place(H, b, x):
+    """x = H⁻¹ b by Gaussian elimination with partial pivoting (H, b overwritten; k small)."""
+    k = len(b)
+    for c in range(k):
+        pivot = c
+        for r in range(c + 1, k):
+            if abs(H[r, c]) > abs(H[pivot, c]):
+                pivot = r
+        if pivot != c:
+            for j in range(k):
+                H[c, j], H[pivot, j] = H[pivot, j], H[c, j]
+            b[c], b[pivot] = b[pivot], b[c]
+        for r in range(c + 1, k):
+            factor = H[r, c] / H[c, c]
+            for j in range(c, k):
+                H[r, j] -= factor * H[c, j]
+            b[r] -= factor * b[c]
+    for r in range(k - 1, -1, -1):
+        acc = b[r]
+        for j in range(r + 1, k):
+            acc -= H[r, j] * x[j]
+        x[r] = acc / H[r, r]
 
 
 def hip_contact_force_on_head(
