@@ -26,12 +26,12 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from .dynamics import _cross, apply_couplers
 from .model import GROUND, Function, Model, rotation_about
 from .osim import _floats, _parse_function
-
 
 
 @dataclass(frozen=True)
@@ -188,48 +188,6 @@ def _poses(
     return poses, motion
 
 
-def _point_ground(
-    poses: dict, q: dict, point: PathPoint
-) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, dict]:
-    """(n, 3) ground position, (n,) active flag (None: a fixed or moving point, on every frame),
-    (n, 3) location in its body and {coordinate: (n, 3) ∂location/∂q} of one path point."""
-    R, origin = poses[point.body]
-    n = len(origin)
-    local = np.broadcast_to(np.asarray(point.location_m, float), (n, 3))
-    local_rate = {}
-    if point.moving is not None:
-        local = local.copy()
-        for axis, spec in enumerate(point.moving):
-            if spec is not None:
-                coordinate, function = spec
-                value, d1, _ = function.evaluate(q[coordinate])
-                local[:, axis] = value
-                local_rate.setdefault(coordinate, np.zeros((n, 3)))[:, axis] = d1
-    active = None
-    if point.condition is not None:
-        coordinate, low, high = point.condition
-        active = (q[coordinate] >= low) & (q[coordinate] <= high)
-    return origin + np.einsum("nij,nj->ni", R, local), active, local, local_rate
-
-
-def _point_rate(
-    poses: dict,
-    motion: dict,
-    point: PathPoint,
-    position: np.ndarray,
-    local_rate: dict,
-    coordinates: tuple[str, ...],
-) -> np.ndarray:
-    """(n, k, 3) ∂position/∂q of a path point about ``coordinates``: ω × p + v₀ of its body, plus
-    R ∂location/∂q for a moving point."""
-    w, v0 = motion[point.body]
-    rates = _cross(w, position[:, None, :]) + v0
-    for j, c in enumerate(coordinates):
-        if c in local_rate:
-            rates[:, j] += np.einsum("nij,nj->ni", poses[point.body][0], local_rate[c])
-    return rates
-
-
 def _lengths_and_pull(
     model: Model,
     q: dict,
@@ -242,63 +200,142 @@ def _lengths_and_pull(
     """Path lengths (n, m) m, pulls (n, m, 3) and moment arms −∂L/∂q (n, m, k) m about
     ``coordinates``, analytic: Σ over the active segments of û·(∂p_end/∂q − ∂p_start/∂q). A
     conditional via point counts as it is on the frame (as OpenSim's ``computeMomentArm``).
-    A segment between two points fixed in one body adds nothing: ∂p_end/∂q − ∂p_start/∂q =
-    ω × (p_end − p_start) ⟂ û, so only the segments crossing a joint (or ending at a moving point)
-    are differentiated."""
+    The body poses come from :func:`_poses` (numpy, over all frames); the paths themselves are
+    walked frame by frame in :func:`_walk_paths` (compiled)."""
     n = len(next(iter(q.values())))
     k = len(coordinates)
-    poses, motion = _poses(model, q, {p.body for muscle in muscles for p in muscle.points} | {femur}, coordinates)
+    points = [p for muscle in muscles for p in muscle.points]
+    poses, motion = _poses(model, q, {p.body for p in points} | {femur}, coordinates)
+    bodies = list(poses)
+    body_index = {b: i for i, b in enumerate(bodies)}
+    R = np.ascontiguousarray(np.stack([np.broadcast_to(poses[b][0], (n, 3, 3)) for b in bodies]))
+    origin = np.ascontiguousarray(np.stack([poses[b][1] for b in bodies]))
+    omega = np.ascontiguousarray(np.stack([motion[b][0] for b in bodies]))
+    v0 = np.ascontiguousarray(np.stack([motion[b][1] for b in bodies]))
+    moving = [i for i, p in enumerate(points) if p.moving is not None]
+    moving_slot = np.full(len(points), -1, dtype=np.int64)
+    moving_slot[moving] = np.arange(len(moving))
+    local = np.array([p.location_m for p in points], float).reshape(len(points), 3)
+    moving_local = np.zeros((n, len(moving), 3))
+    moving_rate = np.zeros((n, len(moving), k, 3))  # ∂location/∂q in the body frame
+    active = np.ones((n, len(points)), dtype=np.bool_)
+    for i, point in enumerate(points):
+        if point.moving is not None:
+            slot = moving_slot[i]
+            moving_local[:, slot] = point.location_m
+            for axis, spec in enumerate(point.moving):
+                if spec is not None:
+                    coordinate, function = spec
+                    value, d1, _ = function.evaluate(q[coordinate])
+                    moving_local[:, slot, axis] = value
+                    if coordinate in coordinates:
+                        moving_rate[:, slot, coordinates.index(coordinate), axis] = d1
+        if point.condition is not None:
+            coordinate, low, high = point.condition
+            active[:, i] = (q[coordinate] >= low) & (q[coordinate] <= high)
+    first_point = np.cumsum([0] + [len(muscle.points) for muscle in muscles]).astype(np.int64)
     lengths = np.zeros((n, len(muscles)))
     arms = np.zeros((n, len(muscles), k))
-    pull = np.zeros((n, len(muscles), 3)) if with_pull else None
-    R_femur = poses[femur][0]
-    for m, muscle in enumerate(muscles):
-        points = muscle.points
-        located = [_point_ground(poses, q, p) for p in points]
-        rates: dict[int, np.ndarray] = {}
+    pull = np.full((n, len(muscles), 3), np.nan)
+    _walk_paths(
+        R, origin, omega, v0, np.array([body_index[p.body] for p in points], dtype=np.int64),
+        np.array([p.body == pelvis for p in points], dtype=np.bool_), local, moving_slot, moving_local,
+        moving_rate, active, first_point, body_index[femur], with_pull, lengths, arms, pull,
+    )  # fmt: skip
+    return lengths, pull if with_pull else None, arms
 
-        def rate(i: int, points=points, located=located, rates=rates) -> np.ndarray:
-            if i not in rates:  # computed once, and only for the points of a differentiated segment
-                rates[i] = _point_rate(poses, motion, points[i], located[i][0], located[i][3], coordinates)
-            return rates[i]
 
-        on_pelvis = np.array([p.body == pelvis for p in points])
-        previous = located[0][0]
-        previous_index = np.zeros(n, dtype=int)  # the last active point, per frame
-        candidates = [0]  # the points previous_index can hold
-        previous_on_pelvis = np.full(n, on_pelvis[0])
-        crossing = np.full((n, 3), np.nan)
-        for j in range(1, len(points)):
-            position, use, _, _ = located[j]
-            segment = position - previous
-            step = np.sqrt(np.add.reduce(segment * segment, axis=1))  # as numpy.linalg.norm
-            lengths[:, m] += step if use is None else np.where(use, step, 0.0)
-            ends = [points[i] for i in candidates] + [points[j]]
-            if k and (len({p.body for p in ends}) > 1 or any(p.moving is not None for p in ends)):
-                unit = segment / np.maximum(step, 1e-12)[:, None]
-                start_rate = rate(candidates[0])
-                for i in candidates[1:]:
-                    start_rate = np.where((previous_index == i)[:, None, None], rate(i), start_rate)
-                arm = np.einsum("ni,nki->nk", unit, rate(j) - start_rate)
-                arms[:, m] -= arm if use is None else np.where(use[:, None], arm, 0.0)
-            if with_pull and not on_pelvis[j]:
-                # where the path leaves the pelvis, the leg is pulled towards the pelvis point
-                first = previous_on_pelvis & np.isnan(crossing[:, 0])
-                if use is not None:
-                    first &= use
-                crossing[first] = -segment[first]
-            if use is None:
-                previous, previous_index, candidates = position, np.full(n, j), [j]
-                previous_on_pelvis = np.full(n, on_pelvis[j])
-            else:
-                previous = np.where(use[:, None], position, previous)
-                previous_index = np.where(use, j, previous_index)
-                candidates = candidates + [j]
-                previous_on_pelvis = np.where(use, on_pelvis[j], previous_on_pelvis)
-        if with_pull:
-            ground = crossing / np.linalg.norm(crossing, axis=1, keepdims=True)
-            pull[:, m] = np.einsum("nji,nj->ni", R_femur, ground)
-    return lengths, pull, arms
+@numba.njit(cache=True, nogil=True)
+def _walk_paths(R, origin, omega, v0, point_body, on_pelvis, local, moving_slot, moving_local,
+                moving_rate, active, first_point, femur, with_pull, lengths, arms, pull):  # fmt: skip
+    """Per frame and muscle: the path from point to point (a conditional point only where
+    ``active``), its length, −Σ û·(∂p_end/∂q − ∂p_start/∂q) into ``arms`` and, with ``with_pull``,
+    the femur-frame unit pull where the path first leaves the pelvis into ``pull`` (left NaN
+    where it never does). A point moves with its body by ∂p/∂q = ω × p + v₀, plus R ∂location/∂q
+    for a moving point; a segment between two fixed points of one body adds ω × (p_e − p_s) ⟂ û,
+    i.e. nothing, and is not differentiated."""
+    n = origin.shape[1]
+    k = omega.shape[2]
+    position = np.empty(3)
+    previous = np.empty(3)
+    segment = np.empty(3)
+    rate = np.empty((k, 3))
+    previous_rate = np.empty((k, 3))
+    for f in range(n):
+        for m in range(len(first_point) - 1):
+            start, end = first_point[m], first_point[m + 1]
+            _place(R, origin, point_body, local, moving_slot, moving_local, f, start, previous)
+            previous_index = start
+            previous_has_rate = False
+            previous_on_pelvis = on_pelvis[start]
+            found = False
+            length = 0.0
+            for j in range(start + 1, end):
+                _place(R, origin, point_body, local, moving_slot, moving_local, f, j, position)
+                for a in range(3):
+                    segment[a] = position[a] - previous[a]
+                step = np.sqrt(segment[0] * segment[0] + segment[1] * segment[1] + segment[2] * segment[2])
+                use = active[f, j]
+                has_rate = False
+                if use:
+                    length += step
+                    if k > 0 and (point_body[j] != point_body[previous_index] or moving_slot[j] >= 0
+                              or moving_slot[previous_index] >= 0):  # fmt: skip
+                        if not previous_has_rate:
+                            _rate(R, omega, v0, point_body, moving_slot, moving_rate, f, previous_index, previous,
+                                  previous_rate)  # fmt: skip
+                        _rate(R, omega, v0, point_body, moving_slot, moving_rate, f, j, position, rate)
+                        has_rate = True
+                        inverse = 1.0 / max(step, 1e-12)
+                        for c in range(k):
+                            arms[f, m, c] -= (segment[0] * inverse * (rate[c, 0] - previous_rate[c, 0])
+                                              + segment[1] * inverse * (rate[c, 1] - previous_rate[c, 1])
+                                              + segment[2] * inverse * (rate[c, 2] - previous_rate[c, 2]))  # fmt: skip
+                    if with_pull and not found and previous_on_pelvis and not on_pelvis[j]:
+                        # where the path leaves the pelvis, the leg is pulled towards the pelvis point
+                        found = True
+                        for a in range(3):
+                            pull[f, m, a] = (-R[femur, f, 0, a] * segment[0] - R[femur, f, 1, a] * segment[1]
+                                             - R[femur, f, 2, a] * segment[2]) / step  # fmt: skip
+                    previous_index = j
+                    previous_on_pelvis = on_pelvis[j]
+                    previous_has_rate = has_rate
+                    for a in range(3):
+                        previous[a] = position[a]
+                    if has_rate:
+                        for c in range(k):
+                            for a in range(3):
+                                previous_rate[c, a] = rate[c, a]
+            lengths[f, m] = length
+
+
+@numba.njit(cache=True, nogil=True)
+def _place(R, origin, point_body, local, moving_slot, moving_local, f, i, out):
+    """Ground position of point ``i`` on frame ``f`` into ``out``."""
+    b = point_body[i]
+    slot = moving_slot[i]
+    for a in range(3):
+        out[a] = origin[b, f, a]
+    for c in range(3):
+        x = local[i, c] if slot < 0 else moving_local[f, slot, c]
+        for a in range(3):
+            out[a] += R[b, f, a, c] * x
+
+
+@numba.njit(cache=True, nogil=True)
+def _rate(R, omega, v0, point_body, moving_slot, moving_rate, f, i, position, out):
+    """∂position/∂q (k, 3) of point ``i`` on frame ``f`` into ``out``: ω × p + v₀ (+ R ∂location/∂q)."""
+    b = point_body[i]
+    slot = moving_slot[i]
+    for c in range(omega.shape[2]):
+        w = omega[b, f, c]
+        out[c, 0] = w[1] * position[2] - w[2] * position[1] + v0[b, f, c, 0]
+        out[c, 1] = w[2] * position[0] - w[0] * position[2] + v0[b, f, c, 1]
+        out[c, 2] = w[0] * position[1] - w[1] * position[0] + v0[b, f, c, 2]
+        if slot >= 0:
+            for a in range(3):
+                for e in range(3):
+                    out[c, a] += R[b, f, a, e] * moving_rate[f, slot, c, e]
 
 
 def path_geometry(
