@@ -54,8 +54,8 @@ def read_storage(path: str | Path) -> Storage:
         raise ValueError(f"{path}: no 'endheader' line; not an OpenSim storage file")
     columns = lines[start].split("\t") if "\t" in lines[start] else lines[start].split()
     columns = [c.strip() for c in columns if c.strip()]
-    rows = [line.split() for line in lines[start + 1 :] if line.strip()]
-    data = np.array(rows, dtype=float)[:, : len(columns)]
+    # numpy's C parser (blank lines skipped, no comment character), as float(text) per value
+    data = np.loadtxt(lines[start + 1 :], dtype=float, comments=None, ndmin=2)[:, : len(columns)]
     return Storage(header, columns, data)
 
 
