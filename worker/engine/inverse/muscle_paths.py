@@ -29,8 +29,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from .dynamics import _cross, apply_couplers
-from .model import GROUND, Function, Model, rotation_about
+from .dynamics import Kinematics, _cross, forward_kinematics
+from .model import GROUND, Function, Model
 from .osim import _floats, _parse_function
 
 
@@ -126,15 +126,12 @@ class PathGeometry:
     pennation_at_optimal_rad: np.ndarray
 
 
-def _poses(
-    model: Model, q: dict, bodies: set[str], coordinates: tuple[str, ...] = ()
-) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]]:
-    """Ground rotation (n, 3, 3) and origin (n, 3) of ``bodies`` and their ancestors: the pose
-    part of ``dynamics.forward_kinematics`` (same joint algebra), without the other bodies; and
-    for each of ``coordinates`` the body's motion per unit coordinate, (ω (n, k, 3), v₀ (n, k, 3)), so
-    that a point p fixed in the body moves by ∂p/∂q = ω × p + v₀ (couplers by the chain rule)."""
-    zeros = {c: np.zeros_like(v) for c, v in q.items()}
-    q = apply_couplers(model, q, zeros, zeros)[0]
+def _body_motion(
+    model: Model, kinematics: Kinematics, q: dict, bodies: set[str], coordinates: tuple[str, ...]
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """For ``bodies`` and their ancestors, the body's motion per unit of each of ``coordinates``,
+    (ω (n, k, 3), v₀ (n, k, 3)) in ground, from the joints' motion subspaces of ``kinematics``
+    (couplers by the chain rule), so that a point p fixed in the body moves by ∂p/∂q = ω × p + v₀."""
     # d(coordinate)/d(requested coordinate): itself, and the dependents of couplers it drives
     factor = {c: {c: 1.0} for c in coordinates}
     for coupler in model.couplers:
@@ -146,46 +143,26 @@ def _poses(
         while body != GROUND and body not in needed:
             needed.add(body)
             body = parent_of[body]
-    n = len(next(iter(q.values())))
-    poses = {GROUND: (np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3)))}
+    n = len(kinematics.bodies[GROUND].origin_m)
     k = len(coordinates)
     motion = {GROUND: (np.zeros((n, k, 3)), np.zeros((n, k, 3)))}
     for joint in model.joints:
         if joint.child not in needed:
             continue
-        R_FM = np.broadcast_to(np.eye(3), (n, 3, 3))
-        p_FM = np.zeros((n, 3))
-        ang = {c: np.zeros((n, 3)) for c in coordinates}  # joint partials in F
-        lin = {c: np.zeros((n, 3)) for c in coordinates}
-        for ax in joint.moving_axes:
-            value, d1, _ = ax.function.evaluate(q[ax.coordinate] if ax.coordinate else np.zeros(n))
-            axis = np.asarray(ax.axis)
-            touched = [(c, f[ax.coordinate]) for c, f in factor.items() if ax.coordinate in f]
-            if ax.kind == "rotation":
-                axis_F = R_FM @ axis
-                for c, f in touched:
-                    ang[c] = ang[c] + axis_F * (d1 * f)[:, None]
-                R_FM = R_FM @ rotation_about(axis, value)
-            else:
-                p_FM = p_FM + value[:, None] * axis
-                for c, f in touched:
-                    lin[c] = lin[c] + (d1 * f)[:, None] * axis
-        R_parent, origin_parent = poses[joint.parent]
-        R_GF = R_parent @ np.asarray(joint.parent_offset_R)
-        point_M = (
-            origin_parent + R_parent @ np.asarray(joint.parent_offset_m) + np.einsum("nij,nj->ni", R_GF, p_FM)
-        )
-        R_GC = R_GF @ R_FM @ np.asarray(joint.child_offset_R).T
-        poses[joint.child] = (R_GC, point_M - R_GC @ np.asarray(joint.child_offset_m))
+        state = kinematics.joints[joint.name]
+        w = np.zeros((n, k, 3))
+        v = np.zeros((n, k, 3))
+        for i, c in enumerate(coordinates):
+            for coordinate, f in factor[c].items():
+                if coordinate in state.partials:
+                    angular, linear = state.partials[coordinate]
+                    f = np.asarray(f)[..., None]
+                    w[:, i] += angular * f
+                    v[:, i] += linear * f
+        v -= _cross(w, state.point_m[:, None, :])  # the rotation is about M
         w_parent, v_parent = motion[joint.parent]
-        if k:
-            w = np.einsum("nij,nkj->nki", R_GF, np.stack([ang[c] for c in coordinates], axis=1))
-            v = np.einsum("nij,nkj->nki", R_GF, np.stack([lin[c] for c in coordinates], axis=1))
-            v = v - _cross(w, point_M[:, None, :])  # the rotation is about M
-            motion[joint.child] = (w_parent + w, v_parent + v)
-        else:
-            motion[joint.child] = (w_parent, v_parent)
-    return poses, motion
+        motion[joint.child] = (w_parent + w, v_parent + v)
+    return motion
 
 
 def _lengths_and_pull(
@@ -196,20 +173,25 @@ def _lengths_and_pull(
     femur: str,
     with_pull: bool,
     coordinates: tuple[str, ...] = (),
+    kinematics: Kinematics | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Path lengths (n, m) m, pulls (n, m, 3) and moment arms −∂L/∂q (n, m, k) m about
     ``coordinates``, analytic: Σ over the active segments of û·(∂p_end/∂q − ∂p_start/∂q). A
     conditional via point counts as it is on the frame (as OpenSim's ``computeMomentArm``).
-    The body poses come from :func:`_poses` (numpy, over all frames); the paths themselves are
-    walked frame by frame in :func:`_walk_paths` (compiled)."""
+    The body poses are those of ``kinematics`` (the inverse dynamics' forward kinematics on the
+    same ``q``; computed here if None); the paths are walked frame by frame in
+    :func:`_walk_paths` (compiled)."""
     n = len(next(iter(q.values())))
     k = len(coordinates)
     points = [p for muscle in muscles for p in muscle.points]
-    poses, motion = _poses(model, q, {p.body for p in points} | {femur}, coordinates)
-    bodies = list(poses)
+    if kinematics is None:
+        zeros = {c: np.zeros_like(v) for c, v in q.items()}
+        kinematics = forward_kinematics(model, q, zeros, zeros)
+    motion = _body_motion(model, kinematics, q, {p.body for p in points} | {femur}, coordinates)
+    bodies = list(motion)
     body_index = {b: i for i, b in enumerate(bodies)}
-    R = np.ascontiguousarray(np.stack([np.broadcast_to(poses[b][0], (n, 3, 3)) for b in bodies]))
-    origin = np.ascontiguousarray(np.stack([poses[b][1] for b in bodies]))
+    R = np.ascontiguousarray(np.stack([kinematics.bodies[b].R_ground_body for b in bodies]))
+    origin = np.ascontiguousarray(np.stack([kinematics.bodies[b].origin_m for b in bodies]))
     omega = np.ascontiguousarray(np.stack([motion[b][0] for b in bodies]))
     v0 = np.ascontiguousarray(np.stack([motion[b][1] for b in bodies]))
     moving = [i for i, p in enumerate(points) if p.moving is not None]
@@ -347,10 +329,12 @@ def path_geometry(
     *,
     pelvis: str,
     femur: str,
+    kinematics: Kinematics | None = None,
 ) -> PathGeometry:
     """Evaluate the units ``unit_members`` (unit → model muscle names) on the frames of ``q``
     (every model coordinate, rad or m, (n,) each). Moment arms −∂L/∂q analytically about each of
-    ``coordinates``. Raises ``ValueError`` when a member is missing or a
+    ``coordinates``. ``kinematics``: ``dynamics.forward_kinematics`` already run on the same
+    ``q`` (the inverse dynamics' own), else it is run here. Raises ``ValueError`` when a member is missing or a
     wrapped path is met (the caller then keeps the fitted geometry)."""
     missing = sorted({n for members in unit_members.values() for n in members if n not in paths})
     if missing:
@@ -362,7 +346,9 @@ def path_geometry(
         )
     names = [n for members in unit_members.values() for n in members]
     muscles = [paths[n] for n in names]
-    length, pull, arms = _lengths_and_pull(model, q, muscles, pelvis, femur, True, tuple(coordinates))
+    length, pull, arms = _lengths_and_pull(
+        model, q, muscles, pelvis, femur, True, tuple(coordinates), kinematics
+    )
     return lumped_geometry(paths, unit_members, names, length, arms, pull, coordinates)
 
 

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .dynamics import ExternalWrench, inverse_dynamics
+from .dynamics import ExternalWrench, Kinematics, inverse_dynamics
 from .filtering import smooth_and_differentiate
 from .grf import EstimatedGrf, estimate_grf
 from .model import Model
@@ -236,7 +236,7 @@ def hip_forces(
             notes.append(f"muscle strengths from the model ({strengths.family} muscle names)")
     paths = None
     if model_osim is not None and muscle_geometry == "model":
-        paths = _model_paths(model, model_muscles, s, q, notes)
+        paths = _model_paths(model, model_muscles, s, q, notes, dyn.kinematics)
     hip = _hip_contact(
         model, s, q, qd, dyn, notes, balance, _SoSettings(strengths, normaliser, exponent, paths)
     )
@@ -287,10 +287,16 @@ class _SoSettings:
 
 
 def _model_paths(
-    model: Model, paths: dict[str, MusclePath], s: str, q: dict, notes: list[str]
+    model: Model,
+    paths: dict[str, MusclePath],
+    s: str,
+    q: dict,
+    notes: list[str],
+    kinematics: Kinematics | None = None,
 ) -> tuple[PathGeometry, PathGeometry] | None:
-    """The model's own muscle paths for the engine's units on side ``s``, or None (noted) when the
-    model's muscles do not cover them or need wrapping: the fitted Rajagopal geometry is used then."""
+    """The model's own muscle paths for the engine's units on side ``s`` (on the body poses of the
+    inverse dynamics, ``kinematics``, if given), or None (noted) when the model's muscles do not cover them
+    or need wrapping: the fitted Rajagopal geometry is used then."""
     from worker.engine import muscles
 
     try:
@@ -305,7 +311,7 @@ def _model_paths(
         hip = {u: members[u] for u in muscles.MUSCLE_NAMES}
         leg = {u: m for u, m in members.items() if u not in hip}
         hip_coordinates = (f"hip_flexion_{s}", f"hip_adduction_{s}", f"hip_rotation_{s}", f"knee_angle_{s}")
-        bodies = {"pelvis": model.body("pelvis"), "femur": model.body(f"femur_{s}")}
+        bodies = {"pelvis": model.body("pelvis"), "femur": model.body(f"femur_{s}"), "kinematics": kinematics}
         hip_geometry = path_geometry(model, paths, hip, q, hip_coordinates, **bodies)
         leg_geometry = path_geometry(model, paths, leg, q, (f"knee_angle_{s}", f"ankle_angle_{s}"), **bodies)
     except (KeyError, ValueError) as exc:
