@@ -364,34 +364,38 @@ def lumped_geometry(
     """Units from their members' per-frame lengths (n, m), moment arms (n, m, k) and pelvis-exit
     pulls (n, m, 3; NaN where a member does not leave the pelvis), columns in ``names`` order:
     F_max-weighted means (the pull: the F_max-weighted sum of the members' pulls, normalised)."""
-    length, arms, pull = length_m, moment_arm_m, pull_femur
     column = {n: i for i, n in enumerate(names)}
-    out_len, out_arm, out_dir, f_max, l_opt, l_ts, alpha = [], [], [], [], [], [], []
-    for members in unit_members.values():
-        idx = [column[n] for n in members]
-        f = np.array([paths[n].max_isometric_force_N for n in members])
-        w = f / f.sum()
-        out_len.append(length[:, idx] @ w)
-        out_arm.append(np.einsum("nmj,m->nj", arms[:, idx], w))
-        # F_max-weighted over the members that leave the pelvis on each frame; zero where none
-        # does (the knee/ankle muscles: no pull on the leg at the hip)
-        d = np.einsum("nmj,m->nj", np.nan_to_num(pull[:, idx]), f)
-        norm = np.linalg.norm(d, axis=1, keepdims=True)
-        out_dir.append(np.divide(d, norm, out=np.zeros_like(d), where=norm > 0))
-        f_max.append(f.sum())
-        l_opt.append(float(w @ [paths[n].optimal_fiber_length_m for n in members]))
-        l_ts.append(float(w @ [paths[n].tendon_slack_length_m for n in members]))
-        alpha.append(float(w @ [paths[n].pennation_at_optimal_rad for n in members]))
+    member_f = [np.array([paths[n].max_isometric_force_N for n in members]) for members in unit_members.values()]
+    # (members, units): each member's F_max in its unit's column; the weights f/Σf
+    strength = np.zeros((len(names), len(unit_members)))
+    for u, (members, f) in enumerate(zip(unit_members.values(), member_f)):
+        strength[[column[n] for n in members], u] = f
+    f_max = strength.sum(axis=0)
+    weight = strength / f_max
+    out_len = length_m @ weight
+    out_arm = np.swapaxes(np.swapaxes(moment_arm_m, 1, 2) @ weight, 1, 2)
+    # F_max-weighted over the members that leave the pelvis on each frame; zero where none
+    # does (the knee/ankle muscles: no pull on the leg at the hip)
+    d = np.swapaxes(np.swapaxes(np.nan_to_num(pull_femur), 1, 2) @ strength, 1, 2)
+    norm = np.sqrt(np.einsum("nuj,nuj->nu", d, d))[..., None]
+    out_dir = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
+
+    def weighted(attribute: str) -> np.ndarray:  # per unit, F_max-weighted over its members
+        return np.array(
+            [float(f / f.sum() @ [getattr(paths[n], attribute) for n in members])
+             for members, f in zip(unit_members.values(), member_f)]
+        )  # fmt: skip
+
     return PathGeometry(
         units=tuple(unit_members),
         coordinates=tuple(coordinates),
-        length_m=np.stack(out_len, axis=1),
-        moment_arm_m=np.stack(out_arm, axis=1),
-        direction_femur=np.stack(out_dir, axis=1),
-        max_isometric_force_N=np.array(f_max),
-        optimal_fiber_length_m=np.array(l_opt),
-        tendon_slack_length_m=np.array(l_ts),
-        pennation_at_optimal_rad=np.array(alpha),
+        length_m=out_len,
+        moment_arm_m=out_arm,
+        direction_femur=out_dir,
+        max_isometric_force_N=f_max,
+        optimal_fiber_length_m=weighted("optimal_fiber_length_m"),
+        tendon_slack_length_m=weighted("tendon_slack_length_m"),
+        pennation_at_optimal_rad=weighted("pennation_at_optimal_rad"),
     )
 
 

@@ -100,46 +100,36 @@ def solve_static_optimisation(
 
     bound = np.where(np.isfinite(upper), upper, 0.0)
 
-    def primal_of(s: np.ndarray) -> np.ndarray:
-        return np.minimum(_root(np.maximum(s, 0.0) / p, p), upper)
-
-    # start from the multipliers of the minimum-Σx² problem: close, and a valid ascent start
-    At = np.transpose(A, (0, 2, 1))
-    AtA = At @ A
-    lam = np.linalg.solve(AtA + 1e-9 * np.eye(k), tau[..., None])[..., 0]
     scale = 1.0 + np.abs(tau).max() if n else 1.0
+    lam = np.empty((n, k))
+    x = np.empty((n, m + 2 * k))
+    residual = np.empty((n, k))
     frame_iterations = np.zeros(n, dtype=np.int64)
-    _dual_newton(np.ascontiguousarray(A), np.ascontiguousarray(tau), lam, upper, s_cap, bound, p,
-                 tolerance_Nm * scale, 1e-12 * scale, max_iterations, frame_iterations)  # fmt: skip
+    _dual_newton(np.ascontiguousarray(A), np.ascontiguousarray(tau), upper, s_cap, bound, p, tolerance_Nm * scale,
+                 1e-12 * scale, max_iterations, lam, x, residual, frame_iterations)  # fmt: skip
     iterations = int(frame_iterations.max()) if n else 1
-    x = primal_of((A @ lam[..., None])[..., 0])
-    residual = (At @ x[..., None])[..., 0] - tau
     forces = x[:, :m] * F0
     reserve = RESERVE_STRENGTH_NM * (x[:, m : m + k] - x[:, m + k :])
     converged = np.abs(residual).max(axis=1) < 1e-4 * scale
     return StaticOptimisationResult(forces, reserve, residual, converged, iterations)
 
 
-def _root(v: np.ndarray, p: float) -> np.ndarray:
-    """v^{1/(p−1)} for v ≥ 0 (p = 3: √v, without a general power)."""
-    return np.sqrt(v) if p == 3.0 else v ** (1.0 / (p - 1.0))
-
-
 @numba.njit(cache=True, nogil=True)
-def _dual_newton(A, tau, lam, upper, s_cap, bound, p, tolerance, ridge, max_iterations, iterations):
-    """Damped Newton ascent on the concave dual D(λ), frame by frame, in place on ``lam`` (n, k).
+def _dual_newton(A, tau, upper, s_cap, bound, p, tolerance, ridge, max_iterations, lam, x, residual, iterations):
+    """Damped Newton ascent on the concave dual D(λ), frame by frame: multipliers ``lam`` (n, k),
+    primal ``x`` (n, M), ``residual`` Aᵀx − τ (n, k) and ``iterations`` (n,) are written.
 
     A (n, M, k) actuator moment arms × strengths, tau (n, k); upper, s_cap, bound (M,): the cap on
-    x, the s = Aᵀλ where x(s) reaches it, and the cap where finite (else 0). A frame stops when
-    max |∇D| < ``tolerance``; ``iterations[f]``: the iteration that found it so (max_iterations if
-    none did). The Newton matrix gets ``ridge``·I; the step is halved while the dual decreases
-    (30 trials, then halved once more)."""
+    x, the s = Aλ where x(s) reaches it, and the cap where finite (else 0). Each frame starts
+    from the multipliers of the minimum-Σx² problem (close, and a valid ascent start) and stops
+    when max |∇D| < ``tolerance``; ``iterations[f]``: the iteration that found it so
+    (max_iterations if none did). The Newton matrix gets ``ridge``·I; the step is halved while the
+    dual decreases (30 trials, then halved once more)."""
     n, M, k = A.shape
     s = np.empty(M)
     v = np.empty(M)
     root = np.empty(M)
     s_step = np.empty(M)
-    curvature = np.empty(M)
     grad = np.empty(k)
     step = np.empty(k)
     trial_lam = np.empty(k)
@@ -147,6 +137,16 @@ def _dual_newton(A, tau, lam, upper, s_cap, bound, p, tolerance, ridge, max_iter
     for f in range(n):
         Af = A[f]
         lf = lam[f]
+        for a in range(k):
+            for b in range(a, k):
+                acc = 0.0
+                for i in range(M):
+                    acc += Af[i, a] * Af[i, b]
+                H[a, b] = acc
+                H[b, a] = acc
+            H[a, a] += 1e-9
+            grad[a] = tau[f, a]
+        _solve_in_place(H, grad, lf)
         iterations[f] = max_iterations
         for iteration in range(1, max_iterations + 1):
             for i in range(M):
@@ -157,30 +157,36 @@ def _dual_newton(A, tau, lam, upper, s_cap, bound, p, tolerance, ridge, max_iter
                 v[i] = max(acc, 0.0) / p
                 root[i] = np.sqrt(v[i]) if p == 3.0 else v[i] ** (1.0 / (p - 1.0))
             # the primal x(s) = min((s/p)^{1/(p−1)}, cap) and the dual's gradient τ − A x
+            # (an actuator at x = 0 adds nothing: skipped)
+            for j in range(k):
+                grad[j] = tau[f, j]
+            for i in range(M):
+                xi = min(root[i], upper[i])
+                if xi != 0.0:
+                    for j in range(k):
+                        grad[j] -= Af[i, j] * xi
             worst = 0.0
             for j in range(k):
-                acc = 0.0
-                for i in range(M):
-                    acc += Af[i, j] * min(root[i], upper[i])
-                grad[j] = tau[f, j] - acc
                 worst = max(worst, abs(grad[j]))
             if worst < tolerance:
                 iterations[f] = iteration
                 break
             # dx/ds = (s/p)^{(2−p)/(p−1)} / (p (p−1)) below the cap (p = 3: 1/(2√(3s))); saturated
-            # or inactive actuators add no curvature
-            for i in range(M):
-                if s[i] > 0.0 and s[i] < s_cap[i]:
-                    c = 1.0 / root[i] if p == 3.0 else v[i] ** ((2.0 - p) / (p - 1.0))
-                    curvature[i] = c / (p * (p - 1.0))
-                else:
-                    curvature[i] = 0.0
+            # or inactive actuators add no curvature (skipped); H is symmetric
             for a in range(k):
                 for b in range(k):
-                    acc = 0.0
-                    for i in range(M):
-                        acc += Af[i, a] * curvature[i] * Af[i, b]
-                    H[a, b] = acc + (ridge if a == b else 0.0)
+                    H[a, b] = 0.0
+            for i in range(M):
+                if s[i] > 0.0 and s[i] < s_cap[i]:
+                    c = (1.0 / root[i] if p == 3.0 else v[i] ** ((2.0 - p) / (p - 1.0))) / (p * (p - 1.0))
+                    for a in range(k):
+                        ca = Af[i, a] * c
+                        for b in range(a, k):
+                            H[a, b] += ca * Af[i, b]
+            for a in range(k):
+                H[a, a] += ridge
+                for b in range(a + 1, k):
+                    H[b, a] = H[a, b]
             _solve_in_place(H, grad, step)
             for i in range(M):
                 acc = 0.0
@@ -207,6 +213,16 @@ def _dual_newton(A, tau, lam, upper, s_cap, bound, p, tolerance, ridge, max_iter
                 t *= 0.5
             for j in range(k):
                 lf[j] += t * step[j]
+        for j in range(k):
+            residual[f, j] = -tau[f, j]
+        for i in range(M):
+            acc = 0.0
+            for j in range(k):
+                acc += Af[i, j] * lf[j]
+            w = max(acc, 0.0) / p
+            x[f, i] = min(np.sqrt(w) if p == 3.0 else w ** (1.0 / (p - 1.0)), upper[i])
+            for j in range(k):
+                residual[f, j] += Af[i, j] * x[f, i]
 
 
 @numba.njit(cache=True, nogil=True)
