@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from ..constants import GRAVITY_M_S2
@@ -90,6 +91,13 @@ def _fmm_coefficients(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndar
         slope = np.diff(y) / np.diff(x)
         b = np.append(slope, slope[-1])
         return b, np.zeros(n), np.zeros(n)
+    return _fmm_cubic(x, y)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division semantics (inf, nan)
+def _fmm_cubic(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cubic case (≥ 4 knots) of :func:`_fmm_coefficients`, compiled: FMM's loops as written."""
+    n = len(x)
     nm1 = n - 1
     b, c, d = np.zeros(n), np.zeros(n), np.zeros(n)
     d[0] = x[1] - x[0]
