@@ -17,9 +17,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from .model import GROUND, Joint, Model, rotation_about
+from .model import GROUND, Model
 
 
 @dataclass(frozen=True)
@@ -104,37 +105,6 @@ def _function_of(joint_axis, q: dict, qd: dict, qdd: dict, n: int):
     return value, d1 * qd[c], d2 * qd[c] ** 2 + d1 * qdd[c], d1
 
 
-def _joint_local_motion(joint: Joint, q: dict, qd: dict, qdd: dict, n: int):
-    """Pose, velocity and acceleration of M relative to F, expressed in F, and the
-    per-coordinate partials (angular, linear) in F."""
-    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-    omega = np.zeros((n, 3))
-    alpha = np.zeros((n, 3))
-    p = np.zeros((n, 3))
-    v = np.zeros((n, 3))
-    a = np.zeros((n, 3))
-    partials: dict[str, list[np.ndarray]] = {}
-    for ax in joint.moving_axes:
-        value, rate, rate2, dvalue_dq = _function_of(ax, q, qd, qdd, n)
-        if ax.kind == "rotation":
-            axis_F = _mv(R, np.asarray(ax.axis))  # body-fixed: current axis in F
-            alpha += axis_F * rate2[:, None] + _cross(omega, axis_F) * rate[:, None]
-            omega += axis_F * rate[:, None]
-            R = R @ rotation_about(np.asarray(ax.axis), value)
-            if ax.coordinate:
-                entry = partials.setdefault(ax.coordinate, [np.zeros((n, 3)), np.zeros((n, 3))])
-                entry[0] = entry[0] + axis_F * dvalue_dq[:, None]
-        else:
-            axis = np.asarray(ax.axis)
-            p += value[:, None] * axis
-            v += rate[:, None] * axis
-            a += rate2[:, None] * axis
-            if ax.coordinate:
-                entry = partials.setdefault(ax.coordinate, [np.zeros((n, 3)), np.zeros((n, 3))])
-                entry[1] = entry[1] + dvalue_dq[:, None] * axis
-    return R, omega, alpha, p, v, a, partials
-
-
 def apply_couplers(model: Model, q: dict, qd: dict, qdd: dict) -> tuple[dict, dict, dict]:
     """Dependent coordinates of the model's couplers from their independent ones (chain rule)."""
     if not model.couplers:
@@ -149,43 +119,190 @@ def apply_couplers(model: Model, q: dict, qd: dict, qdd: dict) -> tuple[dict, di
 
 
 def forward_kinematics(model: Model, q: dict, qd: dict, qdd: dict) -> Kinematics:
-    """Propagate poses, velocities and accelerations from the ground (rad, m, s)."""
+    """Propagate poses, velocities and accelerations from the ground (rad, m, s).
+
+    The transform axes' functions are evaluated here over all frames (numpy); the joint algebra
+    runs frame by frame in :func:`_propagate` (compiled)."""
     q, qd, qdd = apply_couplers(model, q, qd, qdd)
     n = len(next(iter(q.values())))
-    ground = BodyState(
-        np.broadcast_to(np.eye(3), (n, 3, 3)).copy(),
-        np.zeros((n, 3)),
-        np.zeros((n, 3)),
-        np.zeros((n, 3)),
-        np.zeros((n, 3)),
-    )
-    bodies: dict[str, BodyState] = {GROUND: ground}
-    joints: dict[str, JointState] = {}
-    for joint in model.joints:
-        parent = bodies[joint.parent]
-        R_FM, omega_FM, alpha_FM, p_FM, v_FM, a_FM, partials_F = _joint_local_motion(joint, q, qd, qdd, n)
-        Rp, wp, alp = parent.R_ground_body, parent.omega_rad_s, parent.alpha_rad_s2
-        r_PF = Rp @ np.asarray(joint.parent_offset_m)
-        R_GF = Rp @ np.asarray(joint.parent_offset_R)
-        acc_F = parent.origin_acc_m_s2 + _cross(alp, r_PF) + _cross(wp, _cross(wp, r_PF))
-        r_FM = _mv(R_GF, p_FM)
-        v_rel = _mv(R_GF, v_FM)
-        point_M = parent.origin_m + r_PF + r_FM
-        acc_M = (
-            acc_F + _cross(alp, r_FM) + _cross(wp, _cross(wp, r_FM)) + 2 * _cross(wp, v_rel) + _mv(R_GF, a_FM)
-        )
-        omega_rel = _mv(R_GF, omega_FM)
-        omega = wp + omega_rel
-        alpha = alp + _mv(R_GF, alpha_FM) + _cross(wp, omega_rel)
-        R_GC = R_GF @ R_FM @ np.asarray(joint.child_offset_R).T
-        r_MC = -(R_GC @ np.asarray(joint.child_offset_m))
-        origin = point_M + r_MC
-        acc = acc_M + _cross(alpha, r_MC) + _cross(omega, _cross(omega, r_MC))
-        bodies[joint.child] = BodyState(R_GC, origin, omega, alpha, acc)
-        joints[joint.name] = JointState(
-            point_M, {c: (_mv(R_GF, ang), _mv(R_GF, lin)) for c, (ang, lin) in partials_F.items()}
-        )
-    return Kinematics(bodies, joints)
+    joints = model.joints
+    index = {GROUND: 0} | {joint.child: i + 1 for i, joint in enumerate(joints)}
+    axes = [(j, ax) for j, joint in enumerate(joints) for ax in joint.moving_axes]
+    first_axis = np.cumsum([0] + [len(joint.moving_axes) for joint in joints]).astype(np.int64)
+    # per axis: value, rate, second rate and ∂value/∂q on every frame
+    functions = np.zeros((len(axes), 4, n))
+    for i, (_, ax) in enumerate(axes):
+        functions[i] = _function_of(ax, q, qd, qdd, n)
+    unit = np.array([np.asarray(ax.axis, float) / np.linalg.norm(ax.axis) for _, ax in axes]).reshape(-1, 3)
+    K = np.zeros((len(axes), 3, 3))  # cross-product matrices of the unit axes (Rodrigues, as rotation_about)
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -unit[:, 2], unit[:, 1], -unit[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = unit[:, 2], -unit[:, 1], unit[:, 0]
+    bodies_out = np.zeros((4, len(joints) + 1, n, 3))  # origin, ω, α, origin acceleration
+    R = np.zeros((len(joints) + 1, n, 3, 3))
+    R[0] = np.eye(3)
+    point_M = np.zeros((len(joints), n, 3))
+    partials = np.zeros((len(axes), 2, n, 3))  # per axis: (∂ω/∂q̇, ∂v_M/∂q̇) in ground, × ∂value/∂q
+    _propagate(
+        np.array([index[j.parent] for j in joints], dtype=np.int64),
+        np.array([j.parent_offset_m for j in joints], float).reshape(-1, 3),
+        np.array([j.parent_offset_R for j in joints], float).reshape(-1, 3, 3),
+        np.array([j.child_offset_m for j in joints], float).reshape(-1, 3),
+        np.array([j.child_offset_R for j in joints], float).reshape(-1, 3, 3),
+        first_axis, np.array([ax.kind == "rotation" for _, ax in axes], dtype=np.bool_),
+        np.array([ax.axis for _, ax in axes], float).reshape(-1, 3), K, K @ K, functions,
+        R, bodies_out, point_M, partials,
+    )  # fmt: skip
+    origin, omega, alpha, acc = bodies_out[0], bodies_out[1], bodies_out[2], bodies_out[3]
+    bodies = {name: BodyState(R[i], origin[i], omega[i], alpha[i], acc[i]) for name, i in index.items()}
+    joint_states: dict[str, JointState] = {}
+    for j, joint in enumerate(joints):
+        by_coordinate: dict[str, list[np.ndarray]] = {}
+        for i in range(first_axis[j], first_axis[j + 1]):
+            ax = axes[i][1]
+            if ax.coordinate:
+                slot = 0 if ax.kind == "rotation" else 1
+                entry = by_coordinate.setdefault(ax.coordinate, [np.zeros((n, 3)), np.zeros((n, 3))])
+                entry[slot] = entry[slot] + partials[i, slot]
+        joint_states[joint.name] = JointState(point_M[j], {c: (ang, lin) for c, (ang, lin) in by_coordinate.items()})
+    return Kinematics(bodies, joint_states)
+
+
+@numba.njit(cache=True, nogil=True)
+def _propagate(parent, parent_offset_m, parent_offset_R, child_offset_m, child_offset_R, first_axis, rotation,
+               axis, K, KK, functions, R, bodies, point_M, partials):  # fmt: skip
+    """Frame by frame, joint by joint from the ground (body 0) outwards: the joint's local motion
+    (rotations body-fixed about their axes in order, Rodrigues I + sin·K + (1 − cos)·K², then the
+    translations along the parent-offset axes), then the child's pose, ω, α and origin
+    acceleration in ground (``R``, ``bodies[0:4]``), the joint centre M and each axis' motion
+    subspace (``partials``: angular, linear, ground frame)."""
+    n = R.shape[1]
+    R_FM = np.empty((3, 3))
+    rot = np.empty((3, 3))
+    tmp = np.empty((3, 3))
+    R_GF = np.empty((3, 3))
+    R_GM = np.empty((3, 3))
+    w_FM = np.empty(3)
+    al_FM = np.empty(3)
+    p_FM = np.empty(3)
+    v_FM = np.empty(3)
+    a_FM = np.empty(3)
+    axis_F = np.empty(3)
+    c1 = np.empty(3)
+    r_PF = np.empty(3)
+    r_FM = np.empty(3)
+    v_rel = np.empty(3)
+    w_rel = np.empty(3)
+    r_MC = np.empty(3)
+    acc_F = np.empty(3)
+    c2 = np.empty(3)
+    for f in range(n):
+        for j in range(len(parent)):
+            b = parent[j]
+            c = j + 1
+            Rp = R[b, f]
+            wp = bodies[1, b, f]
+            alp = bodies[2, b, f]
+            # local motion of M relative to F, in F
+            for r in range(3):
+                for k in range(3):
+                    R_FM[r, k] = 1.0 if r == k else 0.0
+                w_FM[r] = al_FM[r] = p_FM[r] = v_FM[r] = a_FM[r] = 0.0
+            for i in range(first_axis[j], first_axis[j + 1]):
+                value, rate, rate2, dq = functions[i, 0, f], functions[i, 1, f], functions[i, 2, f], functions[i, 3, f]
+                if rotation[i]:
+                    for r in range(3):  # the body-fixed axis, in F
+                        axis_F[r] = R_FM[r, 0] * axis[i, 0] + R_FM[r, 1] * axis[i, 1] + R_FM[r, 2] * axis[i, 2]
+                    _cross3(w_FM, axis_F, c1)
+                    for r in range(3):
+                        al_FM[r] += axis_F[r] * rate2 + c1[r] * rate
+                        w_FM[r] += axis_F[r] * rate
+                    s, co = np.sin(value), np.cos(value)
+                    for r in range(3):
+                        for k in range(3):
+                            rot[r, k] = (1.0 if r == k else 0.0) + s * K[i, r, k] + (1.0 - co) * KK[i, r, k]
+                    _matmul3(R_FM, rot, tmp)
+                    R_FM[:, :] = tmp
+                    for r in range(3):
+                        partials[i, 0, f, r] = axis_F[r] * dq  # in F for now
+                else:
+                    for r in range(3):
+                        p_FM[r] += value * axis[i, r]
+                        v_FM[r] += rate * axis[i, r]
+                        a_FM[r] += rate2 * axis[i, r]
+                        partials[i, 1, f, r] = dq * axis[i, r]
+            # the child in ground
+            _matvec3(Rp, parent_offset_m[j], r_PF)
+            _matmul3(Rp, parent_offset_R[j], R_GF)
+            _cross3(alp, r_PF, c1)
+            _cross3(wp, r_PF, c2)
+            _cross3(wp, c2, acc_F)
+            for r in range(3):
+                acc_F[r] += bodies[3, b, f, r] + c1[r]
+            _matvec3(R_GF, p_FM, r_FM)
+            _matvec3(R_GF, v_FM, v_rel)
+            for r in range(3):
+                point_M[j, f, r] = bodies[0, b, f, r] + r_PF[r] + r_FM[r]
+            acc = bodies[3, c, f]
+            _cross3(alp, r_FM, c1)
+            _cross3(wp, r_FM, c2)
+            _cross3(wp, c2, r_MC)
+            for r in range(3):
+                acc[r] = acc_F[r] + c1[r] + r_MC[r]
+            _cross3(wp, v_rel, c1)
+            _matvec3(R_GF, a_FM, c2)
+            for r in range(3):
+                acc[r] += 2.0 * c1[r] + c2[r]
+            _matvec3(R_GF, w_FM, w_rel)
+            omega = bodies[1, c, f]
+            alpha = bodies[2, c, f]
+            _matvec3(R_GF, al_FM, c1)
+            _cross3(wp, w_rel, c2)
+            for r in range(3):
+                omega[r] = wp[r] + w_rel[r]
+                alpha[r] = alp[r] + c1[r] + c2[r]
+            _matmul3(R_GF, R_FM, R_GM)
+            RC = R[c, f]
+            for r in range(3):
+                for k in range(3):
+                    RC[r, k] = R_GM[r, 0] * child_offset_R[j, k, 0] + R_GM[r, 1] * child_offset_R[j, k, 1] + \
+                        R_GM[r, 2] * child_offset_R[j, k, 2]
+            _matvec3(RC, child_offset_m[j], r_MC)
+            origin = bodies[0, c, f]
+            for r in range(3):
+                r_MC[r] = -r_MC[r]
+                origin[r] = point_M[j, f, r] + r_MC[r]
+            _cross3(alpha, r_MC, c1)
+            _cross3(omega, r_MC, c2)
+            _cross3(omega, c2, v_rel)
+            for r in range(3):
+                acc[r] = acc[r] + c1[r] + v_rel[r]
+            for i in range(first_axis[j], first_axis[j + 1]):
+                slot = 0 if rotation[i] else 1
+                for r in range(3):
+                    c1[r] = partials[i, slot, f, r]
+                _matvec3(R_GF, c1, c2)
+                for r in range(3):
+                    partials[i, slot, f, r] = c2[r]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cross3(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _matvec3(M, v, out):
+    for r in range(3):
+        out[r] = M[r, 0] * v[0] + M[r, 1] * v[1] + M[r, 2] * v[2]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _matmul3(A, B, out):
+    for r in range(3):
+        for k in range(3):
+            out[r, k] = A[r, 0] * B[0, k] + A[r, 1] * B[1, k] + A[r, 2] * B[2, k]
 
 
 def inverse_dynamics(
