@@ -90,3 +90,21 @@ def test_the_worker_warm_up_compiles_the_kernel_a_cup_optimisation_runs():
     axes[..., 2] = 1.0
     worst_frame.worst_frames(axes, np.random.default_rng(0).normal(size=(5, 3)))
     assert len(worst_frame._kernel.signatures) == before  # the same signature: nothing compiled again
+
+
+def test_the_worker_warm_up_compiles_the_kernels_a_hip_forces_job_runs(shared_data):
+    """worker/warmup.py: a pool process compiles the inverse pipeline's kernels with the types a
+    real hip forces run (gait2392 walk, its model and measured GRFs) calls them with."""
+    from tests.integration.test_cup_optimisation_job import WALK
+    from worker import warmup
+    from worker.engine.inverse import dynamics, hip_forces, model, muscle_paths, static_optimisation
+
+    warmup.warm_inverse_kernels()
+    kernels = (dynamics._propagate, muscle_paths._walk_paths, static_optimisation._dual_newton, model._fmm_cubic)
+    before = [len(kernel.signatures) for kernel in kernels]
+    assert all(before)
+    walk = {name: shared_data(f"{WALK}/subject01_walk1_{name}") for name in ("ik.mot", "grf.mot", "grf.xml")}
+    result = hip_forces(walk["ik.mot"], grf_mot=walk["grf.mot"], grf_xml=walk["grf.xml"],
+                        model_osim=shared_data(f"{WALK}/subject01_simbody.osim"))  # fmt: skip
+    assert result.muscle_geometry == "model"
+    assert [len(kernel.signatures) for kernel in kernels] == before  # nothing compiled again

@@ -285,20 +285,20 @@ def _propagate(parent, parent_offset_m, parent_offset_R, child_offset_m, child_o
                     partials[i, slot, f, r] = c2[r]
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _cross3(a, b, out):
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
     out[2] = a[0] * b[1] - a[1] * b[0]
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _matvec3(M, v, out):
     for r in range(3):
         out[r] = M[r, 0] * v[0] + M[r, 1] * v[1] + M[r, 2] * v[2]
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _matmul3(A, B, out):
     for r in range(3):
         for k in range(3):
