@@ -286,6 +286,45 @@ def _propagate(parent, parent_offset_m, parent_offset_R, child_offset_m, child_o
 
 
 @numba.njit(cache=True, nogil=True)
+def _inertial_wrenches(R, state, com_body, inertia_body, mass, g, out):
+    """Per body and frame: m(a_com − g) into ``out[0]`` and, about the ground origin,
+    I_G α + ω × I_G ω + p_com × m(a_com − g) into ``out[1]`` (I_G = R I Rᵀ; ``state``: origin,
+    ω, α, origin acceleration)."""
+    r_com = np.empty(3)
+    c1 = np.empty(3)
+    c2 = np.empty(3)
+    a_com = np.empty(3)
+    RI = np.empty((3, 3))
+    I_G = np.empty((3, 3))
+    Iw = np.empty(3)
+    f_ = np.empty(3)
+    for b in range(R.shape[0]):
+        for f in range(R.shape[1]):
+            Rb = R[b, f]
+            origin, omega, alpha, acc = state[0, b, f], state[1, b, f], state[2, b, f], state[3, b, f]
+            _matvec3(Rb, com_body[b], r_com)
+            _cross3(alpha, r_com, c1)
+            _cross3(omega, r_com, c2)
+            _cross3(omega, c2, a_com)
+            for r in range(3):
+                a_com[r] = acc[r] + c1[r] + a_com[r]
+            _matmul3(Rb, inertia_body[b], RI)
+            for r in range(3):
+                for k in range(3):
+                    I_G[r, k] = RI[r, 0] * Rb[k, 0] + RI[r, 1] * Rb[k, 1] + RI[r, 2] * Rb[k, 2]
+            _matvec3(I_G, omega, Iw)
+            for r in range(3):
+                f_[r] = mass[b] * (a_com[r] - g[r])
+                out[0, b, f, r] = f_[r]
+                r_com[r] = origin[r] + r_com[r]  # the centre of mass itself
+            _matvec3(I_G, alpha, c1)
+            _cross3(omega, Iw, c2)
+            _cross3(r_com, f_, a_com)
+            for r in range(3):
+                out[1, b, f, r] = c1[r] + c2[r] + a_com[r]
+
+
+@numba.njit(cache=True, nogil=True)
 def _cross3(a, b, out):
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
@@ -322,29 +361,20 @@ def inverse_dynamics(
         raise KeyError("motion lacks model coordinates: " + ", ".join(missing))
     kin = forward_kinematics(model, q, qd, qdd)
     g = np.asarray(model.gravity_m_s2, float)
-    # inertial wrench of each body minus its external loads: force, and moment about its COM
-    force: dict[str, np.ndarray] = {}
-    moment_about_origin: dict[str, np.ndarray] = {}
-    for name, body in model.bodies.items():
-        s = kin.bodies[name]
-        r_com = s.R_ground_body @ np.asarray(body.com_in_body_m)
-        com = s.origin_m + r_com
-        a_com = (
-            s.origin_acc_m_s2
-            + _cross(s.alpha_rad_s2, r_com)
-            + _cross(s.omega_rad_s, _cross(s.omega_rad_s, r_com))
-        )
-        I_G = (
-            s.R_ground_body
-            @ np.asarray(body.inertia_com_body_kgm2)
-            @ np.transpose(s.R_ground_body, (0, 2, 1))
-        )
-        Iw = _mv(I_G, s.omega_rad_s)
-        f = body.mass_kg * (a_com - g)
-        m_com = _mv(I_G, s.alpha_rad_s2) + _cross(s.omega_rad_s, Iw)
-        force[name] = f
-        # moments are carried about the ground origin, then shifted to each joint centre
-        moment_about_origin[name] = m_com + _cross(com, f)
+    # inertial wrench of each body minus its external loads: force, and moment about the origin
+    names = list(model.bodies)
+    states = [kin.bodies[name] for name in names]
+    wrench = np.empty((2, len(names), len(states[0].origin_m) if states else 0, 3))
+    _inertial_wrenches(
+        np.stack([s.R_ground_body for s in states]),
+        np.stack([np.stack([s.origin_m, s.omega_rad_s, s.alpha_rad_s2, s.origin_acc_m_s2]) for s in states], axis=1),
+        np.array([model.bodies[b].com_in_body_m for b in names], float).reshape(-1, 3),
+        np.array([model.bodies[b].inertia_com_body_kgm2 for b in names], float).reshape(-1, 3, 3),
+        np.array([model.bodies[b].mass_kg for b in names], float), g, wrench,
+    )  # fmt: skip
+    # moments are carried about the ground origin, then shifted to each joint centre
+    force = {name: wrench[0, i] for i, name in enumerate(names)}
+    moment_about_origin = {name: wrench[1, i] for i, name in enumerate(names)}
     for load in external:
         F = np.asarray(load.force_ground_N, float)
         force[load.body] = force[load.body] - F
