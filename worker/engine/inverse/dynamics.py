@@ -1,4 +1,4 @@
-"""Recursive Newton–Euler inverse dynamics (thesis eq. 3.1), vectorised over frames.
+"""Recursive Newton–Euler inverse dynamics (thesis eq. 3.1) on every frame of a motion.
 
 ``M(q)q̈ + C(q,q̇)q̇ + G(q) = Q(q)[F_G; τ]`` is solved for the generalized forces the way
 OpenSim's InverseDynamicsTool reports them: a forward pass propagates every body's pose,
@@ -10,7 +10,9 @@ subspace (∂ω/∂q̇_i, ∂v/∂q̇_i) gives the generalized force of coordina
 supply (eqs. 3.2–3.5).
 
 Arrays carry frames first: ``(n_frames, 3)`` vectors and ``(n_frames, 3, 3)`` rotations; all
-vectors are in the ground frame unless a name says otherwise. Only the ~14 bodies are looped.
+vectors are in the ground frame unless a name says otherwise. The forward pass and the bodies'
+inertial wrenches run frame by frame in compiled loops (numba); the backward pass is vectorised
+over frames.
 """
 
 from __future__ import annotations

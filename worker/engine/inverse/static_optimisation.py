@@ -11,7 +11,7 @@ optimisation balances every coordinate. Writing x_i = f_i/F_i and A = Ψ·diag(F
 conditions give x_i = (max(0, (Aᵀλ)_i)/p)^{1/(p−1)}, so the problem reduces to k unknown
 multipliers λ per frame: the concave dual
 D(λ) = λ·τ − (p−1) Σ (max(0, Aᵀλ)/p)^{p/(p−1)} (p = 3: λ·τ − 2 Σ (·/3)^{3/2}) is maximised by a
-damped Newton method that runs on every frame simultaneously (batched k×k solves), instead of a
+damped Newton method, frame by frame in one compiled loop (numba; k×k solves), instead of a
 general NLP solver per frame.
 
 Upper bound: eq. 3.15 only asks f ≥ 0; here also f ≤ F (activation ≤ 1, ``MAX_ACTIVATION``),
