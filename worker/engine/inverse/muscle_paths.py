@@ -26,12 +26,12 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
-from .dynamics import _cross, apply_couplers
-from .model import GROUND, Function, Model, rotation_about
+from .dynamics import Kinematics, _cross, forward_kinematics
+from .model import GROUND, Function, Model
 from .osim import _floats, _parse_function
-
 
 
 @dataclass(frozen=True)
@@ -126,15 +126,12 @@ class PathGeometry:
     pennation_at_optimal_rad: np.ndarray
 
 
-def _poses(
-    model: Model, q: dict, bodies: set[str], coordinates: tuple[str, ...] = ()
-) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]]:
-    """Ground rotation (n, 3, 3) and origin (n, 3) of ``bodies`` and their ancestors: the pose
-    part of ``dynamics.forward_kinematics`` (same joint algebra), without the other bodies; and
-    for each of ``coordinates`` the body's motion per unit coordinate, (ω (n, k, 3), v₀ (n, k, 3)), so
-    that a point p fixed in the body moves by ∂p/∂q = ω × p + v₀ (couplers by the chain rule)."""
-    zeros = {c: np.zeros_like(v) for c, v in q.items()}
-    q = apply_couplers(model, q, zeros, zeros)[0]
+def _body_motion(
+    model: Model, kinematics: Kinematics, q: dict, bodies: set[str], coordinates: tuple[str, ...]
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """For ``bodies`` and their ancestors, the body's motion per unit of each of ``coordinates``,
+    (ω (n, k, 3), v₀ (n, k, 3)) in ground, from the joints' motion subspaces of ``kinematics``
+    (couplers by the chain rule), so that a point p fixed in the body moves by ∂p/∂q = ω × p + v₀."""
     # d(coordinate)/d(requested coordinate): itself, and the dependents of couplers it drives
     factor = {c: {c: 1.0} for c in coordinates}
     for coupler in model.couplers:
@@ -146,88 +143,26 @@ def _poses(
         while body != GROUND and body not in needed:
             needed.add(body)
             body = parent_of[body]
-    n = len(next(iter(q.values())))
-    poses = {GROUND: (np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3)))}
+    n = len(kinematics.bodies[GROUND].origin_m)
     k = len(coordinates)
     motion = {GROUND: (np.zeros((n, k, 3)), np.zeros((n, k, 3)))}
     for joint in model.joints:
         if joint.child not in needed:
             continue
-        R_FM = np.broadcast_to(np.eye(3), (n, 3, 3))
-        p_FM = np.zeros((n, 3))
-        ang = {c: np.zeros((n, 3)) for c in coordinates}  # joint partials in F
-        lin = {c: np.zeros((n, 3)) for c in coordinates}
-        for ax in joint.moving_axes:
-            value, d1, _ = ax.function.evaluate(q[ax.coordinate] if ax.coordinate else np.zeros(n))
-            axis = np.asarray(ax.axis)
-            touched = [(c, f[ax.coordinate]) for c, f in factor.items() if ax.coordinate in f]
-            if ax.kind == "rotation":
-                axis_F = R_FM @ axis
-                for c, f in touched:
-                    ang[c] = ang[c] + axis_F * (d1 * f)[:, None]
-                R_FM = R_FM @ rotation_about(axis, value)
-            else:
-                p_FM = p_FM + value[:, None] * axis
-                for c, f in touched:
-                    lin[c] = lin[c] + (d1 * f)[:, None] * axis
-        R_parent, origin_parent = poses[joint.parent]
-        R_GF = R_parent @ np.asarray(joint.parent_offset_R)
-        point_M = (
-            origin_parent + R_parent @ np.asarray(joint.parent_offset_m) + np.einsum("nij,nj->ni", R_GF, p_FM)
-        )
-        R_GC = R_GF @ R_FM @ np.asarray(joint.child_offset_R).T
-        poses[joint.child] = (R_GC, point_M - R_GC @ np.asarray(joint.child_offset_m))
+        state = kinematics.joints[joint.name]
+        w = np.zeros((n, k, 3))
+        v = np.zeros((n, k, 3))
+        for i, c in enumerate(coordinates):
+            for coordinate, f in factor[c].items():
+                if coordinate in state.partials:
+                    angular, linear = state.partials[coordinate]
+                    f = np.asarray(f)[..., None]
+                    w[:, i] += angular * f
+                    v[:, i] += linear * f
+        v -= _cross(w, state.point_m[:, None, :])  # the rotation is about M
         w_parent, v_parent = motion[joint.parent]
-        if k:
-            w = np.einsum("nij,nkj->nki", R_GF, np.stack([ang[c] for c in coordinates], axis=1))
-            v = np.einsum("nij,nkj->nki", R_GF, np.stack([lin[c] for c in coordinates], axis=1))
-            v = v - _cross(w, point_M[:, None, :])  # the rotation is about M
-            motion[joint.child] = (w_parent + w, v_parent + v)
-        else:
-            motion[joint.child] = (w_parent, v_parent)
-    return poses, motion
-
-
-def _point_ground(
-    poses: dict, q: dict, point: PathPoint
-) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, dict]:
-    """(n, 3) ground position, (n,) active flag (None: a fixed or moving point, on every frame),
-    (n, 3) location in its body and {coordinate: (n, 3) ∂location/∂q} of one path point."""
-    R, origin = poses[point.body]
-    n = len(origin)
-    local = np.broadcast_to(np.asarray(point.location_m, float), (n, 3))
-    local_rate = {}
-    if point.moving is not None:
-        local = local.copy()
-        for axis, spec in enumerate(point.moving):
-            if spec is not None:
-                coordinate, function = spec
-                value, d1, _ = function.evaluate(q[coordinate])
-                local[:, axis] = value
-                local_rate.setdefault(coordinate, np.zeros((n, 3)))[:, axis] = d1
-    active = None
-    if point.condition is not None:
-        coordinate, low, high = point.condition
-        active = (q[coordinate] >= low) & (q[coordinate] <= high)
-    return origin + np.einsum("nij,nj->ni", R, local), active, local, local_rate
-
-
-def _point_rate(
-    poses: dict,
-    motion: dict,
-    point: PathPoint,
-    position: np.ndarray,
-    local_rate: dict,
-    coordinates: tuple[str, ...],
-) -> np.ndarray:
-    """(n, k, 3) ∂position/∂q of a path point about ``coordinates``: ω × p + v₀ of its body, plus
-    R ∂location/∂q for a moving point."""
-    w, v0 = motion[point.body]
-    rates = _cross(w, position[:, None, :]) + v0
-    for j, c in enumerate(coordinates):
-        if c in local_rate:
-            rates[:, j] += np.einsum("nij,nj->ni", poses[point.body][0], local_rate[c])
-    return rates
+        motion[joint.child] = (w_parent + w, v_parent + v)
+    return motion
 
 
 def _lengths_and_pull(
@@ -238,67 +173,151 @@ def _lengths_and_pull(
     femur: str,
     with_pull: bool,
     coordinates: tuple[str, ...] = (),
+    kinematics: Kinematics | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Path lengths (n, m) m, pulls (n, m, 3) and moment arms −∂L/∂q (n, m, k) m about
     ``coordinates``, analytic: Σ over the active segments of û·(∂p_end/∂q − ∂p_start/∂q). A
     conditional via point counts as it is on the frame (as OpenSim's ``computeMomentArm``).
-    A segment between two points fixed in one body adds nothing: ∂p_end/∂q − ∂p_start/∂q =
-    ω × (p_end − p_start) ⟂ û, so only the segments crossing a joint (or ending at a moving point)
-    are differentiated."""
+    The body poses are those of ``kinematics`` (the inverse dynamics' forward kinematics on the
+    same ``q``; computed here if None); the paths are walked frame by frame in
+    :func:`_walk_paths` (compiled)."""
     n = len(next(iter(q.values())))
     k = len(coordinates)
-    poses, motion = _poses(model, q, {p.body for muscle in muscles for p in muscle.points} | {femur}, coordinates)
+    points = [p for muscle in muscles for p in muscle.points]
+    if kinematics is None:
+        zeros = {c: np.zeros_like(v) for c, v in q.items()}
+        kinematics = forward_kinematics(model, q, zeros, zeros)
+    motion = _body_motion(model, kinematics, q, {p.body for p in points} | {femur}, coordinates)
+    bodies = list(motion)
+    body_index = {b: i for i, b in enumerate(bodies)}
+    R = np.ascontiguousarray(np.stack([kinematics.bodies[b].R_ground_body for b in bodies]))
+    origin = np.ascontiguousarray(np.stack([kinematics.bodies[b].origin_m for b in bodies]))
+    omega = np.ascontiguousarray(np.stack([motion[b][0] for b in bodies]))
+    v0 = np.ascontiguousarray(np.stack([motion[b][1] for b in bodies]))
+    moving = [i for i, p in enumerate(points) if p.moving is not None]
+    moving_slot = np.full(len(points), -1, dtype=np.int64)
+    moving_slot[moving] = np.arange(len(moving))
+    local = np.array([p.location_m for p in points], float).reshape(len(points), 3)
+    moving_local = np.zeros((n, len(moving), 3))
+    moving_rate = np.zeros((n, len(moving), k, 3))  # ∂location/∂q in the body frame
+    active = np.ones((n, len(points)), dtype=np.bool_)
+    for i, point in enumerate(points):
+        if point.moving is not None:
+            slot = moving_slot[i]
+            moving_local[:, slot] = point.location_m
+            for axis, spec in enumerate(point.moving):
+                if spec is not None:
+                    coordinate, function = spec
+                    value, d1, _ = function.evaluate(q[coordinate])
+                    moving_local[:, slot, axis] = value
+                    if coordinate in coordinates:
+                        moving_rate[:, slot, coordinates.index(coordinate), axis] = d1
+        if point.condition is not None:
+            coordinate, low, high = point.condition
+            active[:, i] = (q[coordinate] >= low) & (q[coordinate] <= high)
+    first_point = np.cumsum([0] + [len(muscle.points) for muscle in muscles]).astype(np.int64)
     lengths = np.zeros((n, len(muscles)))
     arms = np.zeros((n, len(muscles), k))
-    pull = np.zeros((n, len(muscles), 3)) if with_pull else None
-    R_femur = poses[femur][0]
-    for m, muscle in enumerate(muscles):
-        points = muscle.points
-        located = [_point_ground(poses, q, p) for p in points]
-        rates: dict[int, np.ndarray] = {}
+    pull = np.full((n, len(muscles), 3), np.nan)
+    _walk_paths(
+        R, origin, omega, v0, np.array([body_index[p.body] for p in points], dtype=np.int64),
+        np.array([p.body == pelvis for p in points], dtype=np.bool_), local, moving_slot, moving_local,
+        moving_rate, active, first_point, body_index[femur], with_pull, lengths, arms, pull,
+    )  # fmt: skip
+    return lengths, pull if with_pull else None, arms
 
-        def rate(i: int, points=points, located=located, rates=rates) -> np.ndarray:
-            if i not in rates:  # computed once, and only for the points of a differentiated segment
-                rates[i] = _point_rate(poses, motion, points[i], located[i][0], located[i][3], coordinates)
-            return rates[i]
 
-        on_pelvis = np.array([p.body == pelvis for p in points])
-        previous = located[0][0]
-        previous_index = np.zeros(n, dtype=int)  # the last active point, per frame
-        candidates = [0]  # the points previous_index can hold
-        previous_on_pelvis = np.full(n, on_pelvis[0])
-        crossing = np.full((n, 3), np.nan)
-        for j in range(1, len(points)):
-            position, use, _, _ = located[j]
-            segment = position - previous
-            step = np.sqrt(np.add.reduce(segment * segment, axis=1))  # as numpy.linalg.norm
-            lengths[:, m] += step if use is None else np.where(use, step, 0.0)
-            ends = [points[i] for i in candidates] + [points[j]]
-            if k and (len({p.body for p in ends}) > 1 or any(p.moving is not None for p in ends)):
-                unit = segment / np.maximum(step, 1e-12)[:, None]
-                start_rate = rate(candidates[0])
-                for i in candidates[1:]:
-                    start_rate = np.where((previous_index == i)[:, None, None], rate(i), start_rate)
-                arm = np.einsum("ni,nki->nk", unit, rate(j) - start_rate)
-                arms[:, m] -= arm if use is None else np.where(use[:, None], arm, 0.0)
-            if with_pull and not on_pelvis[j]:
-                # where the path leaves the pelvis, the leg is pulled towards the pelvis point
-                first = previous_on_pelvis & np.isnan(crossing[:, 0])
-                if use is not None:
-                    first &= use
-                crossing[first] = -segment[first]
-            if use is None:
-                previous, previous_index, candidates = position, np.full(n, j), [j]
-                previous_on_pelvis = np.full(n, on_pelvis[j])
-            else:
-                previous = np.where(use[:, None], position, previous)
-                previous_index = np.where(use, j, previous_index)
-                candidates = candidates + [j]
-                previous_on_pelvis = np.where(use, on_pelvis[j], previous_on_pelvis)
-        if with_pull:
-            ground = crossing / np.linalg.norm(crossing, axis=1, keepdims=True)
-            pull[:, m] = np.einsum("nji,nj->ni", R_femur, ground)
-    return lengths, pull, arms
+@numba.njit(cache=True, nogil=True)
+def _walk_paths(R, origin, omega, v0, point_body, on_pelvis, local, moving_slot, moving_local,
+                moving_rate, active, first_point, femur, with_pull, lengths, arms, pull):  # fmt: skip
+    """Per frame and muscle: the path from point to point (a conditional point only where
+    ``active``), its length, −Σ û·(∂p_end/∂q − ∂p_start/∂q) into ``arms`` and, with ``with_pull``,
+    the femur-frame unit pull where the path first leaves the pelvis into ``pull`` (left NaN
+    where it never does). A point moves with its body by ∂p/∂q = ω × p + v₀, plus R ∂location/∂q
+    for a moving point; a segment between two fixed points of one body adds ω × (p_e − p_s) ⟂ û,
+    i.e. nothing, and is not differentiated."""
+    n = origin.shape[1]
+    k = omega.shape[2]
+    position = np.empty(3)
+    previous = np.empty(3)
+    segment = np.empty(3)
+    rate = np.empty((k, 3))
+    previous_rate = np.empty((k, 3))
+    for f in range(n):
+        for m in range(len(first_point) - 1):
+            start, end = first_point[m], first_point[m + 1]
+            _place(R, origin, point_body, local, moving_slot, moving_local, f, start, previous)
+            previous_index = start
+            previous_has_rate = False
+            previous_on_pelvis = on_pelvis[start]
+            found = False
+            length = 0.0
+            for j in range(start + 1, end):
+                _place(R, origin, point_body, local, moving_slot, moving_local, f, j, position)
+                for a in range(3):
+                    segment[a] = position[a] - previous[a]
+                step = np.sqrt(segment[0] * segment[0] + segment[1] * segment[1] + segment[2] * segment[2])
+                use = active[f, j]
+                has_rate = False
+                if use:
+                    length += step
+                    if k > 0 and (point_body[j] != point_body[previous_index] or moving_slot[j] >= 0
+                              or moving_slot[previous_index] >= 0):  # fmt: skip
+                        if not previous_has_rate:
+                            _rate(R, omega, v0, point_body, moving_slot, moving_rate, f, previous_index, previous,
+                                  previous_rate)  # fmt: skip
+                        _rate(R, omega, v0, point_body, moving_slot, moving_rate, f, j, position, rate)
+                        has_rate = True
+                        inverse = 1.0 / max(step, 1e-12)
+                        for c in range(k):
+                            arms[f, m, c] -= (segment[0] * inverse * (rate[c, 0] - previous_rate[c, 0])
+                                              + segment[1] * inverse * (rate[c, 1] - previous_rate[c, 1])
+                                              + segment[2] * inverse * (rate[c, 2] - previous_rate[c, 2]))  # fmt: skip
+                    if with_pull and not found and previous_on_pelvis and not on_pelvis[j]:
+                        # where the path leaves the pelvis, the leg is pulled towards the pelvis point
+                        found = True
+                        for a in range(3):
+                            pull[f, m, a] = (-R[femur, f, 0, a] * segment[0] - R[femur, f, 1, a] * segment[1]
+                                             - R[femur, f, 2, a] * segment[2]) / step  # fmt: skip
+                    previous_index = j
+                    previous_on_pelvis = on_pelvis[j]
+                    previous_has_rate = has_rate
+                    for a in range(3):
+                        previous[a] = position[a]
+                    if has_rate:
+                        for c in range(k):
+                            for a in range(3):
+                                previous_rate[c, a] = rate[c, a]
+            lengths[f, m] = length
+
+
+@numba.njit(cache=True, nogil=True)
+def _place(R, origin, point_body, local, moving_slot, moving_local, f, i, out):
+    """Ground position of point ``i`` on frame ``f`` into ``out``."""
+    b = point_body[i]
+    slot = moving_slot[i]
+    for a in range(3):
+        out[a] = origin[b, f, a]
+    for c in range(3):
+        x = local[i, c] if slot < 0 else moving_local[f, slot, c]
+        for a in range(3):
+            out[a] += R[b, f, a, c] * x
+
+
+@numba.njit(cache=True, nogil=True)
+def _rate(R, omega, v0, point_body, moving_slot, moving_rate, f, i, position, out):
+    """∂position/∂q (k, 3) of point ``i`` on frame ``f`` into ``out``: ω × p + v₀ (+ R ∂location/∂q)."""
+    b = point_body[i]
+    slot = moving_slot[i]
+    for c in range(omega.shape[2]):
+        w = omega[b, f, c]
+        out[c, 0] = w[1] * position[2] - w[2] * position[1] + v0[b, f, c, 0]
+        out[c, 1] = w[2] * position[0] - w[0] * position[2] + v0[b, f, c, 1]
+        out[c, 2] = w[0] * position[1] - w[1] * position[0] + v0[b, f, c, 2]
+        if slot >= 0:
+            for a in range(3):
+                for e in range(3):
+                    out[c, a] += R[b, f, a, e] * moving_rate[f, slot, c, e]
 
 
 def path_geometry(
@@ -310,10 +329,12 @@ def path_geometry(
     *,
     pelvis: str,
     femur: str,
+    kinematics: Kinematics | None = None,
 ) -> PathGeometry:
     """Evaluate the units ``unit_members`` (unit → model muscle names) on the frames of ``q``
     (every model coordinate, rad or m, (n,) each). Moment arms −∂L/∂q analytically about each of
-    ``coordinates``. Raises ``ValueError`` when a member is missing or a
+    ``coordinates``. ``kinematics``: ``dynamics.forward_kinematics`` already run on the same
+    ``q`` (the inverse dynamics' own), else it is run here. Raises ``ValueError`` when a member is missing or a
     wrapped path is met (the caller then keeps the fitted geometry)."""
     missing = sorted({n for members in unit_members.values() for n in members if n not in paths})
     if missing:
@@ -325,7 +346,9 @@ def path_geometry(
         )
     names = [n for members in unit_members.values() for n in members]
     muscles = [paths[n] for n in names]
-    length, pull, arms = _lengths_and_pull(model, q, muscles, pelvis, femur, True, tuple(coordinates))
+    length, pull, arms = _lengths_and_pull(
+        model, q, muscles, pelvis, femur, True, tuple(coordinates), kinematics
+    )
     return lumped_geometry(paths, unit_members, names, length, arms, pull, coordinates)
 
 
@@ -341,34 +364,38 @@ def lumped_geometry(
     """Units from their members' per-frame lengths (n, m), moment arms (n, m, k) and pelvis-exit
     pulls (n, m, 3; NaN where a member does not leave the pelvis), columns in ``names`` order:
     F_max-weighted means (the pull: the F_max-weighted sum of the members' pulls, normalised)."""
-    length, arms, pull = length_m, moment_arm_m, pull_femur
     column = {n: i for i, n in enumerate(names)}
-    out_len, out_arm, out_dir, f_max, l_opt, l_ts, alpha = [], [], [], [], [], [], []
-    for members in unit_members.values():
-        idx = [column[n] for n in members]
-        f = np.array([paths[n].max_isometric_force_N for n in members])
-        w = f / f.sum()
-        out_len.append(length[:, idx] @ w)
-        out_arm.append(np.einsum("nmj,m->nj", arms[:, idx], w))
-        # F_max-weighted over the members that leave the pelvis on each frame; zero where none
-        # does (the knee/ankle muscles: no pull on the leg at the hip)
-        d = np.einsum("nmj,m->nj", np.nan_to_num(pull[:, idx]), f)
-        norm = np.linalg.norm(d, axis=1, keepdims=True)
-        out_dir.append(np.divide(d, norm, out=np.zeros_like(d), where=norm > 0))
-        f_max.append(f.sum())
-        l_opt.append(float(w @ [paths[n].optimal_fiber_length_m for n in members]))
-        l_ts.append(float(w @ [paths[n].tendon_slack_length_m for n in members]))
-        alpha.append(float(w @ [paths[n].pennation_at_optimal_rad for n in members]))
+    member_f = [np.array([paths[n].max_isometric_force_N for n in members]) for members in unit_members.values()]
+    # (members, units): each member's F_max in its unit's column; the weights f/Σf
+    strength = np.zeros((len(names), len(unit_members)))
+    for u, (members, f) in enumerate(zip(unit_members.values(), member_f)):
+        strength[[column[n] for n in members], u] = f
+    f_max = strength.sum(axis=0)
+    weight = strength / f_max
+    out_len = length_m @ weight
+    out_arm = np.swapaxes(np.swapaxes(moment_arm_m, 1, 2) @ weight, 1, 2)
+    # F_max-weighted over the members that leave the pelvis on each frame; zero where none
+    # does (the knee/ankle muscles: no pull on the leg at the hip)
+    d = np.swapaxes(np.swapaxes(np.nan_to_num(pull_femur), 1, 2) @ strength, 1, 2)
+    norm = np.sqrt(np.einsum("nuj,nuj->nu", d, d))[..., None]
+    out_dir = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
+
+    def weighted(attribute: str) -> np.ndarray:  # per unit, F_max-weighted over its members
+        return np.array(
+            [float(f / f.sum() @ [getattr(paths[n], attribute) for n in members])
+             for members, f in zip(unit_members.values(), member_f)]
+        )  # fmt: skip
+
     return PathGeometry(
         units=tuple(unit_members),
         coordinates=tuple(coordinates),
-        length_m=np.stack(out_len, axis=1),
-        moment_arm_m=np.stack(out_arm, axis=1),
-        direction_femur=np.stack(out_dir, axis=1),
-        max_isometric_force_N=np.array(f_max),
-        optimal_fiber_length_m=np.array(l_opt),
-        tendon_slack_length_m=np.array(l_ts),
-        pennation_at_optimal_rad=np.array(alpha),
+        length_m=out_len,
+        moment_arm_m=out_arm,
+        direction_femur=out_dir,
+        max_isometric_force_N=f_max,
+        optimal_fiber_length_m=weighted("optimal_fiber_length_m"),
+        tendon_slack_length_m=weighted("tendon_slack_length_m"),
+        pennation_at_optimal_rad=weighted("pennation_at_optimal_rad"),
     )
 
 
