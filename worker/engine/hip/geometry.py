@@ -94,6 +94,18 @@ def tilt_axes(axes_pelvis: np.ndarray, pelvic_tilt_deg: float) -> np.ndarray:
     return axes_pelvis @ rot_z(np.radians(pelvic_tilt_deg))
 
 
+def tilt_axes_each(axes_pelvis: np.ndarray, pelvic_tilts_deg: np.ndarray) -> np.ndarray:
+    """:func:`tilt_axes` of cup axes (cells, 3) at each tilt (deg), stacked: (n_tilts, cells, 3).
+
+    One rotation per tilt and one stacked product, the same arithmetic per tilt as
+    :func:`tilt_axes` (a zero tilt, too, leaves the axes as they are).
+    """
+    tilts = np.asarray(pelvic_tilts_deg, dtype=np.float64).reshape(-1)
+    tilted = axes_pelvis @ rot_z(np.radians(tilts))
+    tilted[tilts == 0.0] = axes_pelvis
+    return tilted
+
+
 @lru_cache(maxsize=64)
 def neck_axis_femur(implant: Implant) -> np.ndarray:
     """Unit neck axis ``u_F`` (3,) in the femur frame, from the head centre towards the neck base.

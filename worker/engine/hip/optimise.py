@@ -22,13 +22,13 @@ reference). A pelvic tilt rotates the few cup axes instead of the many frames
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .geometry import cup_opening_axis, tilt_axes
+from .geometry import cup_opening_axis, tilt_axes_each
 from .implant import Implant
 from .indices import aed_from_cosine_deg, aid_from_cosine_deg, prepare
 from .motion import Motion
@@ -42,6 +42,8 @@ LEWINNEK_INCLINATION_DEG = (40.0, 10.0)
 #: Objective values within this of the best count as tied (then the Lewinnek centre decides).
 TIE_TOLERANCE_DEG = 1e-9
 CRITERIA = (1, 2, 3)
+#: Cosines closer than this to a cell's smallest are converted before the motions are combined.
+NEAR_TIE_COSINE = 1e-12
 
 
 def in_lewinnek_zone(anteversion_deg: float, inclination_deg: float) -> bool:
@@ -113,23 +115,14 @@ def as_grid(grid: CupGrid | tuple[np.ndarray, np.ndarray] | None) -> CupGrid:
     return grid if isinstance(grid, CupGrid) else CupGrid(*grid)
 
 
-def _worst_frames(
-    axes: np.ndarray, shape: tuple[int, int], vectors: np.ndarray, exhaustive: bool
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per cell, the smallest cosine ``axes·v_t`` over frames and the (first) frame reaching it."""
-    from . import worst_frame  # here: numba is imported on first use (see worst_frame)
-
-    if exhaustive:
-        return worst_frame.worst_frames_exhaustive(axes, vectors)
-    return worst_frame.worst_frames(axes.reshape(*shape, 3), vectors)
-
-
 @dataclass(frozen=True)
 class IndexGrids:
     """Minimum AID/AED (deg) over frames per grid cell, and which frame limits each cell.
 
-    Arrays are (n_anteversion, n_inclination). ``*_activity`` indexes the result's ``activities``;
-    AED cells are NaN (activity −1, time NaN) where no frame counts for edge loading.
+    Arrays are (n_anteversion, n_inclination), or (n_tilts, n_anteversion, n_inclination) for the
+    grids of a tilt sweep (:meth:`CupOptimiser.tilted_grids`; ``at_tilt(k)`` is one of them).
+    ``*_activity`` indexes the result's ``activities``; AED cells are NaN (activity −1, time NaN)
+    where no frame counts for edge loading.
     """
 
     min_aid_deg: np.ndarray
@@ -138,6 +131,10 @@ class IndexGrids:
     aid_time_s: np.ndarray
     aed_activity: np.ndarray
     aed_time_s: np.ndarray
+
+    def at_tilt(self, k: int) -> IndexGrids:
+        """The (n_anteversion, n_inclination) grids of the k-th tilt of stacked grids (views)."""
+        return IndexGrids(*(getattr(self, f.name)[k] for f in fields(self)))
 
     @property
     def min_both_deg(self) -> np.ndarray:
@@ -251,20 +248,76 @@ def _criterion_objective(
     raise ValueError(f"criterion must be 1, 2 or 3, got {criterion}")
 
 
+def _best_cells(objective: np.ndarray, grid: CupGrid) -> list[tuple[int, int] | None]:
+    """Per tilt of an (n_tilts, n_ante, n_incl) objective: the argmax, ties (within
+    ``TIE_TOLERANCE_DEG``) to the cell nearest the Lewinnek centre, then the first in grid order;
+    ``None`` where no cell is feasible."""
+    flat = objective.reshape(objective.shape[0], -1)
+    finite = np.isfinite(flat)
+    best = np.fmax.reduce(flat, axis=1)  # the max ignoring NaN (infeasible cells)
+    tied = finite & (flat >= best[:, np.newaxis] - TIE_TOLERANCE_DEG)
+    nearest = _nearest_lewinnek_cells(tied, grid)
+    return [
+        (int(flat_cell // grid.shape[1]), int(flat_cell % grid.shape[1])) if feasible else None
+        for flat_cell, feasible in zip(nearest, finite.any(axis=1), strict=True)
+    ]
+
+
 def _best_cell(objective: np.ndarray, grid: CupGrid) -> tuple[int, int] | None:
-    """Argmax with ties to the cell nearest the Lewinnek centre, then the first in grid order."""
-    if not np.any(np.isfinite(objective)):
-        return None
-    best = np.nanmax(objective)
-    tied = np.isfinite(objective) & (objective >= best - TIE_TOLERANCE_DEG)
-    return nearest_lewinnek_centre(tied, grid)
+    """:func:`_best_cells` of one (n_ante, n_incl) objective."""
+    return _best_cells(objective[np.newaxis], grid)[0]
+
+
+def _nearest_lewinnek_cells(tied: np.ndarray, grid: CupGrid) -> np.ndarray:
+    """Per row of ``tied`` (rows × cells, booleans): the flat index of the tied cell nearest the
+    Lewinnek centre, then the first in grid order."""
+    return np.argmin(np.where(tied, grid.lewinnek_distance_deg.ravel(), np.inf), axis=1)
 
 
 def nearest_lewinnek_centre(tied: np.ndarray, grid: CupGrid) -> tuple[int, int]:
     """Of the tied cells (a boolean grid), the nearest the Lewinnek centre, then the first in grid order."""
-    flat = int(np.argmin(np.where(tied, grid.lewinnek_distance_deg, np.inf)))
+    flat = int(_nearest_lewinnek_cells(tied.reshape(1, -1), grid)[0])
     i, j = np.unravel_index(flat, tied.shape)
     return int(i), int(j)
+
+
+def find_optima(
+    grids: IndexGrids,
+    grid: CupGrid,
+    criterion: int,
+    thresholds_deg: tuple[float, float],
+    activities: Sequence[str],
+) -> tuple[Optimum | None, ...]:
+    """The optimum of one criterion at every tilt of stacked grids (n_tilts, ...), ``None`` at a
+    tilt where no cell satisfies its constraint."""
+    objective = _criterion_objective(grids, criterion, thresholds_deg)
+    optima = []
+    for k, cell in enumerate(_best_cells(objective, grid)):
+        if cell is None:
+            optima.append(None)
+            continue
+        at = (k, *cell)
+        ra, ri = float(grid.anteversion_deg[cell[0]]), float(grid.inclination_deg[cell[1]])
+        aed = float(grids.min_aed_deg[at])
+        has_aed = np.isfinite(aed)
+        optima.append(
+            Optimum(
+                criterion=criterion,
+                anteversion_deg=ra,
+                inclination_deg=ri,
+                aid_deg=float(grids.min_aid_deg[at]),
+                aed_deg=aed if has_aed else None,
+                objective_deg=float(objective[at]),
+                in_lewinnek_zone=in_lewinnek_zone(ra, ri),
+                aid_limited_by=LimitingFrame(activities[grids.aid_activity[at]], float(grids.aid_time_s[at])),
+                aed_limited_by=(
+                    LimitingFrame(activities[grids.aed_activity[at]], float(grids.aed_time_s[at]))
+                    if has_aed
+                    else None
+                ),
+            )
+        )
+    return tuple(optima)
 
 
 def find_optimum(
@@ -275,28 +328,8 @@ def find_optimum(
     activities: Sequence[str],
 ) -> Optimum | None:
     """The optimum of one criterion on the grid, or ``None`` when no cell satisfies its constraint."""
-    objective = _criterion_objective(grids, criterion, thresholds_deg)
-    cell = _best_cell(objective, grid)
-    if cell is None:
-        return None
-    ra, ri = float(grid.anteversion_deg[cell[0]]), float(grid.inclination_deg[cell[1]])
-    aed = float(grids.min_aed_deg[cell])
-    has_aed = np.isfinite(aed)
-    return Optimum(
-        criterion=criterion,
-        anteversion_deg=ra,
-        inclination_deg=ri,
-        aid_deg=float(grids.min_aid_deg[cell]),
-        aed_deg=aed if has_aed else None,
-        objective_deg=float(objective[cell]),
-        in_lewinnek_zone=in_lewinnek_zone(ra, ri),
-        aid_limited_by=LimitingFrame(activities[grids.aid_activity[cell]], float(grids.aid_time_s[cell])),
-        aed_limited_by=(
-            LimitingFrame(activities[grids.aed_activity[cell]], float(grids.aed_time_s[cell]))
-            if has_aed
-            else None
-        ),
-    )
+    stacked = IndexGrids(*(getattr(grids, f.name)[np.newaxis] for f in fields(grids)))
+    return find_optima(stacked, grid, criterion, thresholds_deg, activities)[0]
 
 
 def _json_grid(values: np.ndarray) -> list[list[float | None]]:
@@ -428,34 +461,117 @@ class CupOptimiser:
         ``exhaustive`` evaluates every frame for every cell (the brute force); the default
         (:mod:`worst_frame`) gives the same grids and limiting frames.
         """
-        axes = tilt_axes(grid.axes(), pelvic_tilt_deg)
-        poles = -axes
+        per_motion, combined = self.tilted_grids(grid, [pelvic_tilt_deg], exhaustive)
+        return tuple(g.at_tilt(0) for g in per_motion), combined.at_tilt(0)
+
+    def tilted_grids(
+        self,
+        grid: CupGrid,
+        pelvic_tilts_deg: Sequence[float] | np.ndarray,
+        exhaustive: bool = False,
+    ) -> tuple[tuple[IndexGrids, ...], IndexGrids]:
+        """:meth:`grids` at each pelvic tilt (deg), stacked: arrays (n_tilts, n_ante, n_incl)."""
+        min_cos, frame, stacked_shape = self._worst_frames(grid, pelvic_tilts_deg, exhaustive)
+        n_motions = len(self._prepared)
+        aed_set = n_motions
         per_motion = []
         for k, prepared in enumerate(self._prepared):
             time_s = prepared.motion.time_s
-            neck_cos, neck_frame = _worst_frames(axes, grid.shape, prepared.neck_axes, exhaustive)
-            # AED uses the pole p = −n; frames skipped by the 5% rule are simply not in the product.
             if prepared.aed_frames.size:
-                force_cos, force_row = _worst_frames(
-                    poles, grid.shape, prepared.cup_force_directions, exhaustive
-                )
-                aed_activity = np.full(grid.shape, k)
-                aed_time_s = time_s[prepared.aed_frames[force_row]].reshape(grid.shape)
+                force_cos, force_row = min_cos[aed_set], frame[aed_set]
+                aed_set += 1
+                aed_activity = np.full(stacked_shape, k)
+                aed_time_s = time_s[prepared.aed_frames[force_row]]
             else:
-                force_cos = np.full(axes.shape[0], np.nan)
-                aed_activity, aed_time_s = np.full(grid.shape, -1), np.full(grid.shape, np.nan)
+                force_cos = np.full(stacked_shape, np.nan)
+                aed_activity, aed_time_s = np.full(stacked_shape, -1), np.full(stacked_shape, np.nan)
             per_motion.append(
                 IndexGrids(
-                    min_aid_deg=aid_from_cosine_deg(self.implant, neck_cos).reshape(grid.shape),
-                    min_aed_deg=aed_from_cosine_deg(self.implant, force_cos).reshape(grid.shape),
-                    aid_activity=np.full(grid.shape, k),
-                    aid_time_s=time_s[neck_frame].reshape(grid.shape),
+                    min_aid_deg=aid_from_cosine_deg(self.implant, min_cos[k]),
+                    min_aed_deg=aed_from_cosine_deg(self.implant, force_cos),
+                    aid_activity=np.full(stacked_shape, k),
+                    aid_time_s=time_s[frame[k]],
                     aed_activity=aed_activity,
                     aed_time_s=aed_time_s,
                 )
             )
         combined = per_motion[0] if len(per_motion) == 1 else IndexGrids.combine(per_motion)
         return tuple(per_motion), combined
+
+    def tilted_combined(self, grid: CupGrid, pelvic_tilts_deg: Sequence[float] | np.ndarray) -> IndexGrids:
+        """The combined grids of :meth:`tilted_grids`, identical, without the per-motion grids.
+
+        A tilt sweep needs only these, so the motions are combined on their minimum cosines, with
+        one arccos per cell and index instead of one per motion. Both indices are ``C −
+        arccos(clip(c))`` (deg): a clipped cosine above the smallest by more than
+        ``NEAR_TIE_COSINE`` gives a strictly larger index (|d arccos/dc| ≥ 1, far above the
+        arccos round-off), so it cannot be the minimum; where another motion comes that close
+        (rare), every motion's index is converted and the first smallest wins, as
+        :meth:`IndexGrids.combine` decides on the per-motion grids.
+        """
+        from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+        min_cos, frame, stacked_shape = self._worst_frames(grid, pelvic_tilts_deg, exhaustive=False)
+        min_cos, frame = min_cos.reshape(len(min_cos), -1), frame.reshape(len(frame), -1)
+        n_motions = len(self._prepared)
+        with_aed = [k for k, p in enumerate(self._prepared) if p.aed_frames.size]
+
+        def lowest(sets: slice, motions: list[int], frame_times_s: list[np.ndarray], to_deg):
+            """Index (deg), limiting activity and instant over the motions of one index."""
+            cosines, frames = min_cos[sets], frame[sets]
+            clipped, which, frame_of, near = worst_frame.lowest_of_sets(cosines, frames, NEAR_TIE_COSINE)
+            index_deg = to_deg(self.implant, clipped)
+            if near.any():
+                candidates_deg = to_deg(self.implant, cosines[:, near])
+                which[near] = candidates_deg.argmin(axis=0)  # the first smallest
+                frame_of[near] = frames[:, near][which[near], np.arange(candidates_deg.shape[1])]
+                index_deg[near] = candidates_deg.min(axis=0)
+            first_frame = np.cumsum([0] + [t.size for t in frame_times_s[:-1]])
+            time_s = np.concatenate(frame_times_s)[first_frame[which] + frame_of]
+            activity = np.asarray(motions)[which]
+            return (a.reshape(stacked_shape) for a in (index_deg, activity, time_s))
+
+        aid_deg, aid_activity, aid_time_s = lowest(
+            slice(0, n_motions),
+            list(range(n_motions)),
+            [p.motion.time_s for p in self._prepared],
+            aid_from_cosine_deg,
+        )
+        if with_aed:
+            aed_deg, aed_activity, aed_time_s = lowest(
+                slice(n_motions, None),
+                with_aed,
+                [self._prepared[k].motion.time_s[self._prepared[k].aed_frames] for k in with_aed],
+                aed_from_cosine_deg,
+            )
+        else:
+            aed_deg, aed_time_s = np.full(stacked_shape, np.nan), np.full(stacked_shape, np.nan)
+            aed_activity = np.full(stacked_shape, -1)
+        return IndexGrids(aid_deg, aed_deg, aid_activity, aid_time_s, aed_activity, aed_time_s)
+
+    def _worst_frames(
+        self, grid: CupGrid, pelvic_tilts_deg: Sequence[float] | np.ndarray, exhaustive: bool
+    ) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int]]:
+        """Smallest cosine and its (first) frame per set, tilt and cell, (n_sets, n_tilts, n_ante,
+        n_incl): the sets are every motion's neck axes, then the counted cup-force directions of
+        the motions that have some (compared with the pole p = −n)."""
+        tilted_axes = tilt_axes_each(grid.axes(), pelvic_tilts_deg)
+        sets = [(p.neck_axes, 1.0) for p in self._prepared]
+        sets += [(p.cup_force_directions, -1.0) for p in self._prepared if p.aed_frames.size]
+        stacked_shape = (tilted_axes.shape[0], *grid.shape)
+        from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+        if not exhaustive:
+            min_cos, frame = worst_frame.worst_frames_of_sets(
+                tilted_axes.reshape(*stacked_shape, 3), [v for v, _ in sets], [sign for _, sign in sets]
+            )
+            return min_cos, frame, stacked_shape
+        min_cos, frame = np.empty((len(sets), *stacked_shape)), np.empty((len(sets), *stacked_shape), dtype=np.intp)
+        for s, (vectors, sign) in enumerate(sets):
+            for k, axes in enumerate(tilted_axes):
+                low, first = worst_frame.worst_frames_exhaustive(axes if sign > 0 else -axes, vectors)
+                min_cos[s, k], frame[s, k] = low.reshape(grid.shape), first.reshape(grid.shape)
+        return min_cos, frame, stacked_shape
 
     def optimise(
         self,

@@ -22,7 +22,7 @@ import numpy as np
 
 from .implant import Implant
 from .motion import Motion
-from .optimise import CRITERIA, CupGrid, CupOptimiser, Optimum, as_grid, find_optimum
+from .optimise import CRITERIA, CupGrid, CupOptimiser, Optimum, as_grid, find_optima
 
 
 @dataclass(frozen=True)
@@ -124,12 +124,9 @@ def tilt_sweep(
     thresholds = (float(thresholds_deg[0]), float(thresholds_deg[1]))
     optimiser = CupOptimiser(motions, implant, body_weight_N)
     activities = tuple(m.name for m in optimiser.motions)
-    per_offset = []
-    for offset in offsets:
-        per_offset.append(optimiser.grids(grid, pelvic_tilt_deg + offset)[1])
-    optima = {
-        c: tuple(find_optimum(g, grid, c, thresholds, activities) for g in per_offset) for c in CRITERIA
-    }
+    # Every offset at once: one kernel call, then the bookkeeping on (offsets, cells) arrays.
+    combined = optimiser.tilted_combined(grid, pelvic_tilt_deg + offsets)
+    optima = {c: find_optima(combined, grid, c, thresholds, activities) for c in CRITERIA}
     return TiltSweepResult(
         offsets_deg=offsets,
         base_pelvic_tilt_deg=float(pelvic_tilt_deg),

@@ -31,12 +31,16 @@ is compiled once and cached on disk (``cache=True``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numba
 import numpy as np
 
 #: Side lengths (cells) of the outer and inner tiles.
 OUTER_TILE_CELLS = 32
 INNER_TILE_CELLS = 8
+#: Consecutive grids (tilts of a sweep) whose outer tiles share one filtered pool.
+GRIDS_PER_OUTER_POOL = 4
 #: A frame worse than the tile's best by more than this (after the bound) is dropped.
 DROP_MARGIN = 1e-10
 
@@ -47,17 +51,48 @@ def worst_frames(axes_grid: np.ndarray, vectors: np.ndarray) -> tuple[np.ndarray
     ``axes_grid`` (n_anteversion, n_inclination, 3) unit axes, ``vectors`` (n, 3) with n ≥ 1.
     Returns (min dot (cells,), frame number (cells,)), cells in grid order.
     """
-    axes = np.ascontiguousarray(axes_grid, dtype=np.float64)
-    v = np.ascontiguousarray(vectors, dtype=np.float64)
-    n = v.shape[0]
-    if n == 0:
-        raise ValueError("worst_frames needs at least one vector")
-    min_dot = np.empty(axes.shape[:2])
-    frame = np.empty(axes.shape[:2], dtype=np.intp)
-    pools = np.empty((3, n), dtype=np.intp)
-    pools[0] = np.arange(n)
-    _kernel(axes, v, OUTER_TILE_CELLS, INNER_TILE_CELLS, DROP_MARGIN, min_dot, frame, pools, np.empty(n))
-    return min_dot.ravel(), frame.ravel()
+    min_dot, frame = worst_frames_of_sets(np.asarray(axes_grid)[np.newaxis], [vectors], [1.0])
+    return min_dot[0, 0].ravel(), frame[0, 0].ravel()
+
+
+def worst_frames_of_sets(
+    axes_grids: np.ndarray, vector_sets: Sequence[np.ndarray], signs: Sequence[float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`worst_frames` for several grids of axes and several frame sets, in one compiled call.
+
+    ``axes_grids`` (n_grids, n_anteversion, n_inclination, 3) unit axes (the grid at each pelvic
+    tilt of a sweep); ``vector_sets`` S arrays (n_s, 3), n_s ≥ 1; ``signs`` S values ±1: set s is
+    compared with ``signs[s]·a`` (−1: the cups' poles ``p = −n``). Returns (min dot, frame number
+    within the set), both (S, n_grids, n_anteversion, n_inclination).
+    """
+    axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
+    if axes.ndim != 4 or axes.shape[3] != 3:
+        raise ValueError("axes_grids must be (n_grids, n_anteversion, n_inclination, 3)")
+    sets = [np.ascontiguousarray(v, dtype=np.float64).reshape(-1, 3) for v in vector_sets]
+    sizes = np.array([v.shape[0] for v in sets], dtype=np.intp)
+    if len(sets) != len(signs) or not sets or np.any(sizes == 0):
+        raise ValueError("worst_frames needs at least one vector per set, and one sign per set")
+    starts = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
+    longest = int(sizes.max())
+    shape = (len(sets), *axes.shape[:3])
+    min_dot, frame = np.empty(shape), np.empty(shape, dtype=np.intp)
+    pools = np.empty((3, longest), dtype=np.intp)
+    pools[0] = np.arange(longest)
+    _kernel(
+        axes,
+        np.concatenate(sets),
+        starts,
+        np.asarray(signs, dtype=np.float64),
+        GRIDS_PER_OUTER_POOL,
+        OUTER_TILE_CELLS,
+        INNER_TILE_CELLS,
+        DROP_MARGIN,
+        min_dot,
+        frame,
+        pools,
+        np.empty(longest),
+    )
+    return min_dot, frame
 
 
 def worst_frames_exhaustive(axes: np.ndarray, vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -71,25 +106,37 @@ def worst_frames_exhaustive(axes: np.ndarray, vectors: np.ndarray) -> tuple[np.n
 
 
 @numba.njit(cache=True, nogil=True)
-def _tile_filter(axes, i0, i1, j0, j1, v, parent, k_parent, out, dots, margin):
-    """Frames of ``parent[:k_parent]`` that can be the minimum for some axis of the tile; count."""
+def _tile_ball(axes_grids, k0, k1, i0, i1, j0, j1):
+    """Centre axis (normalised mean) and radius of the axes of cells [i0, i1) × [j0, j1) of grids
+    [k0, k1); radius −1: no useful centre."""
     c0 = c1 = c2 = 0.0
-    for i in range(i0, i1):
-        for j in range(j0, j1):
-            c0 += axes[i, j, 0]
-            c1 += axes[i, j, 1]
-            c2 += axes[i, j, 2]
+    for k in range(k0, k1):
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                c0 += axes_grids[k, i, j, 0]
+                c1 += axes_grids[k, i, j, 1]
+                c2 += axes_grids[k, i, j, 2]
     norm = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-    if norm < 1e-3:  # axes all round the sphere: no useful centre, keep everything
-        out[:k_parent] = parent[:k_parent]
-        return k_parent
+    if norm < 1e-3:  # axes all round the sphere: the bound would drop nothing
+        return 0.0, 0.0, 0.0, -1.0
     c0, c1, c2 = c0 / norm, c1 / norm, c2 / norm
     r2 = 0.0
-    for i in range(i0, i1):
-        for j in range(j0, j1):
-            d0, d1, d2 = axes[i, j, 0] - c0, axes[i, j, 1] - c1, axes[i, j, 2] - c2
-            r2 = max(r2, d0 * d0 + d1 * d1 + d2 * d2)
-    radius = np.sqrt(r2) * (1.0 + 1e-9) + 1e-12
+    for k in range(k0, k1):
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                d0 = axes_grids[k, i, j, 0] - c0
+                d1 = axes_grids[k, i, j, 1] - c1
+                d2 = axes_grids[k, i, j, 2] - c2
+                r2 = max(r2, d0 * d0 + d1 * d1 + d2 * d2)
+    return c0, c1, c2, np.sqrt(r2) * (1.0 + 1e-9) + 1e-12
+
+
+@numba.njit(cache=True, nogil=True)
+def _tile_filter(c0, c1, c2, radius, v, parent, k_parent, out, dots, margin):
+    """Frames of ``parent[:k_parent]`` that can be the minimum for some axis within ``radius`` of ``c``; count."""
+    if radius < 0.0:
+        out[:k_parent] = parent[:k_parent]
+        return k_parent
     low, best = np.inf, parent[0]
     for q in range(k_parent):
         g = parent[q]
@@ -125,29 +172,90 @@ def _tile_filter(axes, i0, i1, j0, j1, v, parent, k_parent, out, dots, margin):
 
 
 @numba.njit(cache=True, nogil=True)
-def _kernel(axes, v, outer, inner, margin, min_dot, frame, pools, dots):
-    n_ante, n_incl = axes.shape[0], axes.shape[1]
+def _kernel(axes_grids, vectors, starts, signs, grids_per_pool, outer, inner, margin, min_dot, frame, pools, dots):
+    n_grids, n_ante, n_incl = axes_grids.shape[0], axes_grids.shape[1], axes_grids.shape[2]
     every, outer_pool, inner_pool = pools[0], pools[1], pools[2]
-    for oi in range(0, n_ante, outer):
-        oi_end = min(oi + outer, n_ante)
-        for oj in range(0, n_incl, outer):
-            oj_end = min(oj + outer, n_incl)
-            k_outer = _tile_filter(axes, oi, oi_end, oj, oj_end, v, every, v.shape[0], outer_pool, dots, margin)
-            for ii in range(oi, oi_end, inner):
-                ii_end = min(ii + inner, oi_end)
-                for ij in range(oj, oj_end, inner):
-                    ij_end = min(ij + inner, oj_end)
-                    k_inner = _tile_filter(
-                        axes, ii, ii_end, ij, ij_end, v, outer_pool, k_outer, inner_pool, dots, margin
+    per_side = (outer + inner - 1) // inner
+    inner_balls = np.empty((grids_per_pool, per_side * per_side, 4))
+    inner_tiles = np.empty((per_side * per_side, 4), dtype=np.intp)
+    kept = np.empty((3, pools.shape[1]))
+    for k0 in range(0, n_grids, grids_per_pool):
+        k1 = min(k0 + grids_per_pool, n_grids)
+        for oi in range(0, n_ante, outer):
+            oi_end = min(oi + outer, n_ante)
+            for oj in range(0, n_incl, outer):
+                oj_end = min(oj + outer, n_incl)
+                # The balls depend on the axes only: shared by every set (a pole's ball is −c).
+                o0, o1, o2, o_radius = _tile_ball(axes_grids, k0, k1, oi, oi_end, oj, oj_end)
+                n_inner = 0
+                for ii in range(oi, oi_end, inner):
+                    for ij in range(oj, oj_end, inner):
+                        ii_end, ij_end = min(ii + inner, oi_end), min(ij + inner, oj_end)
+                        inner_tiles[n_inner] = (ii, ii_end, ij, ij_end)
+                        for k in range(k0, k1):
+                            inner_balls[k - k0, n_inner] = _tile_ball(axes_grids, k, k + 1, ii, ii_end, ij, ij_end)
+                        n_inner += 1
+                for s in range(starts.size - 1):
+                    v, sign = vectors[starts[s] : starts[s + 1]], signs[s]
+                    k_outer = _tile_filter(
+                        sign * o0, sign * o1, sign * o2, o_radius, v, every, v.shape[0], outer_pool, dots, margin
                     )
-                    for i in range(ii, ii_end):
-                        for j in range(ij, ij_end):
-                            a0, a1, a2 = axes[i, j, 0], axes[i, j, 1], axes[i, j, 2]
-                            low, best = np.inf, inner_pool[0]
-                            for q in range(k_inner):
+                    for k in range(k0, k1):
+                        axes = axes_grids[k]
+                        for b in range(n_inner):
+                            ii, ii_end, ij, ij_end = inner_tiles[b]
+                            c0, c1, c2, radius = inner_balls[k - k0, b]
+                            k_inner = _tile_filter(
+                                sign * c0, sign * c1, sign * c2, radius, v, outer_pool, k_outer, inner_pool, dots, margin
+                            )
+                            for q in range(k_inner):  # the survivors' vectors, contiguous
                                 g = inner_pool[q]
-                                dot = a0 * v[g, 0] + a1 * v[g, 1] + a2 * v[g, 2]
-                                if dot < low:  # strictly lower: a tie keeps the earlier frame
-                                    low, best = dot, g
-                            min_dot[i, j] = low
-                            frame[i, j] = best
+                                kept[0, q], kept[1, q], kept[2, q] = v[g, 0], v[g, 1], v[g, 2]
+                            for i in range(ii, ii_end):
+                                for j in range(ij, ij_end):
+                                    a0, a1, a2 = sign * axes[i, j, 0], sign * axes[i, j, 1], sign * axes[i, j, 2]
+                                    low, best = np.inf, 0
+                                    for q in range(k_inner):
+                                        dot = a0 * kept[0, q] + a1 * kept[1, q] + a2 * kept[2, q]
+                                        if dot < low:  # strictly lower: a tie keeps the earlier frame
+                                            low, best = dot, q
+                                    min_dot[s, k, i, j] = low
+                                    frame[s, k, i, j] = inner_pool[best]
+
+
+@numba.njit(cache=True, nogil=True)
+def _lowest_of_sets(min_dot, frame, near_tie, clipped, which, frame_of, near):
+    n_sets, n_cells = min_dot.shape[0], min_dot.shape[1]
+    clipped[:] = np.inf
+    which[:] = 0
+    for s in range(n_sets):
+        for c in range(n_cells):
+            value = min(max(min_dot[s, c], -1.0), 1.0)
+            if value < clipped[c]:  # strictly lower: a tie keeps the earlier set
+                clipped[c], which[c] = value, s
+    near[:] = False
+    for s in range(n_sets):
+        for c in range(n_cells):
+            value = min(max(min_dot[s, c], -1.0), 1.0)
+            if clipped[c] < value <= clipped[c] + near_tie:
+                near[c] = True
+    for c in range(n_cells):
+        frame_of[c] = frame[which[c], c]
+
+
+def lowest_of_sets(
+    min_dot: np.ndarray, frame: np.ndarray, near_tie: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per cell, the smallest of several sets' minimum cosines, clipped to [−1, 1] as ``arccos`` needs.
+
+    ``min_dot``, ``frame`` (n_sets, cells) as :func:`worst_frames_of_sets` returns them (cells
+    flattened). Returns, each (cells,): the clipped smallest cosine, the first set reaching it, its
+    frame, and ``near``: another set's clipped cosine lies above the smallest by at most ``near_tie``.
+    """
+    min_dot = np.ascontiguousarray(min_dot, dtype=np.float64)
+    frame = np.ascontiguousarray(frame, dtype=np.intp)
+    n_cells = min_dot.shape[1]
+    clipped, near = np.empty(n_cells), np.empty(n_cells, dtype=np.bool_)
+    which, frame_of = np.empty(n_cells, dtype=np.intp), np.empty(n_cells, dtype=np.intp)
+    _lowest_of_sets(min_dot, frame, near_tie, clipped, which, frame_of, near)
+    return clipped, which, frame_of, near
