@@ -21,6 +21,7 @@ reference). A pelvic tilt rotates the few cup axes instead of the many frames
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -248,24 +249,21 @@ def _criterion_objective(
     raise ValueError(f"criterion must be 1, 2 or 3, got {criterion}")
 
 
-def _best_cells(objective: np.ndarray, grid: CupGrid) -> list[tuple[int, int] | None]:
-    """Per tilt of an (n_tilts, n_ante, n_incl) objective: the argmax, ties (within
-    ``TIE_TOLERANCE_DEG``) to the cell nearest the Lewinnek centre, then the first in grid order;
-    ``None`` where no cell is feasible."""
+def _best_cells(objective: np.ndarray, grid: CupGrid) -> tuple[np.ndarray, np.ndarray]:
+    """Per tilt of an (n_tilts, n_ante, n_incl) objective: the flat index of the argmax, ties
+    (within ``TIE_TOLERANCE_DEG``) to the cell nearest the Lewinnek centre, then the first in grid
+    order; and whether any cell is feasible (else the index means nothing)."""
     flat = objective.reshape(objective.shape[0], -1)
     finite = np.isfinite(flat)
     best = np.fmax.reduce(flat, axis=1)  # the max ignoring NaN (infeasible cells)
     tied = finite & (flat >= best[:, np.newaxis] - TIE_TOLERANCE_DEG)
-    nearest = _nearest_lewinnek_cells(tied, grid)
-    return [
-        (int(flat_cell // grid.shape[1]), int(flat_cell % grid.shape[1])) if feasible else None
-        for flat_cell, feasible in zip(nearest, finite.any(axis=1), strict=True)
-    ]
+    return _nearest_lewinnek_cells(tied, grid), finite.any(axis=1)
 
 
 def _best_cell(objective: np.ndarray, grid: CupGrid) -> tuple[int, int] | None:
-    """:func:`_best_cells` of one (n_ante, n_incl) objective."""
-    return _best_cells(objective[np.newaxis], grid)[0]
+    """:func:`_best_cells` of one (n_ante, n_incl) objective: (row, column), or ``None``."""
+    flat_cell, feasible = _best_cells(objective[np.newaxis], grid)
+    return (int(flat_cell[0] // grid.shape[1]), int(flat_cell[0] % grid.shape[1])) if feasible[0] else None
 
 
 def _nearest_lewinnek_cells(tied: np.ndarray, grid: CupGrid) -> np.ndarray:
@@ -291,31 +289,37 @@ def find_optima(
     """The optimum of one criterion at every tilt of stacked grids (n_tilts, ...), ``None`` at a
     tilt where no cell satisfies its constraint."""
     objective = _criterion_objective(grids, criterion, thresholds_deg)
+    flat_cell, feasible = _best_cells(objective, grid)
+    rows = np.arange(flat_cell.size)
+
+    def at_best(values: np.ndarray) -> list:
+        return values.reshape(flat_cell.size, -1)[rows, flat_cell].tolist()
+
+    i_ante, i_incl = np.divmod(flat_cell, grid.shape[1])
     optima = []
-    for k, cell in enumerate(_best_cells(objective, grid)):
-        if cell is None:
-            optima.append(None)
-            continue
-        at = (k, *cell)
-        ra, ri = float(grid.anteversion_deg[cell[0]]), float(grid.inclination_deg[cell[1]])
-        aed = float(grids.min_aed_deg[at])
-        has_aed = np.isfinite(aed)
+    for ok, ra, ri, value, aid, aed, aid_activity, aid_time_s, aed_activity, aed_time_s in zip(
+        feasible.tolist(),
+        grid.anteversion_deg[i_ante].tolist(),
+        grid.inclination_deg[i_incl].tolist(),
+        *map(at_best, (objective, grids.min_aid_deg, grids.min_aed_deg, grids.aid_activity)),
+        *map(at_best, (grids.aid_time_s, grids.aed_activity, grids.aed_time_s)),
+        strict=True,
+    ):
+        has_aed = math.isfinite(aed)
         optima.append(
             Optimum(
                 criterion=criterion,
                 anteversion_deg=ra,
                 inclination_deg=ri,
-                aid_deg=float(grids.min_aid_deg[at]),
+                aid_deg=aid,
                 aed_deg=aed if has_aed else None,
-                objective_deg=float(objective[at]),
+                objective_deg=value,
                 in_lewinnek_zone=in_lewinnek_zone(ra, ri),
-                aid_limited_by=LimitingFrame(activities[grids.aid_activity[at]], float(grids.aid_time_s[at])),
-                aed_limited_by=(
-                    LimitingFrame(activities[grids.aed_activity[at]], float(grids.aed_time_s[at]))
-                    if has_aed
-                    else None
-                ),
+                aid_limited_by=LimitingFrame(activities[aid_activity], aid_time_s),
+                aed_limited_by=LimitingFrame(activities[aed_activity], aed_time_s) if has_aed else None,
             )
+            if ok
+            else None
         )
     return tuple(optima)
 

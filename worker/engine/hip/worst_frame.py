@@ -17,8 +17,15 @@ brute force's answer bit for bit:
   ``a·v_g ≥ a·u + min(a·v_f*, a·v_h)``, and ``a·u ≥ c·u − r·|u|``: a frame for which that exceeds
   ``1e-10`` is beaten by ``f*`` or ``h`` for every axis of the tile and is dropped (``f*`` and
   ``h`` themselves have ``u = 0`` and stay). The 8 × 8 tiles filter what their 32 × 32 tile kept.
-- Each cell then scans what its 4 × 4 tile kept, in frame order, keeping the first smallest
-  value: the first-frame tie rule of ``argmin`` over all frames.
+- Each cell then scans what its 8 × 8 tile kept, in frame order, keeping the first smallest
+  value: the first-frame tie rule of ``argmin`` over all frames. The tile's cells are scanned
+  side by side (frames outside, cells inside), which the compiler vectorises.
+
+Several grids in one call (:func:`worst_frames_of_sets`, the pelvic tilts of a sweep): a tile's
+ball encloses the same cells of ``GRIDS_PER_POOL`` consecutive grids (a 1° tilt moves an axis by
+at most 0.0175), so one filtering serves them all; the bounds hold for any ball that encloses the
+axes. A ball depends on the axes only, so it serves every frame set too (a pole ``−a`` lies in the
+ball ``−c``, same ``r``).
 
 The dot products are ``a₀v₀ + a₁v₁ + a₂v₂`` in that order, without fused multiply-adds (numba's
 default), which is what :func:`worst_frames_exhaustive` computes with numpy over every frame: the
@@ -39,8 +46,8 @@ import numpy as np
 #: Side lengths (cells) of the outer and inner tiles.
 OUTER_TILE_CELLS = 32
 INNER_TILE_CELLS = 8
-#: Consecutive grids (tilts of a sweep) whose outer tiles share one filtered pool.
-GRIDS_PER_OUTER_POOL = 4
+#: Consecutive grids (tilts of a sweep) whose tiles are filtered together.
+GRIDS_PER_POOL = 4
 #: A frame worse than the tile's best by more than this (after the bound) is dropped.
 DROP_MARGIN = 1e-10
 
@@ -83,7 +90,7 @@ def worst_frames_of_sets(
         np.concatenate(sets),
         starts,
         np.asarray(signs, dtype=np.float64),
-        GRIDS_PER_OUTER_POOL,
+        GRIDS_PER_POOL,
         OUTER_TILE_CELLS,
         INNER_TILE_CELLS,
         DROP_MARGIN,
@@ -176,51 +183,70 @@ def _kernel(axes_grids, vectors, starts, signs, grids_per_pool, outer, inner, ma
     n_grids, n_ante, n_incl = axes_grids.shape[0], axes_grids.shape[1], axes_grids.shape[2]
     every, outer_pool, inner_pool = pools[0], pools[1], pools[2]
     per_side = (outer + inner - 1) // inner
-    inner_balls = np.empty((grids_per_pool, per_side * per_side, 4))
+    inner_balls = np.empty((per_side * per_side, 4))
     inner_tiles = np.empty((per_side * per_side, 4), dtype=np.intp)
-    kept = np.empty((3, pools.shape[1]))
+    most_cells = grids_per_pool * inner * inner
+    cell_axes, lows, bests = np.empty((3, most_cells)), np.empty(most_cells), np.empty(most_cells, dtype=np.intp)
     for k0 in range(0, n_grids, grids_per_pool):
         k1 = min(k0 + grids_per_pool, n_grids)
         for oi in range(0, n_ante, outer):
             oi_end = min(oi + outer, n_ante)
             for oj in range(0, n_incl, outer):
                 oj_end = min(oj + outer, n_incl)
-                # The balls depend on the axes only: shared by every set (a pole's ball is −c).
+                # A tile's ball (over the group's grids) depends on the axes only: it serves every
+                # set (a pole's ball is −c).
                 o0, o1, o2, o_radius = _tile_ball(axes_grids, k0, k1, oi, oi_end, oj, oj_end)
                 n_inner = 0
                 for ii in range(oi, oi_end, inner):
                     for ij in range(oj, oj_end, inner):
                         ii_end, ij_end = min(ii + inner, oi_end), min(ij + inner, oj_end)
                         inner_tiles[n_inner] = (ii, ii_end, ij, ij_end)
-                        for k in range(k0, k1):
-                            inner_balls[k - k0, n_inner] = _tile_ball(axes_grids, k, k + 1, ii, ii_end, ij, ij_end)
+                        inner_balls[n_inner] = _tile_ball(axes_grids, k0, k1, ii, ii_end, ij, ij_end)
                         n_inner += 1
                 for s in range(starts.size - 1):
                     v, sign = vectors[starts[s] : starts[s + 1]], signs[s]
                     k_outer = _tile_filter(
                         sign * o0, sign * o1, sign * o2, o_radius, v, every, v.shape[0], outer_pool, dots, margin
                     )
-                    for k in range(k0, k1):
-                        axes = axes_grids[k]
-                        for b in range(n_inner):
-                            ii, ii_end, ij, ij_end = inner_tiles[b]
-                            c0, c1, c2, radius = inner_balls[k - k0, b]
-                            k_inner = _tile_filter(
-                                sign * c0, sign * c1, sign * c2, radius, v, outer_pool, k_outer, inner_pool, dots, margin
-                            )
-                            for q in range(k_inner):  # the survivors' vectors, contiguous
-                                g = inner_pool[q]
-                                kept[0, q], kept[1, q], kept[2, q] = v[g, 0], v[g, 1], v[g, 2]
+                    for b in range(n_inner):
+                        ii, ii_end, ij, ij_end = inner_tiles[b]
+                        c0, c1, c2, radius = inner_balls[b]
+                        k_inner = _tile_filter(
+                            sign * c0, sign * c1, sign * c2, radius, v, outer_pool, k_outer, inner_pool, dots, margin
+                        )
+                        n_cells = 0
+                        for k in range(k0, k1):
                             for i in range(ii, ii_end):
                                 for j in range(ij, ij_end):
-                                    a0, a1, a2 = sign * axes[i, j, 0], sign * axes[i, j, 1], sign * axes[i, j, 2]
-                                    low, best = np.inf, 0
-                                    for q in range(k_inner):
-                                        dot = a0 * kept[0, q] + a1 * kept[1, q] + a2 * kept[2, q]
-                                        if dot < low:  # strictly lower: a tie keeps the earlier frame
-                                            low, best = dot, q
-                                    min_dot[s, k, i, j] = low
-                                    frame[s, k, i, j] = inner_pool[best]
+                                    cell_axes[0, n_cells] = sign * axes_grids[k, i, j, 0]
+                                    cell_axes[1, n_cells] = sign * axes_grids[k, i, j, 1]
+                                    cell_axes[2, n_cells] = sign * axes_grids[k, i, j, 2]
+                                    n_cells += 1
+                        _scan(cell_axes, n_cells, v, inner_pool, k_inner, lows, bests)
+                        n_cells = 0
+                        for k in range(k0, k1):
+                            for i in range(ii, ii_end):
+                                for j in range(ij, ij_end):
+                                    min_dot[s, k, i, j] = lows[n_cells]
+                                    frame[s, k, i, j] = inner_pool[bests[n_cells]]
+                                    n_cells += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _scan(cell_axes, n_cells, v, pool, k_pool, lows, bests):
+    """Every cell against every frame of the pool, frames in order, cells side by side."""
+    a0, a1, a2 = cell_axes[0, :n_cells], cell_axes[1, :n_cells], cell_axes[2, :n_cells]
+    low, best = lows[:n_cells], bests[:n_cells]
+    low[:] = np.inf
+    best[:] = 0
+    for q in range(k_pool):
+        g = pool[q]
+        v0, v1, v2 = v[g, 0], v[g, 1], v[g, 2]
+        for c in range(n_cells):
+            dot = a0[c] * v0 + a1[c] * v1 + a2[c] * v2
+            if dot < low[c]:  # strictly lower: a tie keeps the earlier frame
+                low[c] = dot
+                best[c] = q
 
 
 @numba.njit(cache=True, nogil=True)
