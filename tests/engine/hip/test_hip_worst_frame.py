@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from worker.engine.hip import CupGrid, Implant, Motion, optimise
-from worker.engine.hip.geometry import tilt_axes
+from worker.engine.hip import worst_frame
+from worker.engine.hip.geometry import tilt_axes, tilt_axes_each
 from worker.engine.hip.indices import aid_from_cosine_deg
-from worker.engine.hip.optimise import CupOptimiser
+from worker.engine.hip.optimise import (
+    NEAR_TIE_COSINE,
+    CupOptimiser,
+    IndexGrids,
+    find_optimum,
+    lowest_index_over_motions,
+)
 from worker.engine.hip.worst_frame import worst_frames, worst_frames_exhaustive
 from worker.engine.hip.readers import read_frames_csv
 from worker.engine.hip.tilt import tilt_sweep
@@ -149,3 +158,103 @@ def test_tilt_sweep_and_optimise_equal_the_brute_force(small_daily):
             assert (a is None) == (b is None)
             if a is not None:
                 assert a.to_json() == b.to_json()
+
+
+def _assert_sweep_equals_brute_force(motions, implant, offsets_deg, base_tilt_deg=0.0, thresholds=(10.0, 10.0)):
+    """Every offset: the stacked grids, the sweep's combination and its optima (values, limiting
+    instants) bit for bit those of the brute force at that tilt alone."""
+    optimiser = CupOptimiser(motions, implant)
+    tilts = base_tilt_deg + np.asarray(offsets_deg, dtype=float)
+    per_motion, combined = optimiser.tilted_grids(GRID, tilts)
+    sweep_combined = optimiser.tilted_combined(GRID, tilts)
+    sweep = tilt_sweep(motions, implant, offsets_deg, thresholds, base_tilt_deg, GRID)
+    activities = tuple(m.name for m in motions)
+    for k, tilt in enumerate(tilts):
+        brute_motions, brute = optimiser.grids(GRID, tilt, exhaustive=True)
+        stacked = [g.at_tilt(k) for g in (*per_motion, combined, sweep_combined)]
+        for reference, result in zip((*brute_motions, brute, brute), stacked, strict=True):
+            for field in FIELDS:
+                assert np.array_equal(getattr(result, field), getattr(reference, field), equal_nan=True), field
+        for criterion in (1, 2, 3):
+            expected = find_optimum(brute, GRID, criterion, thresholds, activities)
+            actual = sweep.optima[criterion][k]
+            assert (actual is None) == (expected is None)
+            if expected is not None:
+                assert actual.to_json() == expected.to_json()
+
+
+def test_tilt_sweep_every_offset_equals_the_brute_force(daily):
+    # The bench workload (1,000 frames, 41 offsets) and a base tilt with fractional offsets.
+    _assert_sweep_equals_brute_force(daily, Implant(), range(-20, 21))
+    _assert_sweep_equals_brute_force(daily[:2], Implant(head_diameter_mm=32.0), [-9.5, -0.25, 0.0, 3.5], 2.0, (12.0, 8.0))
+
+
+@pytest.mark.parametrize("seed", [6, 7])
+def test_tilt_sweep_random_and_real_motions(seed, gait_dir):
+    rng = np.random.default_rng(seed)
+    motions = [_random_motion(rng, 300, "a"), _random_motion(rng, 29, "b"), _random_motion(rng, 2, "c")]
+    implant = Implant(stem_antetorsion_deg=float(rng.uniform(0, 30)))
+    _assert_sweep_equals_brute_force(motions, implant, sorted(rng.uniform(-25, 25, 9)), float(rng.uniform(-5, 5)))
+    walk = read_frames_csv(gait_dir / "hip_r_contact_opensim.csv", name="walk", body_weight_N=712.2)
+    _assert_sweep_equals_brute_force([walk, motions[1]], Implant(), range(-20, 21, 3))
+
+
+def test_tilt_sweep_near_ties_between_motions(daily, single_frame):
+    # The walk again with flexion moved by 3e-11°: many cells whose two motions' smallest cosines
+    # differ by less than NEAR_TIE_COSINE (converted one by one), and exact ties (the first wins);
+    # a motion without a frame counting for AED; a motion alone.
+    walking = daily[0]
+    nudged = Motion(
+        name="walking_nudged",
+        time_s=walking.time_s + 5.0,
+        hip_flexion_deg=walking.hip_flexion_deg + 3e-11,
+        hip_adduction_deg=walking.hip_adduction_deg,
+        hip_rotation_deg=walking.hip_rotation_deg,
+        force_on_head_femur_N=walking.force_on_head_femur_N,
+        body_weight_N=walking.body_weight_N,
+    )
+    copy = dataclasses.replace(walking, name="walking_copy")
+    light = single_frame(force=(0.0, -1.0, 0.0), body_weight_N=700.0)
+    optimiser = CupOptimiser([walking, nudged], Implant())
+    min_cos, frame, _ = optimiser._worst_frames(GRID, [0.0, 4.0], exhaustive=False)
+    near = worst_frame.lowest_of_sets(min_cos[:2].reshape(2, -1), frame[:2].reshape(2, -1), NEAR_TIE_COSINE)[3]
+    assert near.sum() > 100  # the near-tie path is exercised
+    offsets = [-3.0, 0.0, 4.0]
+    for motions in ([walking, nudged], [nudged, walking], [walking, copy], [light, walking], [light], [walking]):
+        _assert_sweep_equals_brute_force(motions, Implant(), offsets)
+
+
+def test_tilted_axes_are_those_of_each_tilt():
+    tilts = np.array([-20.0, -0.0, 0.0, 1e-300, 7.25, 20.0])
+    stacked = tilt_axes_each(GRID.axes(), tilts)
+    for k, tilt in enumerate(tilts):
+        assert np.array_equal(stacked[k], tilt_axes(GRID.axes(), tilt))
+
+
+def test_motions_combined_on_cosines_as_on_degrees():
+    # Cosines a few ulps apart near 0 give the same index in degrees (arccos' output ulp is
+    # larger): IndexGrids.combine then keeps the earlier motion, although the later one has the
+    # smaller cosine; clipped cosines beyond ±1 tie as well.
+    implant = Implant()
+    rng = np.random.default_rng(8)
+    base = np.concatenate([rng.uniform(-1e-15, 1e-15, 400), rng.uniform(-0.9, 0.9, 100), [1.0, -1.0, 0.5]])
+    min_cos = np.stack([base, base + rng.integers(-3, 4, base.size) * 1e-17])
+    min_cos[:, -3:] = [[1.0 + 2.2e-16, -1.0, 0.5], [1.0, -1.0 - 2.2e-16, 0.5 + 1e-13]]
+    frame = rng.integers(0, 5, min_cos.shape)
+    times_s = [np.arange(5) * 0.1, 10.0 + np.arange(5) * 0.1]
+
+    def to_deg(cosine):
+        return aid_from_cosine_deg(implant, cosine)
+
+    per_motion = [
+        IndexGrids(to_deg(c), to_deg(c), np.full(c.size, m), t[f], np.full(c.size, m), t[f])
+        for m, (c, f, t) in enumerate(zip(min_cos, frame, times_s, strict=True))
+    ]
+    expected = IndexGrids.combine(per_motion)
+    index_deg, activity, time_s = lowest_index_over_motions(to_deg, min_cos, frame, [0, 1], times_s)
+    assert np.array_equal(index_deg, expected.min_aid_deg)
+    assert np.array_equal(activity, expected.aid_activity)
+    assert np.array_equal(time_s, expected.aid_time_s)
+    # The case is real: the smallest cosine alone would name the other motion at some cells.
+    smallest_cosine = np.clip(min_cos, -1.0, 1.0).argmin(axis=0)
+    assert np.any(smallest_cosine != expected.aid_activity)

@@ -22,7 +22,7 @@ reference). A pelvic tilt rotates the few cup axes instead of the many frames
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from functools import cached_property
 from typing import TYPE_CHECKING
@@ -443,6 +443,38 @@ class OptimisationResult:
         return self.robust.to_json(nominal)
 
 
+def lowest_index_over_motions(
+    to_deg: Callable[[np.ndarray], np.ndarray],
+    min_cos: np.ndarray,
+    frame: np.ndarray,
+    activities: Sequence[int],
+    frame_times_s: Sequence[np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One index's minimum over motions, from each motion's minimum cosine per cell (n_motions, cells).
+
+    ``to_deg`` is the index as a function of the cosine (``C − arccos(clip(c))`` in degrees),
+    ``frame`` the frame of each minimum, whose instant is ``frame_times_s[m][frame]``; motion m is
+    activity ``activities[m]``. Returns the index (deg), limiting activity and instant per cell,
+    exactly :meth:`IndexGrids.combine` of the converted per-motion grids (the first smallest index
+    wins): a clipped cosine above the smallest by more than ``NEAR_TIE_COSINE`` has a strictly
+    larger index (|d arccos/dc| ≥ 1, far above the arccos round-off) and cannot be the minimum, so
+    one arccos per cell suffices; where another motion comes that close (rare), every motion's
+    index is converted and compared as ``combine`` does.
+    """
+    from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+    clipped, which, frame_of, near = worst_frame.lowest_of_sets(min_cos, frame, NEAR_TIE_COSINE)
+    index_deg = to_deg(clipped)
+    if near.any():
+        candidates_deg = to_deg(min_cos[:, near])
+        which[near] = candidates_deg.argmin(axis=0)  # the first smallest
+        frame_of[near] = frame[:, near][which[near], np.arange(candidates_deg.shape[1])]
+        index_deg[near] = candidates_deg.min(axis=0)
+    first_frame = np.cumsum([0] + [t.size for t in frame_times_s[:-1]])
+    time_s = np.concatenate(frame_times_s)[first_frame[which] + frame_of]
+    return index_deg, np.asarray(activities)[which], time_s
+
+
 class CupOptimiser:
     """Motions prepared once (unit vectors per frame), evaluated for any grid and pelvic tilt."""
 
@@ -505,48 +537,33 @@ class CupOptimiser:
     def tilted_combined(self, grid: CupGrid, pelvic_tilts_deg: Sequence[float] | np.ndarray) -> IndexGrids:
         """The combined grids of :meth:`tilted_grids`, identical, without the per-motion grids.
 
-        A tilt sweep needs only these, so the motions are combined on their minimum cosines, with
-        one arccos per cell and index instead of one per motion. Both indices are ``C −
-        arccos(clip(c))`` (deg): a clipped cosine above the smallest by more than
-        ``NEAR_TIE_COSINE`` gives a strictly larger index (|d arccos/dc| ≥ 1, far above the
-        arccos round-off), so it cannot be the minimum; where another motion comes that close
-        (rare), every motion's index is converted and the first smallest wins, as
-        :meth:`IndexGrids.combine` decides on the per-motion grids.
+        A tilt sweep needs only these: the motions are combined on their minimum cosines, with one
+        arccos per cell and index instead of one per motion (:func:`lowest_index_over_motions`).
         """
-        from . import worst_frame  # here: numba is imported on first use (see worst_frame)
-
         min_cos, frame, stacked_shape = self._worst_frames(grid, pelvic_tilts_deg, exhaustive=False)
         min_cos, frame = min_cos.reshape(len(min_cos), -1), frame.reshape(len(frame), -1)
         n_motions = len(self._prepared)
         with_aed = [k for k, p in enumerate(self._prepared) if p.aed_frames.size]
-
-        def lowest(sets: slice, motions: list[int], frame_times_s: list[np.ndarray], to_deg):
-            """Index (deg), limiting activity and instant over the motions of one index."""
-            cosines, frames = min_cos[sets], frame[sets]
-            clipped, which, frame_of, near = worst_frame.lowest_of_sets(cosines, frames, NEAR_TIE_COSINE)
-            index_deg = to_deg(self.implant, clipped)
-            if near.any():
-                candidates_deg = to_deg(self.implant, cosines[:, near])
-                which[near] = candidates_deg.argmin(axis=0)  # the first smallest
-                frame_of[near] = frames[:, near][which[near], np.arange(candidates_deg.shape[1])]
-                index_deg[near] = candidates_deg.min(axis=0)
-            first_frame = np.cumsum([0] + [t.size for t in frame_times_s[:-1]])
-            time_s = np.concatenate(frame_times_s)[first_frame[which] + frame_of]
-            activity = np.asarray(motions)[which]
-            return (a.reshape(stacked_shape) for a in (index_deg, activity, time_s))
-
-        aid_deg, aid_activity, aid_time_s = lowest(
-            slice(0, n_motions),
-            list(range(n_motions)),
-            [p.motion.time_s for p in self._prepared],
-            aid_from_cosine_deg,
+        aid_deg, aid_activity, aid_time_s = (
+            a.reshape(stacked_shape)
+            for a in lowest_index_over_motions(
+                lambda cosine: aid_from_cosine_deg(self.implant, cosine),
+                min_cos[:n_motions],
+                frame[:n_motions],
+                list(range(n_motions)),
+                [p.motion.time_s for p in self._prepared],
+            )
         )
         if with_aed:
-            aed_deg, aed_activity, aed_time_s = lowest(
-                slice(n_motions, None),
-                with_aed,
-                [self._prepared[k].motion.time_s[self._prepared[k].aed_frames] for k in with_aed],
-                aed_from_cosine_deg,
+            aed_deg, aed_activity, aed_time_s = (
+                a.reshape(stacked_shape)
+                for a in lowest_index_over_motions(
+                    lambda cosine: aed_from_cosine_deg(self.implant, cosine),
+                    min_cos[n_motions:],
+                    frame[n_motions:],
+                    with_aed,
+                    [self._prepared[k].motion.time_s[self._prepared[k].aed_frames] for k in with_aed],
+                )
             )
         else:
             aed_deg, aed_time_s = np.full(stacked_shape, np.nan), np.full(stacked_shape, np.nan)
