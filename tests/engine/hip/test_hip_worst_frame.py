@@ -7,8 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from worker.engine.hip import CupGrid, Implant, Motion, optimise
-from worker.engine.hip import worst_frame
+from worker.engine.hip import CupGrid, Implant, Motion, optimise, worst_frame
 from worker.engine.hip.geometry import tilt_axes, tilt_axes_each
 from worker.engine.hip.indices import aid_from_cosine_deg
 from worker.engine.hip.optimise import (
@@ -18,9 +17,9 @@ from worker.engine.hip.optimise import (
     find_optimum,
     lowest_index_over_motions,
 )
-from worker.engine.hip.worst_frame import worst_frames, worst_frames_exhaustive
 from worker.engine.hip.readers import read_frames_csv
 from worker.engine.hip.tilt import tilt_sweep
+from worker.engine.hip.worst_frame import worst_frames, worst_frames_exhaustive
 
 GRID = CupGrid.from_ranges()  # the default 51 × 51 grid
 FIELDS = ("min_aid_deg", "min_aed_deg", "aid_activity", "aid_time_s", "aed_activity", "aed_time_s")
