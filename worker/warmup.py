@@ -12,12 +12,14 @@ from celery.signals import worker_process_init
 
 
 def warm_hip_kernel() -> None:
-    """Compile (or load from cache) the worst-frame kernel on a 2 × 2 grid and two frames."""
-    from worker.engine.hip.worst_frame import worst_frames
+    """Compile (or load from cache) the worst-frame kernel on a 2 × 2 grid and two frames, and the
+    tilt sweep's minimum over motions."""
+    from worker.engine.hip.worst_frame import lowest_of_sets, worst_frames
 
     axes = np.zeros((2, 2, 3))
     axes[..., 2] = 1.0
-    worst_frames(axes, np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]))
+    min_dot, frame = worst_frames(axes, np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]))
+    lowest_of_sets(np.stack([min_dot, min_dot]), np.stack([frame, frame]), 1e-12)
 
 
 @worker_process_init.connect

@@ -90,3 +90,4 @@ def test_the_worker_warm_up_compiles_the_kernel_a_cup_optimisation_runs():
     axes[..., 2] = 1.0
     worst_frame.worst_frames(axes, np.random.default_rng(0).normal(size=(5, 3)))
     assert len(worst_frame._kernel.signatures) == before  # the same signature: nothing compiled again
+    assert worst_frame._lowest_of_sets.signatures  # the tilt sweep's minimum over motions, too
