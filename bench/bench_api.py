@@ -1,7 +1,13 @@
 """API throughput: ``GET /api/v1/patients`` (a 50-row page) at concurrency 8 against a real uvicorn,
 on the embedded default (SQLite) and, when the server at 127.0.0.1:5432 answers, on PostgreSQL;
-with 1 and 2 uvicorn worker processes, signed in with a bearer token (and, on PostgreSQL with 2
-workers, with an integration API key). The load generator runs on the same machine.
+with 1 and 2 uvicorn worker processes (``ARTHROPLAN_BENCH_API_WORKERS``, e.g. ``2,3,4``), signed in
+with a bearer token (and, on PostgreSQL with 2 workers, with an integration API key).
+
+The load generator runs on the same machine: ``wrk`` (C, one thread, 8 connections; installed with
+apt-get when missing and this runs as root, as ``make browser`` installs chromium), or, when it
+cannot be had, 8 Python threads with httpx, which cost several ms of CPU per request themselves and
+so take a core from the server. ``.generator`` says which ran (1 wrk, 0 httpx) and ``.gen_cpu`` its
+CPU ms per request.
 
 Besides req/s and p50/p99 latency, each case reports the API processes' CPU time per request
 (``.cpu``, user + system of the uvicorn process tree) and the 1-minute load average while it ran
@@ -11,6 +17,8 @@ request much less so."""
 from __future__ import annotations
 
 import os
+import resource
+import shutil
 import socket
 import statistics
 import subprocess
@@ -25,6 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 PG_ADMIN_URL = os.environ.get("ARTHROPLAN_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
 CONCURRENCY = 8
 DURATION_S = float(os.environ.get("ARTHROPLAN_BENCH_API_S", "8"))
+API_WORKERS = [int(n) for n in os.environ.get("ARTHROPLAN_BENCH_API_WORKERS", "1,2").split(",")]
 
 
 def _free_port() -> int:
@@ -79,7 +88,51 @@ def _tree_cpu_s(pid: int) -> float:
     return total
 
 
-def _load(base: str, headers: dict[str, str]) -> tuple[float, float, float, int]:
+WRK_REPORT = """
+done = function(summary, latency, requests)
+  local e = summary.errors
+  io.write(string.format("WRK %d %d %d %d %d %d\\n", summary.requests, summary.duration,
+    latency:percentile(50), latency:percentile(99), e.status, e.connect + e.read + e.write + e.timeout))
+end
+"""
+
+
+def _wrk() -> str | None:
+    """``wrk``'s path; installed from Debian when missing and we may (root with apt-get)."""
+    if shutil.which("wrk") is None and os.geteuid() == 0 and shutil.which("apt-get"):
+        print("installing Debian wrk for the API benchmark", flush=True)
+        subprocess.run("apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq wrk",
+                       shell=True, check=False, capture_output=True)
+    return shutil.which("wrk")
+
+
+def _load(base: str, headers: dict[str, str]) -> tuple[float, float, float, int, float]:
+    """(req/s, p50 ms, p99 ms, requests, the generator's CPU ms per request) of ``DURATION_S`` at
+    ``CONCURRENCY``; every response must be 200."""
+    wrk = _wrk()
+    return _load_wrk(wrk, base, headers) if wrk else _load_httpx(base, headers)
+
+
+def _load_wrk(wrk: str, base: str, headers: dict[str, str]) -> tuple[float, float, float, int, float]:
+    with tempfile.NamedTemporaryFile("w", suffix=".lua", delete=False) as script:
+        script.write(WRK_REPORT)
+    header_args = [arg for name, value in headers.items() for arg in ("-H", f"{name}: {value}")]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    try:
+        done = subprocess.run([wrk, "-t1", f"-c{CONCURRENCY}", f"-d{DURATION_S:g}s", "--timeout", "30s", "-s",
+                               script.name, *header_args, f"{base}/api/v1/patients?limit=50"],
+                              capture_output=True, text=True, check=True)
+    finally:
+        os.unlink(script.name)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    line = next(line for line in done.stdout.splitlines() if line.startswith("WRK "))
+    requests, duration_us, p50_us, p99_us, bad_status, socket_errors = map(int, line.split()[1:])
+    assert bad_status == 0 and socket_errors == 0, done.stdout
+    gen_cpu_s = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return requests / (duration_us / 1e6), p50_us / 1000, p99_us / 1000, requests, gen_cpu_s / requests * 1000
+
+
+def _load_httpx(base: str, headers: dict[str, str]) -> tuple[float, float, float, int, float]:
     import httpx
 
     latencies: list[float] = []
@@ -97,16 +150,16 @@ def _load(base: str, headers: dict[str, str]) -> tuple[float, float, float, int]
         with lock:
             latencies.extend(mine)
 
-    started = time.monotonic()
+    started, cpu0 = time.monotonic(), time.process_time()
     threads = [threading.Thread(target=user) for _ in range(CONCURRENCY)]
     for thread in threads:
         thread.start()
     for thread in threads:
         thread.join()
-    elapsed = time.monotonic() - started
+    elapsed, gen_cpu_s = time.monotonic() - started, time.process_time() - cpu0
     latencies.sort()
     return (len(latencies) / elapsed, statistics.median(latencies) * 1000,
-            latencies[int(0.99 * (len(latencies) - 1))] * 1000, len(latencies))
+            latencies[int(0.99 * (len(latencies) - 1))] * 1000, len(latencies), gen_cpu_s / len(latencies) * 1000)
 
 
 def _measure(name: str, database_url: str, api_workers: int, with_key: bool = False) -> list[tuple[str, float, str]]:
@@ -135,11 +188,13 @@ def _measure(name: str, database_url: str, api_workers: int, with_key: bool = Fa
         for suffix, headers in cases:
             _load(base, headers)  # warm-up
             cpu0 = _tree_cpu_s(server.pid)
-            rate, p50, p99, requests = _load(base, headers)
+            rate, p50, p99, requests, gen_cpu_ms = _load(base, headers)
             cpu_ms = (_tree_cpu_s(server.pid) - cpu0) / requests * 1000
             label = f"api.patients.list.{name}.w{api_workers}.c{CONCURRENCY}{suffix}"
             figures += [(f"{label}.rate", rate, "req/s"), (f"{label}.p50", p50, "ms"), (f"{label}.p99", p99, "ms"),
-                        (f"{label}.cpu", cpu_ms, "ms/req"), (f"{label}.load", os.getloadavg()[0], "load-1min")]
+                        (f"{label}.cpu", cpu_ms, "ms/req"), (f"{label}.gen_cpu", gen_cpu_ms, "ms/req"),
+                        (f"{label}.generator", 1.0 if _wrk() else 0.0, "wrk=1"),
+                        (f"{label}.load", os.getloadavg()[0], "load-1min")]
     finally:
         server.terminate()
         server.wait(timeout=20)
@@ -160,7 +215,7 @@ def _postgres_url() -> str | None:
 
 def run() -> list[tuple[str, float, str]]:
     figures = []
-    for workers in (1, 2):
+    for workers in API_WORKERS:
         figures += _measure("sqlite", f"sqlite:///{tempfile.mkdtemp(prefix='bench-db-')}/a.db", workers)
         pg = _postgres_url()
         if pg:

@@ -11,7 +11,7 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import APIKeyHeader, OAuth2PasswordBearer
-from sqlalchemy import select
+from sqlalchemy import Row, select
 from sqlalchemy.orm import Session
 
 from backend.core.security import api_key_prefix, decode_access_token, hash_api_key
@@ -21,6 +21,12 @@ from backend.db.session import new_session
 #: an API key's ``last_used_at`` is rewritten at most this often: writing it on every request made each
 #: read a write, and concurrent requests with one key queued on that row's lock
 API_KEY_LAST_USED_RESOLUTION = timedelta(minutes=1)
+
+#: what a bearer token's check reads of the user, in one light query on every request (no ORM object);
+#: read anew each time, so a deactivated user or a changed token version is refused on the next request
+#: in every process
+_SIGNED_IN_USER = select(User.id, User.organisation_id, User.role, User.email, User.is_active,
+                         User.is_platform_operator, User.token_version)
 
 oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/v1/auth/token", auto_error=False)
 api_key_scheme = APIKeyHeader(name="X-API-Key", auto_error=False)
@@ -50,7 +56,8 @@ class Principal:
 
     organisation_id: uuid.UUID
     role: Role
-    user: User | None = None
+    #: the signed-in user's ``_SIGNED_IN_USER`` columns (or a ``User``); ``CurrentUser`` loads the row
+    user: Row | User | None = None
     api_key: ApiKey | None = None
 
     @property
@@ -100,7 +107,8 @@ def get_principal(
     if token:
         decoded = decode_access_token(token)
         user_id, token_version = decoded if decoded else (None, None)
-        user = session.get(User, uuid.UUID(user_id)) if user_id and _is_uuid(user_id) else None
+        user = (session.connection().execute(_SIGNED_IN_USER.where(User.id == uuid.UUID(user_id))).first()
+                if user_id and _is_uuid(user_id) else None)
         if user is None or not user.is_active or user.token_version != token_version:
             raise HTTPException(
                 status.HTTP_401_UNAUTHORIZED,
@@ -122,10 +130,13 @@ def _is_uuid(value: str) -> bool:
 CurrentPrincipal = Annotated[Principal, Depends(get_principal)]
 
 
-def get_current_user(principal: CurrentPrincipal) -> User:
+def get_current_user(principal: CurrentPrincipal, session: SessionDep) -> User:
     if principal.user is None:
         raise HTTPException(status.HTTP_403_FORBIDDEN, detail="This endpoint needs a signed-in user")
-    return principal.user
+    user = session.get(User, principal.user.id)
+    if user is None:  # deleted since the check, within this request
+        raise _UNAUTHENTICATED
+    return user
 
 
 CurrentUser = Annotated[User, Depends(get_current_user)]

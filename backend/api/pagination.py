@@ -33,14 +33,40 @@ def decode_cursor(cursor: str) -> tuple[datetime, uuid.UUID]:
         raise FieldError(("query", "cursor"), "not a cursor returned by this API") from exc
 
 
+def _after(stmt: Select, model: Any, cursor: str | None) -> Select:
+    if not cursor:
+        return stmt
+    created_at, row_id = decode_cursor(cursor)
+    return stmt.where(or_(model.created_at < created_at, and_(model.created_at == created_at, model.id < row_id)))
+
+
+def _newest_first(stmt: Select, model: Any, limit: int) -> Select:
+    return stmt.order_by(model.created_at.desc(), model.id.desc()).limit(limit + 1)
+
+
+def _next_cursor(rows: list, limit: int) -> str | None:
+    return encode_cursor(rows[limit - 1].created_at, rows[limit - 1].id) if len(rows) > limit else None
+
+
 def paginate(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None):
     """Run ``stmt`` (already filtered) one page at a time; returns (rows, count, next_cursor)."""
     count = session.scalar(select(func.count()).select_from(stmt.order_by(None).subquery())) or 0
-    if cursor:
-        created_at, row_id = decode_cursor(cursor)
-        stmt = stmt.where(
-            or_(model.created_at < created_at, and_(model.created_at == created_at, model.id < row_id))
-        )
-    rows = list(session.scalars(stmt.order_by(model.created_at.desc(), model.id.desc()).limit(limit + 1)))
-    next_cursor = encode_cursor(rows[limit - 1].created_at, rows[limit - 1].id) if len(rows) > limit else None
+    rows = list(session.scalars(_newest_first(_after(stmt, model, cursor), model, limit)))
+    return rows[:limit], count, _next_cursor(rows, limit)
+
+
+def paginate_rows(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None):
+    """``paginate`` for a Core ``select`` of columns, returning dicts instead of ORM objects, in one
+    statement: the count rides along as an uncorrelated scalar subquery, which the database evaluates
+    once. Only a page with no rows (a cursor past the end) needs a second statement for the count.
+    Run on the session's connection (its transaction), without the ORM's per-row work."""
+    counted = select(func.count()).select_from(stmt.order_by(None).subquery()).scalar_subquery().correlate(None)
+    result = session.connection().execute(
+        _newest_first(_after(stmt, model, cursor).add_columns(counted.label("page_count")), model, limit))
+    names = list(result.keys())
+    rows = [dict(zip(names, row)) for row in result]
+    count = rows[0]["page_count"] if rows else session.scalar(select(counted)) or 0
+    for row in rows:
+        del row["page_count"]
+    next_cursor = encode_cursor(rows[limit - 1]["created_at"], rows[limit - 1]["id"]) if len(rows) > limit else None
     return rows[:limit], count, next_cursor

@@ -3,9 +3,10 @@ messages; the text and number field types live in ``backend.core.fields`` (re-ex
 
 from __future__ import annotations
 
-from typing import Generic, TypeVar
+import types
+from typing import Annotated, Any, Generic, TypeVar, Union, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, create_model
 
 from backend.core.fields import (  # noqa: F401  (re-exported)
     LINE_PATTERN,
@@ -40,3 +41,19 @@ class Message(BaseModel):
 
 class ORMModel(BaseModel):
     model_config = ConfigDict(from_attributes=True)
+
+
+def stored(model: type[BaseModel]) -> type[BaseModel]:
+    """``model``'s fields with their bare types, in the same order, to check and serialise rows read
+    back from the database: the same JSON as ``model`` gives, without re-running its Python field checks
+    (ranges, text rules; they ran when the data was written), which cost more than the query."""
+    return create_model(f"{model.__name__}Stored",
+                        **{name: (_bare(field.annotation), ...) for name, field in model.model_fields.items()})
+
+
+def _bare(annotation: Any) -> Any:
+    if get_origin(annotation) is Annotated:
+        return _bare(get_args(annotation)[0])
+    if get_origin(annotation) in (Union, types.UnionType):
+        return Union[tuple(_bare(arg) for arg in get_args(annotation))]  # noqa: UP007 - built from a tuple
+    return annotation

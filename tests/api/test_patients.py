@@ -105,6 +105,27 @@ def test_cursor_pagination_and_search(client, tenant):
     assert client.get(URL, params={"limit": 0}, headers=tenant.surgeon).status_code == 422
 
 
+def test_a_listed_patient_is_the_patient_read_by_id(client, tenant):
+    """The list is served from rows, not ORM objects: each item is the JSON ``GET /patients/{id}``
+    gives, and a page past the last patient (no row to carry the count) still counts them all."""
+    from datetime import datetime
+
+    from backend.api.pagination import encode_cursor
+
+    bodies = [patient_body(notes="Zürich\nline two", knee_pain=True, mass_kg=81.25),
+              patient_body(chair_height_m=None, birth_year=1990)]
+    ids = [client.post(URL, json=body, headers=tenant.surgeon).json()["id"] for body in bodies]
+    listed = client.get(URL, headers=tenant.surgeon)
+    assert listed.headers["content-type"] == "application/json"
+    by_id = {item["id"]: item for item in listed.json()["data"]}
+    read = [client.get(f"{URL}/{patient_id}", headers=tenant.surgeon).json() for patient_id in ids]
+    assert [by_id[patient_id] for patient_id in ids] == read
+    oldest = min(read, key=lambda item: item["created_at"])
+    past_the_end = encode_cursor(datetime.fromisoformat(oldest["created_at"]), uuid.UUID(oldest["id"]))
+    empty = client.get(URL, params={"cursor": past_the_end}, headers=tenant.surgeon).json()
+    assert empty == {"data": [], "count": listed.json()["count"], "next_cursor": None}
+
+
 def test_unauthenticated_requests_are_refused(client):
     assert client.get(URL).status_code == 401
     assert client.get(URL, headers={"Authorization": "Bearer nonsense"}).status_code == 401

@@ -43,10 +43,10 @@ def token(*, session: SessionDep, request: Request,
 
 
 @router.get("/whoami", response_model=UserPublic | dict)
-def whoami(*, principal: CurrentPrincipal):
+def whoami(*, principal: CurrentPrincipal, session: SessionDep):
     """Who the credentials belong to (a user, or an API key's organisation)."""
     if principal.user:
-        return user_public(principal.user)
+        return user_public(session.get_one(User, principal.user.id))
     return {"api_key": principal.api_key.prefix, "organisation_id": str(principal.organisation_id)}
 
 

@@ -7,16 +7,17 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
+from pydantic import TypeAdapter
 from sqlalchemy import or_, select
 
 from backend.api.audit import audit
 from backend.api.crud import apply_update, flush_or_conflict, get_owned
 from backend.api.deps import CurrentPrincipal, SessionDep
-from backend.api.pagination import Cursor, Limit, paginate
+from backend.api.pagination import Cursor, Limit, paginate_rows
 from backend.core.errors import FieldError
 from backend.db.models import Patient, Plan
 from backend.fhir_import import FhirMappingError, patient_create_from_fhir
-from backend.schemas.common import Page
+from backend.schemas.common import Page, stored
 from backend.schemas.integrations import FhirImport
 from backend.schemas.patients import PatientCreate, PatientPublic, PatientUpdate
 
@@ -27,18 +28,24 @@ def _duplicate(external_id: str) -> FieldError:
     return FieldError(("body", "external_id"), f"a patient with MRN {external_id!r} already exists in your organisation", 409)
 
 
+#: the list's rows checked and serialised by pydantic's core in one pass each; FastAPI would validate
+#: each row with ``PatientPublic``'s Python checks, then once more, and serialise on another thread
+PATIENT_PAGE = TypeAdapter(Page[stored(PatientPublic)])
+
+
 @router.get("", response_model=Page[PatientPublic])
 def list_patients(
     *, session: SessionDep, principal: CurrentPrincipal, limit: Limit = 50, cursor: Cursor = None,
     q: Annotated[str | None, Query(max_length=200, description="Searches the MRN and the notes")] = None,
-):
+) -> Response:
     """Patients, newest first; ``q`` searches the MRN and the notes."""
-    stmt = select(Patient).where(Patient.organisation_id == principal.organisation_id)
+    stmt = select(*Patient.__table__.columns).where(Patient.organisation_id == principal.organisation_id)
     if q:
         pattern = f"%{q.strip()}%"
         stmt = stmt.where(or_(Patient.external_id.ilike(pattern), Patient.notes.ilike(pattern)))
-    rows, count, next_cursor = paginate(session, stmt, Patient, limit, cursor)
-    return Page(data=rows, count=count, next_cursor=next_cursor)
+    rows, count, next_cursor = paginate_rows(session, stmt, Patient, limit, cursor)
+    page = PATIENT_PAGE.validate_python({"data": rows, "count": count, "next_cursor": next_cursor})
+    return Response(PATIENT_PAGE.dump_json(page), media_type="application/json")
 
 
 @router.post("", response_model=PatientPublic, status_code=201)
