@@ -149,3 +149,18 @@ def test_offline_tools_live_outside_the_runtime_package_without_absolute_paths()
     assert not list((REPO / "worker").rglob("fit_*from_opensim.py"))
     for path in (REPO / "tools").rglob("*.py"):
         assert "/work/" not in path.read_text(), path
+
+
+def test_uvicorn_picks_its_compiled_http_parser_and_event_loop():
+    """``make run``, compose and ``bench/bench_api.py`` start uvicorn with its defaults ("auto"), which take
+    httptools and uvloop when they are installed (pinned in requirements.lock); without them the API
+    parses HTTP with h11 and runs asyncio's loop, both pure Python and dearer per request."""
+    from uvicorn.loops.auto import auto_loop_factory
+    from uvicorn.protocols.http.auto import AutoHTTPProtocol
+
+    assert AutoHTTPProtocol.__name__ == "HttpToolsProtocol"
+    loop = auto_loop_factory()()
+    try:
+        assert type(loop).__module__.startswith("uvloop")
+    finally:
+        loop.close()

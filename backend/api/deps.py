@@ -11,7 +11,7 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import APIKeyHeader, OAuth2PasswordBearer
-from sqlalchemy import Row, select
+from sqlalchemy import Row, bindparam, select
 from sqlalchemy.orm import Session
 
 from backend.core.security import api_key_prefix, decode_access_token, hash_api_key
@@ -22,11 +22,12 @@ from backend.db.session import new_session
 #: read a write, and concurrent requests with one key queued on that row's lock
 API_KEY_LAST_USED_RESOLUTION = timedelta(minutes=1)
 
-#: what a bearer token's check reads of the user, in one light query on every request (no ORM object);
-#: read anew each time, so a deactivated user or a changed token version is refused on the next request
-#: in every process
+#: what a bearer token's check reads of the user, in one light query on every request (no ORM object;
+#: the statement built once, which costs more than running it); read anew each time, so a deactivated
+#: user or a changed token version is refused on the next request in every process
 _SIGNED_IN_USER = select(User.id, User.organisation_id, User.role, User.email, User.is_active,
-                         User.is_platform_operator, User.token_version)
+                         User.is_platform_operator, User.token_version).where(User.id == bindparam("user_id"))
+_API_KEY = select(ApiKey).where(ApiKey.prefix == bindparam("prefix"))
 
 oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/v1/auth/token", auto_error=False)
 api_key_scheme = APIKeyHeader(name="X-API-Key", auto_error=False)
@@ -96,7 +97,7 @@ def get_principal(
 ) -> Principal:
     if api_key:
         prefix = api_key_prefix(api_key)
-        key = session.scalar(select(ApiKey).where(ApiKey.prefix == prefix)) if prefix else None
+        key = session.scalar(_API_KEY, {"prefix": prefix}) if prefix else None
         if key is None or key.revoked_at is not None or not hmac.compare_digest(key.key_hash, hash_api_key(api_key)):
             raise HTTPException(status.HTTP_401_UNAUTHORIZED, detail="Invalid or revoked API key")
         now = datetime.now(UTC)
@@ -107,7 +108,7 @@ def get_principal(
     if token:
         decoded = decode_access_token(token)
         user_id, token_version = decoded if decoded else (None, None)
-        user = (session.connection().execute(_SIGNED_IN_USER.where(User.id == uuid.UUID(user_id))).first()
+        user = (session.connection().execute(_SIGNED_IN_USER, {"user_id": uuid.UUID(user_id)}).first()
                 if user_id and _is_uuid(user_id) else None)
         if user is None or not user.is_active or user.token_version != token_version:
             raise HTTPException(

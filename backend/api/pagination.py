@@ -6,10 +6,11 @@ import base64
 import json
 import uuid
 from datetime import datetime
+from functools import lru_cache
 from typing import Annotated, Any
 
 from fastapi import Query
-from sqlalchemy import Select, and_, func, or_, select
+from sqlalchemy import Select, and_, bindparam, func, or_, select
 from sqlalchemy.orm import Session
 
 from backend.core.errors import FieldError
@@ -55,18 +56,37 @@ def paginate(session: Session, stmt: Select, model: Any, limit: int, cursor: str
     return rows[:limit], count, _next_cursor(rows, limit)
 
 
-def paginate_rows(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None):
+def paginate_rows(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None,
+                  **params: Any) -> tuple[list[dict], int, str | None]:
     """``paginate`` for a Core ``select`` of columns, returning dicts instead of ORM objects, in one
     statement: the count rides along as an uncorrelated scalar subquery, which the database evaluates
-    once. Only a page with no rows (a cursor past the end) needs a second statement for the count.
-    Run on the session's connection (its transaction), without the ORM's per-row work."""
-    counted = select(func.count()).select_from(stmt.order_by(None).subquery()).scalar_subquery().correlate(None)
-    result = session.connection().execute(
-        _newest_first(_after(stmt, model, cursor).add_columns(counted.label("page_count")), model, limit))
+    once (only a page with no rows, a cursor past the end, needs a second statement for the count).
+
+    ``stmt`` is built once (a module constant) with its filter values as ``bindparam``s, given here as
+    ``params``: the page statement is then built once per process too, since building a statement and
+    its cache key costs more than running it. Runs on the session's connection (its transaction),
+    without the ORM's per-row work."""
+    page, counted = _page_statements(stmt, model, cursor is not None)
+    values = {**params, "page_limit": limit + 1}
+    if cursor:
+        values["after_created_at"], values["after_id"] = decode_cursor(cursor)
+    result = session.connection().execute(page, values)
     names = list(result.keys())
     rows = [dict(zip(names, row)) for row in result]
-    count = rows[0]["page_count"] if rows else session.scalar(select(counted)) or 0
+    count = rows[0]["page_count"] if rows else session.connection().execute(counted, params).scalar()
     for row in rows:
         del row["page_count"]
     next_cursor = encode_cursor(rows[limit - 1]["created_at"], rows[limit - 1]["id"]) if len(rows) > limit else None
-    return rows[:limit], count, next_cursor
+    return rows[:limit], count or 0, next_cursor
+
+
+@lru_cache
+def _page_statements(stmt: Select, model: Any, after: bool) -> tuple[Select, Select]:
+    """(the page with its count, the count alone) for ``paginate_rows``; ``stmt`` by identity."""
+    counted = select(func.count()).select_from(stmt.order_by(None).subquery())
+    if after:
+        created_at, row_id = bindparam("after_created_at"), bindparam("after_id")
+        stmt = stmt.where(or_(model.created_at < created_at, and_(model.created_at == created_at, model.id < row_id)))
+    page = (stmt.add_columns(counted.scalar_subquery().correlate(None).label("page_count"))
+            .order_by(model.created_at.desc(), model.id.desc()).limit(bindparam("page_limit")))
+    return page, counted

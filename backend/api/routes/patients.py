@@ -8,7 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
 from pydantic import TypeAdapter
-from sqlalchemy import or_, select
+from sqlalchemy import bindparam, or_, select
 
 from backend.api.audit import audit
 from backend.api.crud import apply_update, flush_or_conflict, get_owned
@@ -31,6 +31,11 @@ def _duplicate(external_id: str) -> FieldError:
 #: the list's rows checked and serialised by pydantic's core in one pass each; FastAPI would validate
 #: each row with ``PatientPublic``'s Python checks, then once more, and serialise on another thread
 PATIENT_PAGE = TypeAdapter(Page[stored(PatientPublic)])
+#: the list's statements, built once (``paginate_rows``): the organisation's patients, and those whose
+#: MRN or notes contain a ``pattern``
+_MINE = select(*Patient.__table__.columns).where(Patient.organisation_id == bindparam("organisation_id"))
+_MINE_MATCHING = _MINE.where(or_(Patient.external_id.ilike(bindparam("pattern")),
+                                 Patient.notes.ilike(bindparam("pattern"))))
 
 
 @router.get("", response_model=Page[PatientPublic])
@@ -39,11 +44,13 @@ def list_patients(
     q: Annotated[str | None, Query(max_length=200, description="Searches the MRN and the notes")] = None,
 ) -> Response:
     """Patients, newest first; ``q`` searches the MRN and the notes."""
-    stmt = select(*Patient.__table__.columns).where(Patient.organisation_id == principal.organisation_id)
     if q:
-        pattern = f"%{q.strip()}%"
-        stmt = stmt.where(or_(Patient.external_id.ilike(pattern), Patient.notes.ilike(pattern)))
-    rows, count, next_cursor = paginate_rows(session, stmt, Patient, limit, cursor)
+        rows, count, next_cursor = paginate_rows(session, _MINE_MATCHING, Patient, limit, cursor,
+                                                 organisation_id=principal.organisation_id,
+                                                 pattern=f"%{q.strip()}%")
+    else:
+        rows, count, next_cursor = paginate_rows(session, _MINE, Patient, limit, cursor,
+                                                 organisation_id=principal.organisation_id)
     page = PATIENT_PAGE.validate_python({"data": rows, "count": count, "next_cursor": next_cursor})
     return Response(PATIENT_PAGE.dump_json(page), media_type="application/json")
 
