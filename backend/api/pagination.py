@@ -34,26 +34,19 @@ def decode_cursor(cursor: str) -> tuple[datetime, uuid.UUID]:
         raise FieldError(("query", "cursor"), "not a cursor returned by this API") from exc
 
 
-def _after(stmt: Select, model: Any, cursor: str | None) -> Select:
-    if not cursor:
-        return stmt
-    created_at, row_id = decode_cursor(cursor)
-    return stmt.where(or_(model.created_at < created_at, and_(model.created_at == created_at, model.id < row_id)))
-
-
-def _newest_first(stmt: Select, model: Any, limit: int) -> Select:
-    return stmt.order_by(model.created_at.desc(), model.id.desc()).limit(limit + 1)
-
-
-def _next_cursor(rows: list, limit: int) -> str | None:
-    return encode_cursor(rows[limit - 1].created_at, rows[limit - 1].id) if len(rows) > limit else None
+def _older_than(model: Any, created_at: Any, row_id: Any):
+    """After a cursor, newest first: (created_at, id) below the cursor's."""
+    return or_(model.created_at < created_at, and_(model.created_at == created_at, model.id < row_id))
 
 
 def paginate(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None):
     """Run ``stmt`` (already filtered) one page at a time; returns (rows, count, next_cursor)."""
     count = session.scalar(select(func.count()).select_from(stmt.order_by(None).subquery())) or 0
-    rows = list(session.scalars(_newest_first(_after(stmt, model, cursor), model, limit)))
-    return rows[:limit], count, _next_cursor(rows, limit)
+    if cursor:
+        stmt = stmt.where(_older_than(model, *decode_cursor(cursor)))
+    rows = list(session.scalars(stmt.order_by(model.created_at.desc(), model.id.desc()).limit(limit + 1)))
+    next_cursor = encode_cursor(rows[limit - 1].created_at, rows[limit - 1].id) if len(rows) > limit else None
+    return rows[:limit], count, next_cursor
 
 
 def paginate_rows(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None,
@@ -85,8 +78,7 @@ def _page_statements(stmt: Select, model: Any, after: bool) -> tuple[Select, Sel
     """(the page with its count, the count alone) for ``paginate_rows``; ``stmt`` by identity."""
     counted = select(func.count()).select_from(stmt.order_by(None).subquery())
     if after:
-        created_at, row_id = bindparam("after_created_at"), bindparam("after_id")
-        stmt = stmt.where(or_(model.created_at < created_at, and_(model.created_at == created_at, model.id < row_id)))
+        stmt = stmt.where(_older_than(model, bindparam("after_created_at"), bindparam("after_id")))
     page = (stmt.add_columns(counted.scalar_subquery().correlate(None).label("page_count"))
             .order_by(model.created_at.desc(), model.id.desc()).limit(bindparam("page_limit")))
     return page, counted

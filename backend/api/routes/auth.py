@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Form, HTTPException, Request, status
 from sqlalchemy import func, select
 
-from backend.api.deps import CurrentPrincipal, SessionDep
+from backend.api.deps import CurrentPrincipal, SessionDep, get_current_user
 from backend.core import throttle
 from backend.core.security import burn_password_check, create_access_token, verify_password
 from backend.db.models import User
@@ -46,7 +46,7 @@ def token(*, session: SessionDep, request: Request,
 def whoami(*, principal: CurrentPrincipal, session: SessionDep):
     """Who the credentials belong to (a user, or an API key's organisation)."""
     if principal.user:
-        return user_public(session.get_one(User, principal.user.id))
+        return user_public(get_current_user(principal, session))
     return {"api_key": principal.api_key.prefix, "organisation_id": str(principal.organisation_id)}
 
 
