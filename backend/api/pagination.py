@@ -59,7 +59,7 @@ def paginate_rows(session: Session, stmt: Select, model: Any, limit: int, cursor
     ``params``: the page statement is then built once per process too, since building a statement and
     its cache key costs more than running it. Runs on the session's connection (its transaction),
     without the ORM's per-row work."""
-    page, counted = _page_statements(stmt, model, cursor is not None)
+    page, counted = _page_statements(stmt, model, bool(cursor))
     values = {**params, "page_limit": limit + 1}
     if cursor:
         values["after_created_at"], values["after_id"] = decode_cursor(cursor)

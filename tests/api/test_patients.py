@@ -103,6 +103,12 @@ def test_cursor_pagination_and_search(client, tenant):
     assert [p["id"] for p in found["data"]] == [ids[3]]
     assert client.get(URL, params={"cursor": "garbage!"}, headers=tenant.surgeon).status_code == 422
     assert client.get(URL, params={"limit": 0}, headers=tenant.surgeon).status_code == 422
+    # an empty cursor (the spec's pattern allows it; the fuzzer sends it) is the first page, with or
+    # without a search
+    for params in ({"cursor": ""}, {"cursor": "", "q": "note"}):
+        first = client.get(URL, params={"limit": 2, **params}, headers=tenant.surgeon)
+        assert first.status_code == 200, first.text
+        assert [p["id"] for p in first.json()["data"]] == ids[::-1][:2]
 
 
 def test_a_listed_patient_is_the_patient_read_by_id(client, tenant):
