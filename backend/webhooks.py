@@ -51,7 +51,10 @@ def allowed_networks() -> list[ipaddress.IPv4Network | ipaddress.IPv6Network]:
 
 def resolve_target(url: str) -> tuple[str, int, str]:
     """(host, port, the one checked IP address to connect to); raises ``WebhookTargetRefused``."""
-    parts = urlsplit(url)
+    try:
+        parts = urlsplit(url)
+    except ValueError as exc:  # e.g. an unclosed "[" of an IPv6 host
+        raise WebhookTargetRefused(f"is not a valid URL ({exc})") from exc
     if parts.scheme not in ("http", "https") or not parts.hostname:
         raise WebhookTargetRefused("must be an http(s) URL with a host")
     try:

@@ -133,7 +133,7 @@ def test_webhook_targets_are_checked_after_resolution(client, tenant, monkeypatc
     from backend.core.config import get_settings
 
     for url in ("http://10.0.0.7/hook", "http://169.254.169.254/latest/meta-data", "http://[::ffff:10.0.0.1]/x",
-                "http://0.0.0.0:8000/"):
+                "http://0.0.0.0:8000/", "http://[::1/hook", "http://[zz]/x"):  # the last two: no URL at all
         refused = client.post(f"{URL}/webhooks", json={"url": url}, headers=tenant.admin)
         assert refused.status_code == 422 and refused.json()["detail"][0]["loc"] == ["body", "url"], url
     allowed = client.post(f"{URL}/webhooks", json={"url": "http://127.0.0.1:9/hook"}, headers=tenant.admin)
