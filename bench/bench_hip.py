@@ -2,7 +2,9 @@
 
 The motion is synthetic (walking, sit-to-stand and bending, see ``worker.engine.hip.synthetic``),
 because the thesis's own motion-capture data are not available; frame count and grid are the
-issue's. Single-threaded BLAS so the figure means "one core". ``robust_freehand`` adds the safe zone robust
+issue's. Single-threaded BLAS so the figure means "one core". ``grid2601x1000`` is the optimisation
+(combined grids, the three optima); ``_with_activity_maps`` also computes each activity's own grids,
+which a result computes on first use (its JSON and plots). ``robust_freehand`` adds the safe zone robust
 to freehand placement error (indices on the grid padded by 4 SD, then two Gaussian filters). Thesis reference: 3.7 s for 50
 optimisations = 74 ms each (MATLAB, Intel Core i7).
 """
@@ -27,7 +29,7 @@ from worker.engine.hip.robust import PLACEMENT_PRESETS
 from worker.engine.hip.tilt import tilt_sweep
 
 THESIS_MS_PER_OPTIMISATION = 3700.0 / 50
-REPEATS = 15
+REPEATS = 31
 
 
 def _median_ms(work, repeats: int) -> float:
@@ -46,6 +48,8 @@ def run() -> list[tuple[str, float, str]]:
     grid = CupGrid.from_ranges()
     assert grid.shape == (51, 51) and sum(m.n_frames for m in motions) == 1000
     optimise_ms = _median_ms(lambda: optimise(motions, implant, grid=grid), REPEATS)
+    # The per-activity grids are computed when first asked for (the JSON and the plots ask).
+    with_maps_ms = _median_ms(lambda: optimise(motions, implant, grid=grid).per_motion, REPEATS)
     # A grid caches its axes; a request builds a new one, so time that as well.
     fresh_grid_ms = _median_ms(lambda: optimise(motions, implant, grid=CupGrid.from_ranges()), REPEATS)
     freehand = PLACEMENT_PRESETS["freehand"]
@@ -55,6 +59,7 @@ def run() -> list[tuple[str, float, str]]:
     figures = [
         ("hip.optimise.grid2601x1000", optimise_ms, "ms"),
         ("hip.optimise.grid2601x1000_fresh_grid", fresh_grid_ms, "ms"),
+        ("hip.optimise.grid2601x1000_with_activity_maps", with_maps_ms, "ms"),
         ("hip.optimise.robust_freehand", robust_ms, "ms"),
         ("hip.tilt_sweep.41offsets", sweep_ms, "ms"),
         ("hip.tilt_sweep.per_offset", sweep_ms / len(offsets), "ms"),

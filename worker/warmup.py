@@ -14,14 +14,16 @@ from celery.signals import worker_process_init
 
 
 def warm_hip_kernel() -> None:
-    """Compile (or load from cache) the worst-frame kernel on a 2 × 2 grid and two frames, and the
-    tilt sweep's minimum over motions."""
-    from worker.engine.hip.worst_frame import lowest_of_sets, worst_frames
+    """Compile (or load from cache) every kernel of a cup optimisation (frames to pelvis, worst
+    frames, minimum over motions, best cells, per-activity grids) and of a tilt sweep: a small
+    optimisation and a two-offset sweep on a 3 × 3 grid."""
+    from worker.engine.hip import CupGrid, Implant, optimise, synthetic
+    from worker.engine.hip.tilt import tilt_sweep
 
-    axes = np.zeros((2, 2, 3))
-    axes[..., 2] = 1.0
-    min_dot, frame = worst_frames(axes, np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]))
-    lowest_of_sets(np.stack([min_dot, min_dot]), np.stack([frame, frame]), 1e-12)
+    motions = synthetic.daily_activities(30)
+    grid = CupGrid.from_ranges((0.0, 2.0), (20.0, 22.0))
+    _ = optimise(motions, Implant(), grid=grid).per_motion
+    tilt_sweep(motions, Implant(), offsets_deg=[0.0, 1.0], grid=grid)
 
 
 def warm_inverse_kernels() -> None:

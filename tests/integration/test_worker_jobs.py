@@ -77,20 +77,21 @@ def test_workers_are_listed_for_admins(live, tenant):
 
 
 def test_the_worker_warm_up_compiles_the_kernel_a_cup_optimisation_runs():
-    """worker/warmup.py: a pool process compiles the hip kernel before the first job needs it."""
-    import numpy as np
-
+    """worker/warmup.py: a pool process compiles the hip kernels before the first job needs them:
+    a default-grid optimisation with its per-activity grids and a sweep then compile nothing."""
     from worker import warmup
-    from worker.engine.hip import worst_frame
+    from worker.engine.hip import CupGrid, Implant, frame_kernels, optimise, synthetic, worst_frame
+    from worker.engine.hip.tilt import tilt_sweep
 
     warmup.warm_hip_kernel()
-    assert worst_frame._kernel.signatures
-    before = len(worst_frame._kernel.signatures)
-    axes = np.zeros((3, 4, 3))
-    axes[..., 2] = 1.0
-    worst_frame.worst_frames(axes, np.random.default_rng(0).normal(size=(5, 3)))
-    assert len(worst_frame._kernel.signatures) == before  # the same signature: nothing compiled again
-    assert worst_frame._lowest_of_sets.signatures  # the tilt sweep's minimum over motions, too
+    kernels = (worst_frame._lowest_kernel, worst_frame._first_lowest,
+               worst_frame._best_cells, frame_kernels._pelvis_vectors)  # fmt: skip
+    before = [len(kernel.signatures) for kernel in kernels]
+    assert all(before)
+    motions = synthetic.daily_activities(200)
+    _ = optimise(motions, Implant(), grid=CupGrid.from_ranges()).per_motion
+    tilt_sweep(motions, Implant(), offsets_deg=range(-3, 4))
+    assert [len(kernel.signatures) for kernel in kernels] == before  # the same signatures: nothing compiled again
 
 
 def test_the_worker_warm_up_compiles_the_kernels_a_hip_forces_job_runs(shared_data):

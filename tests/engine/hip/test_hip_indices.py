@@ -154,3 +154,21 @@ def test_vectors_rotated_without_matrices_equal_the_matrix_product():
     r_pf = pelvis_from_femur(angles)
     np.testing.assert_allclose(rotated, np.einsum("nij,nj->ni", r_pf, vectors), rtol=0, atol=1e-14)
     np.testing.assert_allclose(rotated_fixed, r_pf @ fixed, rtol=0, atol=1e-14)
+
+
+def test_compiled_frame_geometry_is_numpys_bit_for_bit():
+    # frame_kernels.pelvis_vectors (what prepare_motions runs) against the numpy functions of
+    # geometry.py, zero forces included.
+    from worker.engine.hip.frame_kernels import pelvis_vectors
+    from worker.engine.hip.geometry import cup_force_directions, pelvis_from_femur_vectors
+
+    rng = np.random.default_rng(12)
+    angles = rng.uniform(-120.0, 120.0, (2000, 3))
+    forces = rng.normal(size=(2000, 3)) * 900.0
+    forces[::9] = 0.0
+    neck = np.array([0.31, -0.62, 0.72])
+    neck_pelvis, force_pelvis = pelvis_from_femur_vectors(angles, neck, forces)
+    directions, magnitude_N = cup_force_directions(force_pelvis)
+    compiled = pelvis_vectors(angles, neck, forces)
+    for expected, actual in zip((neck_pelvis, directions, magnitude_N), compiled, strict=True):
+        assert np.array_equal(actual, expected)

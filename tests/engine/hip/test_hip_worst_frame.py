@@ -39,9 +39,12 @@ def _random_motion(rng: np.random.Generator, n_frames: int, name: str = "random"
 
 
 def _assert_same_grids(optimiser: CupOptimiser, grid: CupGrid, tilt_deg: float) -> None:
-    brute_motions, brute = optimiser.grids(grid, tilt_deg, exhaustive=True)  # every frame: the reference
+    brute_motions = optimiser.grids(grid, tilt_deg, exhaustive=True)[0]  # every frame: the reference
+    brute = IndexGrids.combine(brute_motions) if len(brute_motions) > 1 else brute_motions[0]
     fast_motions, fast = optimiser.grids(grid, tilt_deg)
-    for reference, result in zip((*brute_motions, brute), (*fast_motions, fast), strict=True):
+    # optimise()'s combined grids: every motion's frames searched together (lowest_over_motions)
+    together = optimiser.tilted_combined(grid, [tilt_deg]).at_tilt(0)
+    for reference, result in zip((*brute_motions, brute, brute), (*fast_motions, fast, together), strict=True):
         for field in FIELDS:
             expected, actual = getattr(reference, field), getattr(result, field)
             # The same arithmetic on the same frames: equal to the bit, limiting instants included.
@@ -169,7 +172,8 @@ def _assert_sweep_equals_brute_force(motions, implant, offsets_deg, base_tilt_de
     sweep = tilt_sweep(motions, implant, offsets_deg, thresholds, base_tilt_deg, GRID)
     activities = tuple(m.name for m in motions)
     for k, tilt in enumerate(tilts):
-        brute_motions, brute = optimiser.grids(GRID, tilt, exhaustive=True)
+        brute_motions = optimiser.grids(GRID, tilt, exhaustive=True)[0]
+        brute = IndexGrids.combine(brute_motions) if len(brute_motions) > 1 else brute_motions[0]
         stacked = [g.at_tilt(k) for g in (*per_motion, combined, sweep_combined)]
         for reference, result in zip((*brute_motions, brute, brute), stacked, strict=True):
             for field in FIELDS:
@@ -218,6 +222,9 @@ def test_tilt_sweep_near_ties_between_motions(daily, single_frame):
     min_cos, frame, _ = optimiser._worst_frames(GRID, [0.0, 4.0], exhaustive=False)
     near = worst_frame.lowest_of_sets(min_cos[:2].reshape(2, -1), frame[:2].reshape(2, -1), NEAR_TIE_COSINE)[3]
     assert near.sum() > 100  # the near-tie path is exercised
+    tilted = tilt_axes_each(GRID.axes(), [0.0, 4.0]).reshape(2, *GRID.shape, 3)
+    together = worst_frame.lowest_over_motions(tilted, [[p.neck_axes for p in optimiser._prepared]], [1.0], NEAR_TIE_COSINE)
+    assert np.array_equal(together[3][0], near)  # ... and so is that of every motion's frames searched together
     offsets = [-3.0, 0.0, 4.0]
     for motions in ([walking, nudged], [nudged, walking], [walking, copy], [light, walking], [light], [walking]):
         _assert_sweep_equals_brute_force(motions, Implant(), offsets)
@@ -257,3 +264,35 @@ def test_motions_combined_on_cosines_as_on_degrees():
     # The case is real: the smallest cosine alone would name the other motion at some cells.
     smallest_cosine = np.clip(min_cos, -1.0, 1.0).argmin(axis=0)
     assert np.any(smallest_cosine != expected.aid_activity)
+
+
+def test_best_cells_are_numpys_argmax_with_ties_to_the_nearest():
+    rng = np.random.default_rng(11)
+    objective = rng.integers(0, 6, (40, 300)).astype(float) + rng.choice([0.0, 1e-10, 5e-9], (40, 300))
+    objective[rng.uniform(size=objective.shape) < 0.3] = np.nan
+    objective[3] = np.nan  # a row with no feasible cell
+    objective[4, :] = 2.0  # a row of exact ties
+    distance = rng.integers(0, 20, 300).astype(float)  # equal distances: the first cell wins
+    best, feasible = worst_frame.best_cells(objective, distance, 1e-9)
+    finite = np.isfinite(objective)
+    tied = finite & (objective >= np.fmax.reduce(objective, axis=1)[:, np.newaxis] - 1e-9)
+    assert np.array_equal(best, np.argmin(np.where(tied, distance, np.inf), axis=1))
+    assert np.array_equal(feasible, finite.any(axis=1))
+    assert not feasible[3] and best[4] == np.flatnonzero(distance == distance.min())[0]
+
+
+def test_first_lowest_is_indexgrids_combine(daily):
+    per_motion = CupOptimiser(daily, Implant()).grids(GRID, 5.0, exhaustive=True)[0]
+    expected = IndexGrids.combine(per_motion)
+    for field, nan_loses in (("min_aid_deg", False), ("min_aed_deg", True)):
+        values = np.stack([getattr(g, field).ravel() for g in per_motion])
+        values[1, ::7] = values[0, ::7]  # exact ties between motions: the first wins
+        if nan_loses:
+            values[0, ::5] = np.nan  # no AED there in the first motion
+        lowest, which = worst_frame.first_lowest(values, nan_loses)
+        grids = [dataclasses.replace(g, **{field: v.reshape(GRID.shape)}) for g, v in zip(per_motion, values, strict=True)]
+        reference = IndexGrids.combine(grids)
+        assert np.array_equal(lowest, getattr(reference, field).ravel(), equal_nan=True)
+        activity = reference.aid_activity if field == "min_aid_deg" else reference.aed_activity
+        assert np.array_equal(which, activity.ravel())
+    assert expected.min_aid_deg.shape == GRID.shape

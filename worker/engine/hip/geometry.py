@@ -101,6 +101,8 @@ def tilt_axes_each(axes_pelvis: np.ndarray, pelvic_tilts_deg: np.ndarray) -> np.
     :func:`tilt_axes` (a zero tilt, too, leaves the axes as they are).
     """
     tilts = np.asarray(pelvic_tilts_deg, dtype=np.float64).reshape(-1)
+    if not tilts.any():  # no tilt (the usual single optimisation): the axes themselves, stacked
+        return np.repeat(axes_pelvis[np.newaxis], tilts.size, axis=0)
     tilted = axes_pelvis @ rot_z(np.radians(tilts))
     tilted[tilts == 0.0] = axes_pelvis
     return tilted

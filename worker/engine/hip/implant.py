@@ -7,7 +7,7 @@ geometry module converts to radians.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 #: Cup opening angles accepted: a shell much shallower than 120° cannot hold the head, one deeper
 #: than 200° cannot be assembled (constrained liners reach about 200°).
@@ -38,7 +38,7 @@ class Implant:
 
     def validate(self) -> Implant:
         """Raise ``ValueError`` naming the first non-physical field; return ``self`` when valid."""
-        for name, value in asdict(self).items():
+        for name, value in self._values():
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"{name} must be a finite number, got {value!r}")
         if self.head_diameter_mm <= 0:
@@ -79,5 +79,9 @@ class Implant:
         """Half the shell's opening angle: the largest force-to-pole angle without edge loading (eq. 3.19)."""
         return self.cup_opening_deg / 2.0
 
+    def _values(self) -> list[tuple[str, object]]:
+        """(field name, value) in field order (``asdict`` without its deep copies)."""
+        return [(f.name, getattr(self, f.name)) for f in fields(self)]
+
     def to_json(self) -> dict[str, float]:
-        return {name: float(value) for name, value in asdict(self).items()}
+        return {name: float(value) for name, value in self._values()}

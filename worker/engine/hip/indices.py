@@ -13,16 +13,15 @@ and get no AED (NaN); without a body weight every frame with a non-zero force co
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .geometry import (
     angle_between_rad,
-    cup_force_directions,
     cup_opening_axis,
     neck_axis_femur,
-    pelvis_from_femur_vectors,
     tilt_axes,
 )
 from .implant import Implant
@@ -58,17 +57,41 @@ def effective_body_weight_N(motion: Motion, body_weight_N: float | None) -> floa
 
 def prepare(motion: Motion, implant: Implant, body_weight_N: float | None = None) -> PreparedMotion:
     """Neck axes and cup-force directions of every frame (vectorised over frames)."""
-    neck_axes, force_pelvis_N = pelvis_from_femur_vectors(
-        motion.hip_angles_deg, neck_axis_femur(implant), motion.force_on_head_femur_N
+    return prepare_motions([motion], implant, body_weight_N)[0]
+
+
+def prepare_motions(
+    motions: Sequence[Motion], implant: Implant, body_weight_N: float | None = None
+) -> tuple[PreparedMotion, ...]:
+    """:func:`prepare` of several motions, their frames rotated in one pass (the same elementwise
+    arithmetic, frame by frame, as one motion at a time); each motion keeps its own body weight
+    for the 5% rule unless ``body_weight_N`` overrides them all."""
+    hip_angles_deg = np.empty((sum(m.n_frames for m in motions), 3))
+    force_on_head_femur_N = np.empty_like(hip_angles_deg)
+    starts = np.cumsum([0] + [m.n_frames for m in motions])
+    for motion, start, end in zip(motions, starts[:-1], starts[1:], strict=True):
+        hip_angles_deg[start:end, 0] = motion.hip_flexion_deg
+        hip_angles_deg[start:end, 1] = motion.hip_adduction_deg
+        hip_angles_deg[start:end, 2] = motion.hip_rotation_deg
+        force_on_head_femur_N[start:end] = motion.force_on_head_femur_N
+    from . import frame_kernels  # here: numba is imported on first use (see frame_kernels)
+
+    neck_axes, directions, magnitude_N = frame_kernels.pelvis_vectors(
+        hip_angles_deg, neck_axis_femur(implant), force_on_head_femur_N
     )
-    directions, magnitude_N = cup_force_directions(force_pelvis_N)
-    weight_N = effective_body_weight_N(motion, body_weight_N)
-    # A zero force has no direction, so it cannot load an edge even when no body weight is known.
-    counts = magnitude_N > 0.0
-    if weight_N is not None:
-        counts &= magnitude_N >= EDGE_LOADING_MIN_FORCE_BW * weight_N
-    aed_frames = np.flatnonzero(counts)
-    return PreparedMotion(motion, neck_axes, directions[aed_frames], aed_frames, weight_N)
+    prepared = []
+    for motion, start, end in zip(motions, starts[:-1], starts[1:], strict=True):
+        weight_N = effective_body_weight_N(motion, body_weight_N)
+        magnitude = magnitude_N[start:end]
+        # A zero force has no direction, so it cannot load an edge even when no body weight is known.
+        counts = magnitude > 0.0
+        if weight_N is not None:
+            counts &= magnitude >= EDGE_LOADING_MIN_FORCE_BW * weight_N
+        aed_frames = np.flatnonzero(counts)
+        prepared.append(
+            PreparedMotion(motion, neck_axes[start:end], directions[start:end][aed_frames], aed_frames, weight_N)
+        )
+    return tuple(prepared)
 
 
 def aid_from_cosine_deg(implant: Implant, cosine_stem: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -31,7 +31,7 @@ import numpy as np
 
 from .geometry import cup_opening_axis, tilt_axes_each
 from .implant import Implant
-from .indices import aed_from_cosine_deg, aid_from_cosine_deg, prepare
+from .indices import aed_from_cosine_deg, aid_from_cosine_deg, prepare_motions
 from .motion import Motion
 
 if TYPE_CHECKING:
@@ -132,6 +132,10 @@ class IndexGrids:
     aid_time_s: np.ndarray
     aed_activity: np.ndarray
     aed_time_s: np.ndarray
+
+    def stacked(self) -> IndexGrids:
+        """One (n_anteversion, n_inclination) set of grids as a stack of one tilt (views)."""
+        return IndexGrids(*(getattr(self, f.name)[np.newaxis] for f in fields(self)))
 
     def at_tilt(self, k: int) -> IndexGrids:
         """The (n_anteversion, n_inclination) grids of the k-th tilt of stacked grids (views)."""
@@ -253,11 +257,10 @@ def _best_cells(objective: np.ndarray, grid: CupGrid) -> tuple[np.ndarray, np.nd
     """Per tilt of an (n_tilts, n_ante, n_incl) objective: the flat index of the argmax, ties
     (within ``TIE_TOLERANCE_DEG``) to the cell nearest the Lewinnek centre, then the first in grid
     order; and whether any cell is feasible (else the index means nothing)."""
+    from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
     flat = objective.reshape(objective.shape[0], -1)
-    finite = np.isfinite(flat)
-    best = np.fmax.reduce(flat, axis=1)  # the max ignoring NaN (infeasible cells)
-    tied = finite & (flat >= best[:, np.newaxis] - TIE_TOLERANCE_DEG)
-    return _nearest_lewinnek_cells(tied, grid), finite.any(axis=1)
+    return worst_frame.best_cells(flat, grid.lewinnek_distance_deg.ravel(), TIE_TOLERANCE_DEG)
 
 
 def _best_cell(objective: np.ndarray, grid: CupGrid) -> tuple[int, int] | None:
@@ -288,27 +291,47 @@ def find_optima(
 ) -> tuple[Optimum | None, ...]:
     """The optimum of one criterion at every tilt of stacked grids (n_tilts, ...), ``None`` at a
     tilt where no cell satisfies its constraint."""
-    objective = _criterion_objective(grids, criterion, thresholds_deg)
-    flat_cell, feasible = _best_cells(objective, grid)
-    rows = np.arange(flat_cell.size)
+    return find_optima_of_criteria(grids, grid, (criterion,), thresholds_deg, activities)[criterion]
 
-    def at_best(values: np.ndarray) -> list:
-        return values.reshape(flat_cell.size, -1)[rows, flat_cell].tolist()
 
+def find_optima_of_criteria(
+    grids: IndexGrids,
+    grid: CupGrid,
+    criteria: Sequence[int],
+    thresholds_deg: tuple[float, float],
+    activities: Sequence[str],
+) -> dict[int, tuple[Optimum | None, ...]]:
+    """:func:`find_optima` of several criteria, their objectives searched in one compiled pass."""
+    objective = np.stack([_criterion_objective(grids, c, thresholds_deg) for c in criteria])
+    n_tilts, n_cells = objective.shape[1], objective[0, 0].size
+    flat_cell, feasible = _best_cells(objective.reshape(len(criteria) * n_tilts, n_cells), grid)
+    pick = np.tile(np.arange(n_tilts) * n_cells, len(criteria)) + flat_cell  # into one criterion's (tilts × cells)
+    offset = np.repeat(np.arange(len(criteria)) * (n_tilts * n_cells), n_tilts)
     i_ante, i_incl = np.divmod(flat_cell, grid.shape[1])
-    optima = []
-    for ok, ra, ri, value, aid, aed, aid_activity, aid_time_s, aed_activity, aed_time_s in zip(
+    columns = zip(
         feasible.tolist(),
         grid.anteversion_deg[i_ante].tolist(),
         grid.inclination_deg[i_incl].tolist(),
-        *map(at_best, (objective, grids.min_aid_deg, grids.min_aed_deg, grids.aid_activity)),
-        *map(at_best, (grids.aid_time_s, grids.aed_activity, grids.aed_time_s)),
+        objective.reshape(-1)[offset + pick].tolist(),
+        *(
+            values.reshape(-1)[pick].tolist()
+            for values in (
+                grids.min_aid_deg,
+                grids.min_aed_deg,
+                grids.aid_activity,
+                grids.aid_time_s,
+                grids.aed_activity,
+                grids.aed_time_s,
+            )
+        ),
         strict=True,
-    ):
+    )
+    optima = []
+    for row, (ok, ra, ri, value, aid, aed, aid_activity, aid_time_s, aed_activity, aed_time_s) in enumerate(columns):
         has_aed = math.isfinite(aed)
         optima.append(
             Optimum(
-                criterion=criterion,
+                criterion=criteria[row // n_tilts],
                 anteversion_deg=ra,
                 inclination_deg=ri,
                 aid_deg=aid,
@@ -321,7 +344,7 @@ def find_optima(
             if ok
             else None
         )
-    return tuple(optima)
+    return {c: tuple(optima[k * n_tilts : (k + 1) * n_tilts]) for k, c in enumerate(criteria)}
 
 
 def find_optimum(
@@ -332,8 +355,7 @@ def find_optimum(
     activities: Sequence[str],
 ) -> Optimum | None:
     """The optimum of one criterion on the grid, or ``None`` when no cell satisfies its constraint."""
-    stacked = IndexGrids(*(getattr(grids, f.name)[np.newaxis] for f in fields(grids)))
-    return find_optima(stacked, grid, criterion, thresholds_deg, activities)[0]
+    return find_optima(grids.stacked(), grid, criterion, thresholds_deg, activities)[0]
 
 
 def _json_grid(values: np.ndarray) -> list[list[float | None]]:
@@ -358,7 +380,9 @@ class OptimisationResult:
 
     grid: CupGrid
     activities: tuple[str, ...]
-    per_motion: tuple[IndexGrids, ...]
+    #: computes :attr:`per_motion` (each activity's own grids), on first use: the optima and the
+    #: combined grids do not need them, and their arccos is most of a conversion's cost
+    per_motion_grids: Callable[[], tuple[IndexGrids, ...]] = field(repr=False, compare=False)
     combined: IndexGrids
     optima: dict[int, Optimum | None]
     implant: Implant
@@ -367,6 +391,11 @@ class OptimisationResult:
     motion_summaries: tuple[MotionSummary, ...]
     #: the safe zone robust to placement error (:mod:`robust`), when a placement error was given
     robust: RobustResult | None = None
+
+    @cached_property
+    def per_motion(self) -> tuple[IndexGrids, ...]:
+        """Each activity's minimum-index grids, in ``activities`` order."""
+        return self.per_motion_grids()
 
     @property
     def anteversion_deg(self) -> np.ndarray:
@@ -464,11 +493,56 @@ def lowest_index_over_motions(
     from . import worst_frame  # here: numba is imported on first use (see worst_frame)
 
     clipped, which, frame_of, near = worst_frame.lowest_of_sets(min_cos, frame, NEAR_TIE_COSINE)
+    return _settle_near_ties(
+        to_deg, clipped, which, frame_of, near, lambda: (min_cos[:, near], frame[:, near]), activities, frame_times_s
+    )
+
+
+def lowest_index_of_motions(
+    to_deg: Callable[[np.ndarray], np.ndarray],
+    found: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    axes_grids: np.ndarray,
+    vector_sets: Sequence[np.ndarray],
+    sign: float,
+    activities: Sequence[int],
+    frame_times_s: Sequence[np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`lowest_index_over_motions` from what :func:`worst_frame.lowest_over_motions` found
+    for these motions (``found``: clipped smallest cosine, motion, frame, near-tie flag per cell),
+    identical: at the near-tie cells every motion's exact minimum comes from the brute force.
+    ``axes_grids`` (n_grids, n_ante, n_incl, 3), compared with ``sign·a``; results flattened over
+    (grids, cells)."""
+    from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+    clipped, which, frame_of, near = found
+
+    def exact_minima() -> tuple[np.ndarray, np.ndarray]:
+        axes = axes_grids.reshape(-1, 3)[near]
+        exact = [worst_frame.worst_frames_exhaustive(axes if sign > 0 else -axes, v) for v in vector_sets]
+        return np.stack([low for low, _ in exact]), np.stack([first for _, first in exact])
+
+    return _settle_near_ties(to_deg, clipped, which, frame_of, near, exact_minima, activities, frame_times_s)
+
+
+def _settle_near_ties(
+    to_deg: Callable[[np.ndarray], np.ndarray],
+    clipped: np.ndarray,
+    which: np.ndarray,
+    frame_of: np.ndarray,
+    near: np.ndarray,
+    near_minima: Callable[[], tuple[np.ndarray, np.ndarray]],
+    activities: Sequence[int],
+    frame_times_s: Sequence[np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The index (deg), activity and instant per cell from the smallest clipped cosine and its
+    motion and frame; at ``near`` cells, from every motion's minima there (``near_minima()``:
+    cosines and frames, (n_motions, near cells)), converted and compared as ``combine`` does."""
     index_deg = to_deg(clipped)
     if near.any():
-        candidates_deg = to_deg(min_cos[:, near])
+        min_cos, frame = near_minima()
+        candidates_deg = to_deg(min_cos)
         which[near] = candidates_deg.argmin(axis=0)  # the first smallest
-        frame_of[near] = frame[:, near][which[near], np.arange(candidates_deg.shape[1])]
+        frame_of[near] = frame[which[near], np.arange(candidates_deg.shape[1])]
         index_deg[near] = candidates_deg.min(axis=0)
     first_frame = np.cumsum([0] + [t.size for t in frame_times_s[:-1]])
     time_s = np.concatenate(frame_times_s)[first_frame[which] + frame_of]
@@ -484,7 +558,7 @@ class CupOptimiser:
         self.implant = implant.validate()
         self.motions = tuple(motions)
         self.body_weight_N = body_weight_N
-        self._prepared = tuple(prepare(m, implant, body_weight_N) for m in self.motions)
+        self._prepared = prepare_motions(self.motions, implant, body_weight_N)
 
     def grids(
         self,
@@ -497,8 +571,8 @@ class CupOptimiser:
         ``exhaustive`` evaluates every frame for every cell (the brute force); the default
         (:mod:`worst_frame`) gives the same grids and limiting frames.
         """
-        per_motion, combined = self.tilted_grids(grid, [pelvic_tilt_deg], exhaustive)
-        return tuple(g.at_tilt(0) for g in per_motion), combined.at_tilt(0)
+        min_cos, frame, _ = self._worst_frames(grid, [pelvic_tilt_deg], exhaustive)
+        return self._index_grids(min_cos, frame, grid.shape)
 
     def tilted_grids(
         self,
@@ -508,59 +582,99 @@ class CupOptimiser:
     ) -> tuple[tuple[IndexGrids, ...], IndexGrids]:
         """:meth:`grids` at each pelvic tilt (deg), stacked: arrays (n_tilts, n_ante, n_incl)."""
         min_cos, frame, stacked_shape = self._worst_frames(grid, pelvic_tilts_deg, exhaustive)
+        return self._index_grids(min_cos, frame, stacked_shape)
+
+    def _index_grids(
+        self, min_cos: np.ndarray, frame: np.ndarray, stacked_shape: tuple[int, ...]
+    ) -> tuple[tuple[IndexGrids, ...], IndexGrids]:
+        """Per-motion and combined grids, each of ``stacked_shape``, from :meth:`_worst_frames`'s
+        smallest cosines and frames (per set, then cells in any shape of that size)."""
         n_motions = len(self._prepared)
-        aed_set = n_motions
-        per_motion = []
+        n_cells = int(np.prod(stacked_shape))
+        # Every motion's index grids in one stacked array per quantity: (n_motions, cells).
+        aid_deg = aid_from_cosine_deg(self.implant, min_cos[:n_motions]).reshape(n_motions, n_cells)
+        aed_deg, aed_time_s = np.full((n_motions, n_cells), np.nan), np.full((n_motions, n_cells), np.nan)
+        aid_time_s = np.empty((n_motions, n_cells))
+        with_aed = [k for k, p in enumerate(self._prepared) if p.aed_frames.size]
+        if with_aed:
+            aed_deg[with_aed] = aed_from_cosine_deg(self.implant, min_cos[n_motions:]).reshape(len(with_aed), n_cells)
         for k, prepared in enumerate(self._prepared):
-            time_s = prepared.motion.time_s
-            if prepared.aed_frames.size:
-                force_cos, force_row = min_cos[aed_set], frame[aed_set]
-                aed_set += 1
-                aed_activity = np.full(stacked_shape, k)
-                aed_time_s = time_s[prepared.aed_frames[force_row]]
-            else:
-                force_cos = np.full(stacked_shape, np.nan)
-                aed_activity, aed_time_s = np.full(stacked_shape, -1), np.full(stacked_shape, np.nan)
-            per_motion.append(
-                IndexGrids(
-                    min_aid_deg=aid_from_cosine_deg(self.implant, min_cos[k]),
-                    min_aed_deg=aed_from_cosine_deg(self.implant, force_cos),
-                    aid_activity=np.full(stacked_shape, k),
-                    aid_time_s=time_s[frame[k]],
-                    aed_activity=aed_activity,
-                    aed_time_s=aed_time_s,
-                )
+            aid_time_s[k] = prepared.motion.time_s[frame[k].ravel()]
+        for row, k in enumerate(with_aed):
+            prepared = self._prepared[k]
+            aed_time_s[k] = prepared.motion.time_s[prepared.aed_frames[frame[n_motions + row].ravel()]]
+        per_motion = tuple(
+            IndexGrids(
+                min_aid_deg=aid_deg[k].reshape(stacked_shape),
+                min_aed_deg=aed_deg[k].reshape(stacked_shape),
+                aid_activity=np.full(stacked_shape, k),
+                aid_time_s=aid_time_s[k].reshape(stacked_shape),
+                aed_activity=np.full(stacked_shape, k if k in with_aed else -1),
+                aed_time_s=aed_time_s[k].reshape(stacked_shape),
             )
-        combined = per_motion[0] if len(per_motion) == 1 else IndexGrids.combine(per_motion)
-        return tuple(per_motion), combined
+            for k in range(n_motions)
+        )
+        if n_motions == 1:
+            return per_motion, per_motion[0]
+        from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+        # IndexGrids.combine of the per-motion grids, in one compiled pass per index.
+        cells = np.arange(n_cells)
+        combined_aid, aid_motion = worst_frame.first_lowest(aid_deg, nan_loses=False)
+        combined_aed, aed_motion = worst_frame.first_lowest(aed_deg, nan_loses=True)
+        has_aed = ~np.isnan(combined_aed)
+        combined = IndexGrids(
+            min_aid_deg=combined_aid.reshape(stacked_shape),
+            min_aed_deg=combined_aed.reshape(stacked_shape),
+            aid_activity=aid_motion.reshape(stacked_shape),
+            aid_time_s=aid_time_s[aid_motion, cells].reshape(stacked_shape),
+            aed_activity=np.where(has_aed, aed_motion, -1).reshape(stacked_shape),
+            aed_time_s=np.where(has_aed, aed_time_s[aed_motion, cells], np.nan).reshape(stacked_shape),
+        )
+        return per_motion, combined
 
     def tilted_combined(self, grid: CupGrid, pelvic_tilts_deg: Sequence[float] | np.ndarray) -> IndexGrids:
         """The combined grids of :meth:`tilted_grids`, identical, without the per-motion grids.
 
-        A tilt sweep needs only these: the motions are combined on their minimum cosines, with one
-        arccos per cell and index instead of one per motion (:func:`lowest_index_over_motions`).
+        A tilt sweep needs only these: every motion's frames are searched together for each index
+        and combined on their minimum cosines, with one arccos per cell and index instead of one
+        per motion (:func:`lowest_index_of_motions`).
         """
-        min_cos, frame, stacked_shape = self._worst_frames(grid, pelvic_tilts_deg, exhaustive=False)
-        min_cos, frame = min_cos.reshape(len(min_cos), -1), frame.reshape(len(frame), -1)
-        n_motions = len(self._prepared)
+        tilted_axes = tilt_axes_each(grid.axes(), pelvic_tilts_deg)
+        return self._combined_grids(tilted_axes.reshape(tilted_axes.shape[0], *grid.shape, 3))
+
+    def _combined_grids(self, tilted_axes: np.ndarray) -> IndexGrids:
+        """Combined grids, (n_tilts, n_ante, n_incl), from the tilted cup axes (n_tilts, n_ante, n_incl, 3)."""
+        from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+        stacked_shape = tilted_axes.shape[:3]
         with_aed = [k for k, p in enumerate(self._prepared) if p.aed_frames.size]
+        # The neck axes of every motion (AID), then the counted cup-force directions (AED, poles).
+        groups = [[p.neck_axes for p in self._prepared]]
+        if with_aed:
+            groups.append([self._prepared[k].cup_force_directions for k in with_aed])
+        found = worst_frame.lowest_over_motions(tilted_axes, groups, [1.0, -1.0][: len(groups)], NEAR_TIE_COSINE)
         aid_deg, aid_activity, aid_time_s = (
             a.reshape(stacked_shape)
-            for a in lowest_index_over_motions(
+            for a in lowest_index_of_motions(
                 lambda cosine: aid_from_cosine_deg(self.implant, cosine),
-                min_cos[:n_motions],
-                frame[:n_motions],
-                list(range(n_motions)),
+                tuple(f[0] for f in found),
+                tilted_axes,
+                groups[0],
+                1.0,
+                list(range(len(self._prepared))),
                 [p.motion.time_s for p in self._prepared],
             )
         )
         if with_aed:
             aed_deg, aed_activity, aed_time_s = (
                 a.reshape(stacked_shape)
-                for a in lowest_index_over_motions(
+                for a in lowest_index_of_motions(
                     lambda cosine: aed_from_cosine_deg(self.implant, cosine),
-                    min_cos[n_motions:],
-                    frame[n_motions:],
+                    tuple(f[1] for f in found),
+                    tilted_axes,
+                    groups[1],
+                    -1.0,
                     with_aed,
                     [self._prepared[k].motion.time_s[self._prepared[k].aed_frames] for k in with_aed],
                 )
@@ -602,7 +716,7 @@ class CupOptimiser:
         placement: PlacementError | None = None,
     ) -> OptimisationResult:
         """Criteria 1–3 on ``grid``; with ``placement`` also the robust safe zone (:mod:`robust`)."""
-        per_motion, combined = self.grids(grid, pelvic_tilt_deg)
+        combined = self.tilted_combined(grid, [pelvic_tilt_deg]).at_tilt(0)
         activities = tuple(m.name for m in self.motions)
         thresholds = (float(thresholds_deg[0]), float(thresholds_deg[1]))
         robust = None
@@ -612,14 +726,17 @@ class CupOptimiser:
             padded = PaddedGrid.around(grid, placement.validate())
             padded_combined = combined
             if any(padded.pad):
-                padded_combined = self.grids(padded.grid, pelvic_tilt_deg)[1]
+                padded_combined = self.tilted_combined(padded.grid, [pelvic_tilt_deg]).at_tilt(0)
             robust = robust_safe_zone(padded_combined, padded, grid, thresholds, placement)
         return OptimisationResult(
             grid=grid,
             activities=activities,
-            per_motion=per_motion,
+            per_motion_grids=lambda: self.grids(grid, pelvic_tilt_deg)[0],
             combined=combined,
-            optima={c: find_optimum(combined, grid, c, thresholds, activities) for c in CRITERIA},
+            optima={
+                c: found[0]
+                for c, found in find_optima_of_criteria(combined.stacked(), grid, CRITERIA, thresholds, activities).items()
+            },
             implant=self.implant,
             thresholds_deg=thresholds,
             pelvic_tilt_deg=float(pelvic_tilt_deg),

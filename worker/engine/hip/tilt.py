@@ -22,7 +22,7 @@ import numpy as np
 
 from .implant import Implant
 from .motion import Motion
-from .optimise import CRITERIA, CupGrid, CupOptimiser, Optimum, as_grid, find_optima
+from .optimise import CRITERIA, CupGrid, CupOptimiser, Optimum, as_grid, find_optima_of_criteria
 
 
 @dataclass(frozen=True)
@@ -126,7 +126,7 @@ def tilt_sweep(
     activities = tuple(m.name for m in optimiser.motions)
     # Every offset at once: one kernel call, then the bookkeeping on (offsets, cells) arrays.
     combined = optimiser.tilted_combined(grid, pelvic_tilt_deg + offsets)
-    optima = {c: find_optima(combined, grid, c, thresholds, activities) for c in CRITERIA}
+    optima = find_optima_of_criteria(combined, grid, CRITERIA, thresholds, activities)
     return TiltSweepResult(
         offsets_deg=offsets,
         base_pelvic_tilt_deg=float(pelvic_tilt_deg),

@@ -24,8 +24,20 @@ brute force's answer bit for bit:
 Several grids in one call (:func:`worst_frames_of_sets`, the pelvic tilts of a sweep): a tile's
 ball encloses the same cells of ``GRIDS_PER_POOL`` consecutive grids (a 1° tilt moves an axis by
 at most 0.0175), so one filtering serves them all; the bounds hold for any ball that encloses the
-axes. A ball depends on the axes only, so it serves every frame set too (a pole ``−a`` lies in the
-ball ``−c``, same ``r``).
+axes. A ball depends on the axes only, so it serves every frame set too: a set compared with the
+poles ``−a`` is searched as the set ``−v`` compared with ``a`` (the same numbers, negation being
+exact).
+
+Every motion at once (:func:`lowest_over_motions`, what an optimisation and a sweep run): the
+combined grids need, per cell, only the smallest of the motions' minimum cosines (and whether
+another motion comes within ``near_tie`` of it), so the motions' frames are filtered together,
+tile by tile, and each cell keeps every motion's own minimum while it scans the kept frames. A
+motion with no kept frame is worse than the kept best by more than ``DROP_MARGIN`` everywhere in
+the tile: it can neither win nor come near. One filtering per tile instead of one per motion.
+
+The same module holds the other compiled reductions of :mod:`optimise`: the minimum over motions
+of their index grids (:func:`first_lowest`, :meth:`optimise.IndexGrids.combine`'s rule) and the
+best cell of each criterion (:func:`best_cells`).
 
 The dot products are ``a₀v₀ + a₁v₁ + a₂v₂`` in that order, without fused multiply-adds (numba's
 default), which is what :func:`worst_frames_exhaustive` computes with numpy over every frame: the
@@ -65,41 +77,20 @@ def worst_frames(axes_grid: np.ndarray, vectors: np.ndarray) -> tuple[np.ndarray
 def worst_frames_of_sets(
     axes_grids: np.ndarray, vector_sets: Sequence[np.ndarray], signs: Sequence[float]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`worst_frames` for several grids of axes and several frame sets, in one compiled call.
+    """:func:`worst_frames` for several grids of axes and several frame sets.
 
     ``axes_grids`` (n_grids, n_anteversion, n_inclination, 3) unit axes (the grid at each pelvic
     tilt of a sweep); ``vector_sets`` S arrays (n_s, 3), n_s ≥ 1; ``signs`` S values ±1: set s is
     compared with ``signs[s]·a`` (−1: the cups' poles ``p = −n``). Returns (min dot, frame number
     within the set), both (S, n_grids, n_anteversion, n_inclination).
     """
-    axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
-    if axes.ndim != 4 or axes.shape[3] != 3:
-        raise ValueError("axes_grids must be (n_grids, n_anteversion, n_inclination, 3)")
-    sets = [np.ascontiguousarray(v, dtype=np.float64).reshape(-1, 3) for v in vector_sets]
-    sizes = np.array([v.shape[0] for v in sets], dtype=np.intp)
-    if len(sets) != len(signs) or not sets or np.any(sizes == 0):
+    if len(vector_sets) != len(signs) or not len(vector_sets):
         raise ValueError("worst_frames needs at least one vector per set, and one sign per set")
-    starts = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
-    longest = int(sizes.max())
-    shape = (len(sets), *axes.shape[:3])
-    min_dot, frame = np.empty(shape), np.empty(shape, dtype=np.intp)
-    pools = np.empty((3, longest), dtype=np.intp)
-    pools[0] = np.arange(longest)
-    _kernel(
-        axes,
-        np.concatenate(sets),
-        starts,
-        np.asarray(signs, dtype=np.float64),
-        GRIDS_PER_POOL,
-        OUTER_TILE_CELLS,
-        INNER_TILE_CELLS,
-        DROP_MARGIN,
-        min_dot,
-        frame,
-        pools,
-        np.empty(longest),
-    )
-    return min_dot, frame
+    axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
+    # Each set a group of one motion: its own minimum (raw) and first frame.
+    _, _, frame, _, min_dot = _lowest_over_groups(axes, [[v] for v in vector_sets], signs, 0.0)
+    shape = (len(signs), *axes.shape[:3])
+    return min_dot.reshape(shape), frame.reshape(shape)
 
 
 def worst_frames_exhaustive(axes: np.ndarray, vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -178,95 +169,171 @@ def _tile_filter(c0, c1, c2, radius, v, parent, k_parent, out, dots, margin):
     return still
 
 
+def lowest_over_motions(
+    axes_grids: np.ndarray, groups: Sequence[Sequence[np.ndarray]], signs: Sequence[float], near_tie: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`lowest_of_sets` of :func:`worst_frames_of_sets`, per group of motions (one index's
+    motions), in one compiled pass over each group's frames together (one filtering per tile and
+    group instead of one per motion; the tiles' balls serve every group).
+
+    ``axes_grids`` (n_grids, n_anteversion, n_inclination, 3) unit axes; ``groups[g]`` the
+    motions' vectors (n_m, 3), n_m ≥ 1, compared with ``signs[g]·a``. Each cell scans its tile's
+    kept frames, motion by motion in frame order, keeping every motion's own first smallest cosine;
+    a motion none of whose frames is kept is worse than the kept best by more than ``DROP_MARGIN``
+    everywhere in the tile, so it can neither win nor come within ``near_tie`` (< ``DROP_MARGIN``).
+    Returns, each (n_groups, n_grids · cells): the smallest clipped cosine, its motion (the first
+    on equal clipped values), its frame within that motion, and ``near`` (another motion's clipped
+    minimum lies above by at most ``near_tie``; the caller settles those cells from every motion's
+    exact minimum, :func:`worst_frames_exhaustive`).
+    """
+    if not near_tie < DROP_MARGIN:
+        raise ValueError("near_tie must be smaller than DROP_MARGIN")
+    return _lowest_over_groups(axes_grids, groups, signs, near_tie)[:4]
+
+
+def _lowest_over_groups(
+    axes_grids: np.ndarray, groups: Sequence[Sequence[np.ndarray]], signs: Sequence[float], near_tie: float
+) -> tuple[np.ndarray, ...]:
+    """:func:`lowest_over_motions` of each group of motions (``groups[g]`` compared with
+    ``signs[g]·a``), in one compiled call whose tile balls serve every group; also each cell's
+    winning raw (unclipped) minimum cosine. Arrays (n_groups, n_grids · cells)."""
+    axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
+    if axes.ndim != 4 or axes.shape[3] != 3:
+        raise ValueError("axes_grids must be (n_grids, n_anteversion, n_inclination, 3)")
+    if not groups or len(groups) != len(signs):
+        raise ValueError("the worst-frame search needs at least one group, and one sign per group")
+    vectors, motion_of, motion_start, group_start, group_motions = [], [], [], [0], [0]
+    for sets, sign in zip(groups, signs, strict=True):
+        sets = [np.ascontiguousarray(v, dtype=np.float64).reshape(-1, 3) for v in sets]
+        sizes = np.array([v.shape[0] for v in sets], dtype=np.intp)
+        if not sets or np.any(sizes == 0):
+            raise ValueError("the worst-frame search needs at least one vector per motion")
+        # A set compared with −a is the set −v compared with a: (−a)·v and a·(−v) are the same
+        # number (negation is exact), and so are the distances the bounds use.
+        vectors += [v if sign > 0 else -v for v in sets]
+        motion_of.append(np.repeat(np.arange(len(sets), dtype=np.intp), sizes))
+        motion_start.append(np.concatenate([[0], np.cumsum(sizes)[:-1]]))
+        group_start.append(group_start[-1] + int(sizes.sum()))
+        group_motions.append(group_motions[-1] + len(sets))
+    n, n_groups = axes.shape[0] * axes.shape[1] * axes.shape[2], len(groups)
+    clipped, near, raw = np.empty((n_groups, n)), np.empty((n_groups, n), dtype=np.bool_), np.empty((n_groups, n))
+    which, frame_of = np.empty((n_groups, n), dtype=np.intp), np.empty((n_groups, n), dtype=np.intp)
+    longest = max(group_start[g + 1] - group_start[g] for g in range(n_groups))
+    pools = np.empty((3, longest), dtype=np.intp)
+    pools[0] = np.arange(longest)
+    _lowest_kernel(axes, np.concatenate(vectors), np.concatenate(motion_of), np.concatenate(motion_start).astype(np.intp),
+                   np.array(group_start, dtype=np.intp), np.array(group_motions, dtype=np.intp), GRIDS_PER_POOL,
+                   OUTER_TILE_CELLS, INNER_TILE_CELLS, DROP_MARGIN, near_tie, clipped, which, frame_of, near, raw,
+                   pools, np.empty(longest))  # fmt: skip
+    return clipped, which, frame_of, near, raw
+
+
 @numba.njit(cache=True, nogil=True)
-def _kernel(axes_grids, vectors, starts, signs, grids_per_pool, outer, inner, margin, min_dot, frame, pools, dots):
+def _lowest_kernel(axes_grids, all_vectors, all_motion_of, all_motion_start, group_start, group_motions,
+                   grids_per_pool, outer, inner, margin, near_tie, clipped, which, frame_of, near, raw, pools, dots):  # fmt: skip
     n_grids, n_ante, n_incl = axes_grids.shape[0], axes_grids.shape[1], axes_grids.shape[2]
     every, outer_pool, inner_pool = pools[0], pools[1], pools[2]
     per_side = (outer + inner - 1) // inner
-    inner_balls = np.empty((per_side * per_side, 4))
-    inner_tiles = np.empty((per_side * per_side, 4), dtype=np.intp)
+    n_tiles = per_side * per_side
+    inner_balls = np.empty((n_tiles, 4))
+    inner_tiles = np.empty((n_tiles, 4), dtype=np.intp)
     most_cells = grids_per_pool * inner * inner
-    cell_axes, lows, bests = np.empty((3, most_cells)), np.empty(most_cells), np.empty(most_cells, dtype=np.intp)
+    tile_axes = np.empty((n_tiles, 3, most_cells))  # each inner tile's cell axes, component by component
+    tile_cells = np.empty(n_tiles, dtype=np.intp)
+    most_motions = 1
+    for g in range(group_start.size - 1):
+        most_motions = max(most_motions, group_motions[g + 1] - group_motions[g])
+    lows, bests = np.empty((most_motions, most_cells)), np.empty((most_motions, most_cells), dtype=np.intp)
     for k0 in range(0, n_grids, grids_per_pool):
         k1 = min(k0 + grids_per_pool, n_grids)
         for oi in range(0, n_ante, outer):
             oi_end = min(oi + outer, n_ante)
             for oj in range(0, n_incl, outer):
                 oj_end = min(oj + outer, n_incl)
-                # A tile's ball (over the group's grids) depends on the axes only: it serves every
-                # set (a pole's ball is −c).
+                # A tile's ball (over the pool's grids) depends on the axes only: it serves every group.
                 o0, o1, o2, o_radius = _tile_ball(axes_grids, k0, k1, oi, oi_end, oj, oj_end)
                 n_inner = 0
                 for ii in range(oi, oi_end, inner):
                     for ij in range(oj, oj_end, inner):
                         ii_end, ij_end = min(ii + inner, oi_end), min(ij + inner, oj_end)
-                        inner_tiles[n_inner] = (ii, ii_end, ij, ij_end)
-                        inner_balls[n_inner] = _tile_ball(axes_grids, k0, k1, ii, ii_end, ij, ij_end)
+                        inner_tiles[n_inner, 0], inner_tiles[n_inner, 1] = ii, ii_end
+                        inner_tiles[n_inner, 2], inner_tiles[n_inner, 3] = ij, ij_end
+                        c0, c1, c2, radius = _tile_ball(axes_grids, k0, k1, ii, ii_end, ij, ij_end)
+                        inner_balls[n_inner, 0], inner_balls[n_inner, 1] = c0, c1
+                        inner_balls[n_inner, 2], inner_balls[n_inner, 3] = c2, radius
+                        n_cells = 0
+                        for k in range(k0, k1):
+                            for i in range(ii, ii_end):
+                                for j in range(ij, ij_end):
+                                    tile_axes[n_inner, 0, n_cells] = axes_grids[k, i, j, 0]
+                                    tile_axes[n_inner, 1, n_cells] = axes_grids[k, i, j, 1]
+                                    tile_axes[n_inner, 2, n_cells] = axes_grids[k, i, j, 2]
+                                    n_cells += 1
+                        tile_cells[n_inner] = n_cells
                         n_inner += 1
-                for s in range(starts.size - 1):
-                    v, sign = vectors[starts[s] : starts[s + 1]], signs[s]
-                    k_outer = _tile_filter(
-                        sign * o0, sign * o1, sign * o2, o_radius, v, every, v.shape[0], outer_pool, dots, margin
-                    )
+                for grp in range(group_start.size - 1):
+                    vectors = all_vectors[group_start[grp] : group_start[grp + 1]]
+                    motion_of = all_motion_of[group_start[grp] : group_start[grp + 1]]
+                    starts = all_motion_start[group_motions[grp] : group_motions[grp + 1]]
+                    n_motions = starts.size
+                    k_outer = _tile_filter(o0, o1, o2, o_radius, vectors, every, vectors.shape[0], outer_pool, dots,
+                                           margin)  # fmt: skip
                     for b in range(n_inner):
-                        ii, ii_end, ij, ij_end = inner_tiles[b]
-                        c0, c1, c2, radius = inner_balls[b]
-                        k_inner = _tile_filter(
-                            sign * c0, sign * c1, sign * c2, radius, v, outer_pool, k_outer, inner_pool, dots, margin
-                        )
+                        k_inner = _tile_filter(inner_balls[b, 0], inner_balls[b, 1], inner_balls[b, 2],
+                                               inner_balls[b, 3], vectors, outer_pool, k_outer, inner_pool, dots,
+                                               margin)  # fmt: skip
+                        n_cells = tile_cells[b]
+                        a0, a1, a2 = tile_axes[b, 0], tile_axes[b, 1], tile_axes[b, 2]
+                        lows[:n_motions, :n_cells] = np.inf
+                        bests[:n_motions, :n_cells] = 0
+                        for q in range(k_inner):  # frames in order, so each motion's first smallest
+                            f = inner_pool[q]
+                            m = motion_of[f]
+                            v0, v1, v2 = vectors[f, 0], vectors[f, 1], vectors[f, 2]
+                            low, best = lows[m], bests[m]
+                            for c in range(n_cells):
+                                dot = a0[c] * v0 + a1[c] * v1 + a2[c] * v2
+                                lower = dot < low[c]  # strictly lower: a tie keeps the earlier frame
+                                low[c] = dot if lower else low[c]  # selects, not branches: it vectorises
+                                best[c] = f if lower else best[c]
+                        ii, ii_end, ij, ij_end = inner_tiles[b, 0], inner_tiles[b, 1], inner_tiles[b, 2], inner_tiles[b, 3]
                         n_cells = 0
                         for k in range(k0, k1):
                             for i in range(ii, ii_end):
                                 for j in range(ij, ij_end):
-                                    cell_axes[0, n_cells] = sign * axes_grids[k, i, j, 0]
-                                    cell_axes[1, n_cells] = sign * axes_grids[k, i, j, 1]
-                                    cell_axes[2, n_cells] = sign * axes_grids[k, i, j, 2]
+                                    cell = (k * n_ante + i) * n_incl + j
+                                    # _lowest_of_sets over the motions' minima (inf: no kept frame)
+                                    low, first = np.inf, 0
+                                    for m in range(n_motions):
+                                        value = lows[m, n_cells]
+                                        if value != np.inf and min(max(value, -1.0), 1.0) < low:
+                                            low, first = min(max(value, -1.0), 1.0), m
+                                    close = False
+                                    for m in range(n_motions):
+                                        value = lows[m, n_cells]
+                                        if value != np.inf and low < min(max(value, -1.0), 1.0) <= low + near_tie:
+                                            close = True
+                                    clipped[grp, cell], which[grp, cell], near[grp, cell] = low, first, close
+                                    raw[grp, cell] = lows[first, n_cells]
+                                    frame_of[grp, cell] = bests[first, n_cells] - starts[first]
                                     n_cells += 1
-                        _scan(cell_axes, n_cells, v, inner_pool, k_inner, lows, bests)
-                        n_cells = 0
-                        for k in range(k0, k1):
-                            for i in range(ii, ii_end):
-                                for j in range(ij, ij_end):
-                                    min_dot[s, k, i, j] = lows[n_cells]
-                                    frame[s, k, i, j] = inner_pool[bests[n_cells]]
-                                    n_cells += 1
-
-
-@numba.njit(cache=True, nogil=True)
-def _scan(cell_axes, n_cells, v, pool, k_pool, lows, bests):
-    """Every cell against every frame of the pool, frames in order, cells side by side."""
-    a0, a1, a2 = cell_axes[0, :n_cells], cell_axes[1, :n_cells], cell_axes[2, :n_cells]
-    low, best = lows[:n_cells], bests[:n_cells]
-    low[:] = np.inf
-    best[:] = 0
-    for q in range(k_pool):
-        g = pool[q]
-        v0, v1, v2 = v[g, 0], v[g, 1], v[g, 2]
-        for c in range(n_cells):
-            dot = a0[c] * v0 + a1[c] * v1 + a2[c] * v2
-            if dot < low[c]:  # strictly lower: a tie keeps the earlier frame
-                low[c] = dot
-                best[c] = q
 
 
 @numba.njit(cache=True, nogil=True)
 def _lowest_of_sets(min_dot, frame, near_tie, clipped, which, frame_of, near):
     n_sets, n_cells = min_dot.shape[0], min_dot.shape[1]
-    clipped[:] = np.inf
-    which[:] = 0
-    for s in range(n_sets):
-        for c in range(n_cells):
-            value = min(max(min_dot[s, c], -1.0), 1.0)
-            if value < clipped[c]:  # strictly lower: a tie keeps the earlier set
-                clipped[c], which[c] = value, s
-    near[:] = False
-    for s in range(n_sets):
-        for c in range(n_cells):
-            value = min(max(min_dot[s, c], -1.0), 1.0)
-            if clipped[c] < value <= clipped[c] + near_tie:
-                near[c] = True
     for c in range(n_cells):
-        frame_of[c] = frame[which[c], c]
+        low, first = np.inf, 0
+        for s in range(n_sets):
+            value = min(max(min_dot[s, c], -1.0), 1.0)
+            if value < low:  # strictly lower: a tie keeps the earlier set
+                low, first = value, s
+        close = False
+        for s in range(n_sets):
+            value = min(max(min_dot[s, c], -1.0), 1.0)
+            if low < value <= low + near_tie:
+                close = True
+        clipped[c], which[c], frame_of[c], near[c] = low, first, frame[first, c], close
 
 
 def lowest_of_sets(
@@ -277,6 +344,7 @@ def lowest_of_sets(
     ``min_dot``, ``frame`` (n_sets, cells) as :func:`worst_frames_of_sets` returns them (cells
     flattened). Returns, each (cells,): the clipped smallest cosine, the first set reaching it, its
     frame, and ``near``: another set's clipped cosine lies above the smallest by at most ``near_tie``.
+    :func:`lowest_over_motions` does the same inside its scan.
     """
     min_dot = np.ascontiguousarray(min_dot, dtype=np.float64)
     frame = np.ascontiguousarray(frame, dtype=np.intp)
@@ -285,3 +353,63 @@ def lowest_of_sets(
     which, frame_of = np.empty(n_cells, dtype=np.intp), np.empty(n_cells, dtype=np.intp)
     _lowest_of_sets(min_dot, frame, near_tie, clipped, which, frame_of, near)
     return clipped, which, frame_of, near
+
+
+@numba.njit(cache=True, nogil=True)
+def _first_lowest(values, nan_loses, lowest, which):
+    n_sets, n_cells = values.shape[0], values.shape[1]
+    for c in range(n_cells):
+        low = values[0, c]
+        if nan_loses and np.isnan(low):
+            low = np.inf
+        first = 0
+        for s in range(1, n_sets):
+            if values[s, c] < low:  # strictly lower: a tie keeps the earlier set; NaN is never lower
+                low, first = values[s, c], s
+        if nan_loses and np.isinf(low):
+            low = np.nan
+        lowest[c], which[c] = low, first
+
+
+def first_lowest(values: np.ndarray, nan_loses: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, the smallest of several grids' values (n_sets, cells) and the first grid reaching
+    it: a running minimum, strictly lower to replace, as :meth:`optimise.IndexGrids.combine` takes
+    it. ``nan_loses``: a NaN (no AED) never wins, and a cell without any value stays NaN. Returns
+    (smallest (cells,), grid number (cells,))."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    lowest, which = np.empty(values.shape[1]), np.empty(values.shape[1], dtype=np.intp)
+    _first_lowest(values, nan_loses, lowest, which)
+    return lowest, which
+
+
+@numba.njit(cache=True, nogil=True)
+def _best_cells(objective, distance, tolerance, best_cell, feasible):
+    n_rows, n_cells = objective.shape[0], objective.shape[1]
+    for t in range(n_rows):
+        best = np.nan
+        for c in range(n_cells):  # np.fmax.reduce: the largest value, NaN ignored
+            x = objective[t, c]
+            if not np.isnan(x) and (np.isnan(best) or x > best):
+                best = x
+        threshold = best - tolerance
+        any_finite, chosen, chosen_distance = False, 0, np.inf
+        for c in range(n_cells):
+            x = objective[t, c]
+            if np.isfinite(x):
+                any_finite = True
+                if x >= threshold and distance[c] < chosen_distance:  # strictly nearer: the first wins
+                    chosen, chosen_distance = c, distance[c]
+        best_cell[t], feasible[t] = chosen, any_finite
+
+
+def best_cells(objective: np.ndarray, distance: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per row of ``objective`` (rows × cells, NaN: infeasible): of the finite cells within
+    ``tolerance`` of the row's largest value, the one with the smallest ``distance`` (cells,), the
+    first in cell order on equal distances; and whether the row has a finite cell (else the index
+    is 0 and means nothing). Exactly ``argmin(where(tied, distance, inf))`` with ``tied = finite &
+    (objective >= fmax.reduce(objective) - tolerance)``."""
+    objective = np.ascontiguousarray(objective, dtype=np.float64)
+    best_cell = np.empty(objective.shape[0], dtype=np.intp)
+    feasible = np.empty(objective.shape[0], dtype=np.bool_)
+    _best_cells(objective, np.ascontiguousarray(distance, dtype=np.float64), float(tolerance), best_cell, feasible)
+    return best_cell, feasible
