@@ -223,7 +223,8 @@ def test_tilt_sweep_near_ties_between_motions(daily, single_frame):
     near = worst_frame.lowest_of_sets(min_cos[:2].reshape(2, -1), frame[:2].reshape(2, -1), NEAR_TIE_COSINE)[3]
     assert near.sum() > 100  # the near-tie path is exercised
     tilted = tilt_axes_each(GRID.axes(), [0.0, 4.0]).reshape(2, *GRID.shape, 3)
-    together = worst_frame.lowest_over_motions(tilted, [[p.neck_axes for p in optimiser._prepared]], [1.0], NEAR_TIE_COSINE)
+    necks = worst_frame.FrameGroups([[p.neck_axes for p in optimiser._prepared]], [1.0])
+    together = worst_frame.lowest_over_motions(tilted, necks, NEAR_TIE_COSINE)
     assert np.array_equal(together[3][0], near)  # ... and so is that of every motion's frames searched together
     offsets = [-3.0, 0.0, 4.0]
     for motions in ([walking, nudged], [nudged, walking], [walking, copy], [light, walking], [light], [walking]):

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -36,6 +36,7 @@ from .motion import Motion
 
 if TYPE_CHECKING:
     from .robust import PlacementError, RobustResult
+    from .worst_frame import FrameGroups
 
 #: Lewinnek et al. (1978) safe zone, radiographic definitions: (centre, half-width) in degrees.
 LEWINNEK_ANTEVERSION_DEG = (15.0, 10.0)
@@ -133,13 +134,17 @@ class IndexGrids:
     aed_activity: np.ndarray
     aed_time_s: np.ndarray
 
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        return (self.min_aid_deg, self.min_aed_deg, self.aid_activity, self.aid_time_s, self.aed_activity,
+                self.aed_time_s)  # fmt: skip
+
     def stacked(self) -> IndexGrids:
         """One (n_anteversion, n_inclination) set of grids as a stack of one tilt (views)."""
-        return IndexGrids(*(getattr(self, f.name)[np.newaxis] for f in fields(self)))
+        return IndexGrids(*(a[np.newaxis] for a in self._arrays()))
 
     def at_tilt(self, k: int) -> IndexGrids:
         """The (n_anteversion, n_inclination) grids of the k-th tilt of stacked grids (views)."""
-        return IndexGrids(*(getattr(self, f.name)[k] for f in fields(self)))
+        return IndexGrids(*(a[k] for a in self._arrays()))
 
     @property
     def min_both_deg(self) -> np.ndarray:
@@ -643,24 +648,33 @@ class CupOptimiser:
         tilted_axes = tilt_axes_each(grid.axes(), pelvic_tilts_deg)
         return self._combined_grids(tilted_axes.reshape(tilted_axes.shape[0], *grid.shape, 3))
 
+    @cached_property
+    def _index_groups(self) -> tuple[FrameGroups, list[list[np.ndarray]]]:
+        """The neck axes of every motion (AID, compared with n), then the counted cup-force
+        directions of the motions that have some (AED, compared with the pole p = −n)."""
+        from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+        sets = [[p.neck_axes for p in self._prepared]]
+        with_aed = [p.cup_force_directions for p in self._prepared if p.aed_frames.size]
+        if with_aed:
+            sets.append(with_aed)
+        return worst_frame.FrameGroups(sets, [1.0, -1.0][: len(sets)]), sets
+
     def _combined_grids(self, tilted_axes: np.ndarray) -> IndexGrids:
         """Combined grids, (n_tilts, n_ante, n_incl), from the tilted cup axes (n_tilts, n_ante, n_incl, 3)."""
         from . import worst_frame  # here: numba is imported on first use (see worst_frame)
 
         stacked_shape = tilted_axes.shape[:3]
         with_aed = [k for k, p in enumerate(self._prepared) if p.aed_frames.size]
-        # The neck axes of every motion (AID), then the counted cup-force directions (AED, poles).
-        groups = [[p.neck_axes for p in self._prepared]]
-        if with_aed:
-            groups.append([self._prepared[k].cup_force_directions for k in with_aed])
-        found = worst_frame.lowest_over_motions(tilted_axes, groups, [1.0, -1.0][: len(groups)], NEAR_TIE_COSINE)
+        groups = self._index_groups
+        found = worst_frame.lowest_over_motions(tilted_axes, groups[0], NEAR_TIE_COSINE)
         aid_deg, aid_activity, aid_time_s = (
             a.reshape(stacked_shape)
             for a in lowest_index_of_motions(
                 lambda cosine: aid_from_cosine_deg(self.implant, cosine),
                 tuple(f[0] for f in found),
                 tilted_axes,
-                groups[0],
+                groups[1][0],
                 1.0,
                 list(range(len(self._prepared))),
                 [p.motion.time_s for p in self._prepared],
@@ -673,7 +687,7 @@ class CupOptimiser:
                     lambda cosine: aed_from_cosine_deg(self.implant, cosine),
                     tuple(f[1] for f in found),
                     tilted_axes,
-                    groups[1],
+                    groups[1][1],
                     -1.0,
                     with_aed,
                     [self._prepared[k].motion.time_s[self._prepared[k].aed_frames] for k in with_aed],

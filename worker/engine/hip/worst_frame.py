@@ -88,7 +88,7 @@ def worst_frames_of_sets(
         raise ValueError("worst_frames needs at least one vector per set, and one sign per set")
     axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
     # Each set a group of one motion: its own minimum (raw) and first frame.
-    _, _, frame, _, min_dot = _lowest_over_groups(axes, [[v] for v in vector_sets], signs, 0.0)
+    _, _, frame, _, min_dot = _lowest_over_groups(axes, FrameGroups([[v] for v in vector_sets], signs), 0.0)
     shape = (len(signs), *axes.shape[:3])
     return min_dot.reshape(shape), frame.reshape(shape)
 
@@ -170,14 +170,14 @@ def _tile_filter(c0, c1, c2, radius, v, parent, k_parent, out, dots, margin):
 
 
 def lowest_over_motions(
-    axes_grids: np.ndarray, groups: Sequence[Sequence[np.ndarray]], signs: Sequence[float], near_tie: float
+    axes_grids: np.ndarray, groups: FrameGroups, near_tie: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`lowest_of_sets` of :func:`worst_frames_of_sets`, per group of motions (one index's
     motions), in one compiled pass over each group's frames together (one filtering per tile and
     group instead of one per motion; the tiles' balls serve every group).
 
-    ``axes_grids`` (n_grids, n_anteversion, n_inclination, 3) unit axes; ``groups[g]`` the
-    motions' vectors (n_m, 3), n_m ≥ 1, compared with ``signs[g]·a``. Each cell scans its tile's
+    ``axes_grids`` (n_grids, n_anteversion, n_inclination, 3) unit axes; ``groups``: each group's
+    motions' vectors and sign (:class:`FrameGroups`). Each cell scans its tile's
     kept frames, motion by motion in frame order, keeping every motion's own first smallest cosine;
     a motion none of whose frames is kept is worse than the kept best by more than ``DROP_MARGIN``
     everywhere in the tile, so it can neither win nor come within ``near_tie`` (< ``DROP_MARGIN``).
@@ -188,43 +188,52 @@ def lowest_over_motions(
     """
     if not near_tie < DROP_MARGIN:
         raise ValueError("near_tie must be smaller than DROP_MARGIN")
-    return _lowest_over_groups(axes_grids, groups, signs, near_tie)[:4]
+    return _lowest_over_groups(axes_grids, groups, near_tie)[:4]
 
 
-def _lowest_over_groups(
-    axes_grids: np.ndarray, groups: Sequence[Sequence[np.ndarray]], signs: Sequence[float], near_tie: float
-) -> tuple[np.ndarray, ...]:
-    """:func:`lowest_over_motions` of each group of motions (``groups[g]`` compared with
-    ``signs[g]·a``), in one compiled call whose tile balls serve every group; also each cell's
-    winning raw (unclipped) minimum cosine. Arrays (n_groups, n_grids · cells)."""
+class FrameGroups:
+    """Groups of motions' vectors laid out for the kernel once (an optimiser searches the same
+    frames for every grid and tilt): ``groups[g]`` the motions' vectors (n_m, 3), n_m ≥ 1,
+    compared with ``signs[g]·a``."""
+
+    def __init__(self, groups: Sequence[Sequence[np.ndarray]], signs: Sequence[float]) -> None:
+        if not groups or len(groups) != len(signs):
+            raise ValueError("the worst-frame search needs at least one group, and one sign per group")
+        vectors, sizes, motion_start, group_start, group_motions = [], [], [], [0], [0]
+        for sets, sign in zip(groups, signs, strict=True):
+            counts = [len(v) for v in sets]
+            if not sets or min(counts) == 0:
+                raise ValueError("the worst-frame search needs at least one vector per motion")
+            # A set compared with −a is the set −v compared with a: (−a)·v and a·(−v) are the same
+            # number (negation is exact), and so are the distances the bounds use.
+            vectors += [np.asarray(v, dtype=np.float64).reshape(-1, 3) * (1.0 if sign > 0 else -1.0) for v in sets]
+            motion_start += np.cumsum([0, *counts[:-1]]).tolist()
+            sizes += counts
+            group_start.append(group_start[-1] + sum(counts))
+            group_motions.append(group_motions[-1] + len(sets))
+        self.n_groups = len(groups)
+        self.vectors = np.concatenate(vectors)
+        local = np.concatenate([np.arange(group_motions[g + 1] - group_motions[g]) for g in range(len(groups))])
+        self.motion_of = np.repeat(local.astype(np.intp), sizes)
+        self.motion_start = np.array(motion_start, dtype=np.intp)
+        self.group_start = np.array(group_start, dtype=np.intp)
+        self.group_motions = np.array(group_motions, dtype=np.intp)
+        self.longest = int(np.diff(self.group_start).max())
+
+
+def _lowest_over_groups(axes_grids: np.ndarray, groups: FrameGroups, near_tie: float) -> tuple[np.ndarray, ...]:
+    """:func:`lowest_over_motions`, and also each cell's winning raw (unclipped) minimum cosine."""
     axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
     if axes.ndim != 4 or axes.shape[3] != 3:
         raise ValueError("axes_grids must be (n_grids, n_anteversion, n_inclination, 3)")
-    if not groups or len(groups) != len(signs):
-        raise ValueError("the worst-frame search needs at least one group, and one sign per group")
-    vectors, motion_of, motion_start, group_start, group_motions = [], [], [], [0], [0]
-    for sets, sign in zip(groups, signs, strict=True):
-        sets = [np.ascontiguousarray(v, dtype=np.float64).reshape(-1, 3) for v in sets]
-        sizes = np.array([v.shape[0] for v in sets], dtype=np.intp)
-        if not sets or np.any(sizes == 0):
-            raise ValueError("the worst-frame search needs at least one vector per motion")
-        # A set compared with −a is the set −v compared with a: (−a)·v and a·(−v) are the same
-        # number (negation is exact), and so are the distances the bounds use.
-        vectors += [v if sign > 0 else -v for v in sets]
-        motion_of.append(np.repeat(np.arange(len(sets), dtype=np.intp), sizes))
-        motion_start.append(np.concatenate([[0], np.cumsum(sizes)[:-1]]))
-        group_start.append(group_start[-1] + int(sizes.sum()))
-        group_motions.append(group_motions[-1] + len(sets))
-    n, n_groups = axes.shape[0] * axes.shape[1] * axes.shape[2], len(groups)
+    n, n_groups = axes.shape[0] * axes.shape[1] * axes.shape[2], groups.n_groups
     clipped, near, raw = np.empty((n_groups, n)), np.empty((n_groups, n), dtype=np.bool_), np.empty((n_groups, n))
     which, frame_of = np.empty((n_groups, n), dtype=np.intp), np.empty((n_groups, n), dtype=np.intp)
-    longest = max(group_start[g + 1] - group_start[g] for g in range(n_groups))
-    pools = np.empty((3, longest), dtype=np.intp)
-    pools[0] = np.arange(longest)
-    _lowest_kernel(axes, np.concatenate(vectors), np.concatenate(motion_of), np.concatenate(motion_start).astype(np.intp),
-                   np.array(group_start, dtype=np.intp), np.array(group_motions, dtype=np.intp), GRIDS_PER_POOL,
-                   OUTER_TILE_CELLS, INNER_TILE_CELLS, DROP_MARGIN, near_tie, clipped, which, frame_of, near, raw,
-                   pools, np.empty(longest))  # fmt: skip
+    pools = np.empty((3, groups.longest), dtype=np.intp)
+    pools[0] = np.arange(groups.longest)
+    _lowest_kernel(axes, groups.vectors, groups.motion_of, groups.motion_start, groups.group_start,
+                   groups.group_motions, GRIDS_PER_POOL, OUTER_TILE_CELLS, INNER_TILE_CELLS, DROP_MARGIN, near_tie,
+                   clipped, which, frame_of, near, raw, pools, np.empty(groups.longest))  # fmt: skip
     return clipped, which, frame_of, near, raw
 
 
