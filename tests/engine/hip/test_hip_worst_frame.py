@@ -297,3 +297,32 @@ def test_first_lowest_is_indexgrids_combine(daily):
         activity = reference.aid_activity if field == "min_aid_deg" else reference.aed_activity
         assert np.array_equal(which, activity.ravel())
     assert expected.min_aid_deg.shape == GRID.shape
+
+
+def test_criteria_objectives_searched_in_one_pass_equal_numpys(daily):
+    # worst_frame.criteria_best_cells against optimise._criterion_objective + _best_cells (numpy),
+    # on a sweep's grids with cells without AED, exact ties and thresholds at grid values.
+    from worker.engine.hip.optimise import TIE_TOLERANCE_DEG, _best_cells, _criterion_objective
+
+    grids = CupOptimiser(daily, Implant()).tilted_combined(GRID, [-6.0, 0.0, 9.0])
+    aid, aed = grids.min_aid_deg.copy(), grids.min_aed_deg.copy()
+    aed[1, ::3, ::2] = np.nan
+    aid[2, 10:20, 10:20] = aid[2].max()  # a block of exact ties
+    grids = dataclasses.replace(grids, min_aid_deg=aid, min_aed_deg=aed)
+    # Thresholds equal to the AID and AED at the tilt-0 optima of criteria 3 and 2: those cells
+    # stay feasible only if the constraints are ">=".
+    c2 = _best_cells(_criterion_objective(grids, 2, (10.0, 10.0)), GRID)[0][1]
+    c3 = _best_cells(_criterion_objective(grids, 3, (10.0, 10.0)), GRID)[0][1]
+    on_the_edge = (float(aid[1].ravel()[c3]), float(aed[1].ravel()[c2]))
+    for thresholds in ((10.0, 10.0), on_the_edge, (80.0, 80.0)):
+        best, feasible, value = worst_frame.criteria_best_cells(
+            aid, aed, (1, 2, 3), thresholds, GRID.lewinnek_distance_deg.ravel(), TIE_TOLERANCE_DEG
+        )
+        for r, criterion in enumerate((1, 2, 3)):
+            objective = _criterion_objective(grids, criterion, thresholds)
+            expected_cell, expected_feasible = _best_cells(objective, GRID)
+            rows = slice(3 * r, 3 * r + 3)
+            assert np.array_equal(feasible[rows], expected_feasible)
+            assert np.array_equal(best[rows][expected_feasible], expected_cell[expected_feasible])
+            at_best = objective.reshape(3, -1)[np.arange(3), expected_cell]
+            assert np.array_equal(value[rows][expected_feasible], at_best[expected_feasible])

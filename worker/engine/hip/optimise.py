@@ -306,18 +306,26 @@ def find_optima_of_criteria(
     thresholds_deg: tuple[float, float],
     activities: Sequence[str],
 ) -> dict[int, tuple[Optimum | None, ...]]:
-    """:func:`find_optima` of several criteria, their objectives searched in one compiled pass."""
-    objective = np.stack([_criterion_objective(grids, c, thresholds_deg) for c in criteria])
-    n_tilts, n_cells = objective.shape[1], objective[0, 0].size
-    flat_cell, feasible = _best_cells(objective.reshape(len(criteria) * n_tilts, n_cells), grid)
-    pick = np.tile(np.arange(n_tilts) * n_cells, len(criteria)) + flat_cell  # into one criterion's (tilts × cells)
-    offset = np.repeat(np.arange(len(criteria)) * (n_tilts * n_cells), n_tilts)
+    """:func:`find_optima` of several criteria, their objectives searched in one compiled pass
+    (:func:`worst_frame.criteria_best_cells`: :func:`_criterion_objective` and :func:`_best_cells`)."""
+    from . import worst_frame  # here: numba is imported on first use (see worst_frame)
+
+    for criterion in criteria:
+        if criterion not in CRITERIA:
+            raise ValueError(f"criterion must be 1, 2 or 3, got {criterion}")
+    flat_cell, feasible, objective = worst_frame.criteria_best_cells(
+        grids.min_aid_deg, grids.min_aed_deg, criteria, thresholds_deg, grid.lewinnek_distance_deg.ravel(),
+        TIE_TOLERANCE_DEG,
+    )  # fmt: skip
+    n_tilts = grids.min_aid_deg.shape[0]
+    n_cells = grids.min_aid_deg[0].size
+    pick = np.tile(np.arange(n_tilts) * n_cells, len(criteria)) + flat_cell  # into (tilts × cells)
     i_ante, i_incl = np.divmod(flat_cell, grid.shape[1])
     columns = zip(
         feasible.tolist(),
         grid.anteversion_deg[i_ante].tolist(),
         grid.inclination_deg[i_incl].tolist(),
-        objective.reshape(-1)[offset + pick].tolist(),
+        objective.tolist(),
         *(
             values.reshape(-1)[pick].tolist()
             for values in (

@@ -393,22 +393,8 @@ def first_lowest(values: np.ndarray, nan_loses: bool) -> tuple[np.ndarray, np.nd
 
 @numba.njit(cache=True, nogil=True)
 def _best_cells(objective, distance, tolerance, best_cell, feasible):
-    n_rows, n_cells = objective.shape[0], objective.shape[1]
-    for t in range(n_rows):
-        best = np.nan
-        for c in range(n_cells):  # np.fmax.reduce: the largest value, NaN ignored
-            x = objective[t, c]
-            if not np.isnan(x) and (np.isnan(best) or x > best):
-                best = x
-        threshold = best - tolerance
-        any_finite, chosen, chosen_distance = False, 0, np.inf
-        for c in range(n_cells):
-            x = objective[t, c]
-            if np.isfinite(x):
-                any_finite = True
-                if x >= threshold and distance[c] < chosen_distance:  # strictly nearer: the first wins
-                    chosen, chosen_distance = c, distance[c]
-        best_cell[t], feasible[t] = chosen, any_finite
+    for t in range(objective.shape[0]):
+        best_cell[t], feasible[t] = _best_cell_of_row(objective[t], distance, tolerance)
 
 
 def best_cells(objective: np.ndarray, distance: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
@@ -422,3 +408,65 @@ def best_cells(objective: np.ndarray, distance: np.ndarray, tolerance: float) ->
     feasible = np.empty(objective.shape[0], dtype=np.bool_)
     _best_cells(objective, np.ascontiguousarray(distance, dtype=np.float64), float(tolerance), best_cell, feasible)
     return best_cell, feasible
+
+
+@numba.njit(cache=True, nogil=True)
+def _criteria_best_cells(aid, aed, criteria, threshold_aid, threshold_aed, distance, tolerance, best_cell, feasible,
+                         value):  # fmt: skip
+    n_tilts, n_cells = aid.shape[0], aid.shape[1]
+    objective = np.empty(n_cells)
+    for r in range(criteria.size):
+        criterion = criteria[r]
+        for t in range(n_tilts):
+            for c in range(n_cells):  # optimise._criterion_objective, cell by cell
+                a, e = aid[t, c], aed[t, c]
+                if criterion == 1:  # np.fmin(AID, AED)
+                    objective[c] = e if np.isnan(a) else (a if np.isnan(e) or a <= e else e)
+                elif criterion == 2:  # AID where AED >= its threshold (or no AED)
+                    objective[c] = a if np.isnan(e) or e >= threshold_aed else np.nan
+                else:  # AED where AID >= its threshold
+                    objective[c] = e if a >= threshold_aid else np.nan
+            row = r * n_tilts + t
+            best_cell[row], feasible[row] = _best_cell_of_row(objective, distance, tolerance)
+            value[row] = objective[best_cell[row]]
+
+
+@numba.njit(cache=True, nogil=True)
+def _best_cell_of_row(objective, distance, tolerance):
+    best = np.nan
+    for c in range(objective.size):  # np.fmax.reduce: the largest value, NaN ignored
+        x = objective[c]
+        if not np.isnan(x) and (np.isnan(best) or x > best):
+            best = x
+    threshold = best - tolerance
+    any_finite, chosen, chosen_distance = False, 0, np.inf
+    for c in range(objective.size):
+        x = objective[c]
+        if np.isfinite(x):
+            any_finite = True
+            if x >= threshold and distance[c] < chosen_distance:  # strictly nearer: the first wins
+                chosen, chosen_distance = c, distance[c]
+    return chosen, any_finite
+
+
+def criteria_best_cells(
+    min_aid_deg: np.ndarray,
+    min_aed_deg: np.ndarray,
+    criteria: Sequence[int],
+    thresholds_deg: tuple[float, float],
+    distance: np.ndarray,
+    tolerance: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`best_cells` of the objectives of several criteria (eqs. 3.20–3.22, as
+    ``optimise._criterion_objective`` computes them) over (n_tilts, cells) index grids, without
+    forming them: rows criterion-major, (criteria · tilts). Returns the best cell, whether the row
+    has a feasible cell, and the objective there (deg)."""
+    aid = np.ascontiguousarray(min_aid_deg, dtype=np.float64)
+    aed = np.ascontiguousarray(min_aed_deg, dtype=np.float64)
+    aid, aed = aid.reshape(aid.shape[0], -1), aed.reshape(aed.shape[0], -1)
+    rows = len(criteria) * aid.shape[0]
+    best_cell, feasible, value = np.empty(rows, dtype=np.intp), np.empty(rows, dtype=np.bool_), np.empty(rows)
+    _criteria_best_cells(aid, aed, np.asarray(criteria, dtype=np.intp), float(thresholds_deg[0]),
+                         float(thresholds_deg[1]), np.ascontiguousarray(distance, dtype=np.float64), float(tolerance),
+                         best_cell, feasible, value)  # fmt: skip
+    return best_cell, feasible, value
