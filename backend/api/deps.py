@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import hmac
 import uuid
-from collections.abc import Iterator
+from collections.abc import AsyncIterator, Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, HTTPException, status
 from fastapi.security import APIKeyHeader, OAuth2PasswordBearer
-from sqlalchemy import Row, bindparam, select
+from sqlalchemy import Row, bindparam, select, update
+from sqlalchemy.ext.asyncio import AsyncConnection
 from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
 from backend.core.security import api_key_prefix, decode_access_token, hash_api_key
 from backend.db.models import ApiKey, Role, User
-from backend.db.session import new_session
+from backend.db.session import get_read_engine, new_session
 
 #: an API key's ``last_used_at`` is rewritten at most this often: writing it on every request made each
 #: read a write, and concurrent requests with one key queued on that row's lock
@@ -28,6 +30,10 @@ API_KEY_LAST_USED_RESOLUTION = timedelta(minutes=1)
 _SIGNED_IN_USER = select(User.id, User.organisation_id, User.role, User.email, User.is_active,
                          User.is_platform_operator, User.token_version).where(User.id == bindparam("user_id"))
 _API_KEY = select(ApiKey).where(ApiKey.prefix == bindparam("prefix"))
+#: the key check's columns, for ``read_access`` (no ORM object), and its ``last_used_at`` write
+_API_KEY_ROW = select(ApiKey.id, ApiKey.prefix, ApiKey.key_hash, ApiKey.revoked_at, ApiKey.organisation_id,
+                      ApiKey.last_used_at).where(ApiKey.prefix == bindparam("prefix"))
+_KEY_USED = update(ApiKey).where(ApiKey.id == bindparam("key_id")).values(last_used_at=bindparam("used_at"))
 
 oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/v1/auth/token", auto_error=False)
 api_key_scheme = APIKeyHeader(name="X-API-Key", auto_error=False)
@@ -59,7 +65,8 @@ class Principal:
     role: Role
     #: the signed-in user's ``_SIGNED_IN_USER`` columns (or a ``User``); ``CurrentUser`` loads the row
     user: Row | User | None = None
-    api_key: ApiKey | None = None
+    #: the key's ``ApiKey`` row (or its ``_API_KEY_ROW`` columns)
+    api_key: Row | ApiKey | None = None
 
     @property
     def user_id(self) -> uuid.UUID | None:
@@ -91,33 +98,54 @@ _UNAUTHENTICATED = HTTPException(
 
 def get_principal(
     session: SessionDep,
-    request: Request,
     token: Annotated[str | None, Depends(oauth2_scheme)],
     api_key: Annotated[str | None, Depends(api_key_scheme)],
 ) -> Principal:
     if api_key:
         prefix = api_key_prefix(api_key)
         key = session.scalar(_API_KEY, {"prefix": prefix}) if prefix else None
-        if key is None or key.revoked_at is not None or not hmac.compare_digest(key.key_hash, hash_api_key(api_key)):
-            raise HTTPException(status.HTTP_401_UNAUTHORIZED, detail="Invalid or revoked API key")
-        now = datetime.now(UTC)
-        if key.last_used_at is None or key.last_used_at <= now - API_KEY_LAST_USED_RESOLUTION:
-            key.last_used_at = now
-        # Integration keys act with surgeon rights inside their organisation; never admin.
-        return Principal(organisation_id=key.organisation_id, role=Role.surgeon, api_key=key)
+        principal = _key_principal(api_key, key)
+        if _key_use_due(key):
+            key.last_used_at = datetime.now(UTC)
+        return principal
     if token:
-        decoded = decode_access_token(token)
-        user_id, token_version = decoded if decoded else (None, None)
-        user = (session.connection().execute(_SIGNED_IN_USER, {"user_id": uuid.UUID(user_id)}).first()
-                if user_id and _is_uuid(user_id) else None)
-        if user is None or not user.is_active or user.token_version != token_version:
-            raise HTTPException(
-                status.HTTP_401_UNAUTHORIZED,
-                detail="Your session has expired or is invalid; please sign in again",
-                headers={"WWW-Authenticate": "Bearer"},
-            )
-        return Principal(organisation_id=user.organisation_id, role=user.role, user=user)
+        user_id, token_version = _token_claims(token)
+        user = (session.connection().execute(_SIGNED_IN_USER, {"user_id": user_id}).first()
+                if user_id is not None else None)
+        return _user_principal(user, token_version)
     raise _UNAUTHENTICATED
+
+
+def _key_principal(api_key: str, key: Row | ApiKey | None) -> Principal:
+    """The principal of a valid, unrevoked integration key ``key`` (its row, found by prefix), else 401."""
+    if key is None or key.revoked_at is not None or not hmac.compare_digest(key.key_hash, hash_api_key(api_key)):
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, detail="Invalid or revoked API key")
+    # Integration keys act with surgeon rights inside their organisation; never admin.
+    return Principal(organisation_id=key.organisation_id, role=Role.surgeon, api_key=key)
+
+
+def _key_use_due(key: Row | ApiKey) -> bool:
+    """Whether the key's ``last_used_at`` is older than ``API_KEY_LAST_USED_RESOLUTION``."""
+    return key.last_used_at is None or key.last_used_at <= datetime.now(UTC) - API_KEY_LAST_USED_RESOLUTION
+
+
+def _token_claims(token: str) -> tuple[uuid.UUID | None, int | None]:
+    """(user id, token version) of a valid, unexpired bearer token, else (None, None)."""
+    decoded = decode_access_token(token)
+    if decoded is None or not _is_uuid(decoded[0]):
+        return None, None
+    return uuid.UUID(decoded[0]), decoded[1]
+
+
+def _user_principal(user: Row | None, token_version: int | None) -> Principal:
+    """The principal of an active user (``_SIGNED_IN_USER``'s row) whose token version still matches, else 401."""
+    if user is None or not user.is_active or user.token_version != token_version:
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            detail="Your session has expired or is invalid; please sign in again",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+    return Principal(organisation_id=user.organisation_id, role=user.role, user=user)
 
 
 def _is_uuid(value: str) -> bool:
@@ -129,6 +157,78 @@ def _is_uuid(value: str) -> bool:
 
 
 CurrentPrincipal = Annotated[Principal, Depends(get_principal)]
+
+
+@dataclass(frozen=True)
+class ReadAccess:
+    """A read-only request's principal and where its statements run: an autocommit connection of the
+    read engine on PostgreSQL (on the event loop, no thread hand-offs), else a session (in the thread pool)."""
+
+    principal: Principal
+    connection: AsyncConnection | None = None
+    session: Session | None = None
+
+    async def execute(self, statement, params: dict) -> tuple[list[str], list[Row]]:  # noqa: ANN001
+        """(column names, rows) of ``statement``."""
+        if self.connection is not None:
+            result = await self.connection.execute(statement, params)
+            return list(result.keys()), result.all()
+        return await run_in_threadpool(_execute_sync, self.session, statement, params)
+
+
+def _execute_sync(session: Session, statement, params: dict) -> tuple[list[str], list[Row]]:  # noqa: ANN001
+    result = session.connection().execute(statement, params)
+    return list(result.keys()), result.all()
+
+
+async def read_access(
+    token: Annotated[str | None, Depends(oauth2_scheme)],
+    api_key: Annotated[str | None, Depends(api_key_scheme)],
+) -> AsyncIterator[ReadAccess]:
+    """``get_principal``'s checks (read anew on every request, so a revoked key or a deactivated user is
+    refused on the next request in every process) for an endpoint that only reads: on PostgreSQL on the
+    event loop, with the read engine; on SQLite in the thread pool, in one transaction like ``get_session``."""
+    engine = get_read_engine()
+    if engine is None:
+        session = new_session()
+        try:
+            principal = await run_in_threadpool(get_principal, session, token, api_key)
+            yield ReadAccess(principal, session=session)
+        except BaseException:
+            await run_in_threadpool(_end_session, session, False)
+            raise
+        await run_in_threadpool(_end_session, session, True)
+        return
+    async with engine.connect() as connection:
+        yield ReadAccess(await _principal_on(connection, token, api_key), connection=connection)
+
+
+def _end_session(session: Session, commit: bool) -> None:
+    try:
+        session.commit() if commit else session.rollback()
+    finally:
+        session.close()
+
+
+async def _principal_on(connection: AsyncConnection, token: str | None, api_key: str | None) -> Principal:
+    """``get_principal`` on an autocommit connection (a key's ``last_used_at`` write commits at once)."""
+    if api_key:
+        prefix = api_key_prefix(api_key)
+        key = (await connection.execute(_API_KEY_ROW, {"prefix": prefix})).first() if prefix else None
+        principal = _key_principal(api_key, key)
+        if _key_use_due(key):
+            await connection.execute(_KEY_USED, {"key_id": key.id, "used_at": datetime.now(UTC)})
+        return principal
+    if token:
+        user_id, token_version = _token_claims(token)
+        user = ((await connection.execute(_SIGNED_IN_USER, {"user_id": user_id})).first()
+                if user_id is not None else None)
+        return _user_principal(user, token_version)
+    raise _UNAUTHENTICATED
+
+
+#: ``scope="function"``: the connection (or session) is given back before the response is sent
+ReadAccessDep = Annotated[ReadAccess, Depends(read_access, scope="function")]
 
 
 def get_current_user(principal: CurrentPrincipal, session: SessionDep) -> User:

@@ -13,6 +13,7 @@ from fastapi import Query
 from sqlalchemy import Select, and_, bindparam, func, or_, select
 from sqlalchemy.orm import Session
 
+from backend.api.deps import ReadAccess
 from backend.core.errors import FieldError
 
 Limit = Annotated[int, Query(ge=1, le=200, description="Page size")]
@@ -49,24 +50,23 @@ def paginate(session: Session, stmt: Select, model: Any, limit: int, cursor: str
     return rows[:limit], count, next_cursor
 
 
-def paginate_rows(session: Session, stmt: Select, model: Any, limit: int, cursor: str | None,
-                  **params: Any) -> tuple[list[dict], int, str | None]:
+async def paginate_rows(access: ReadAccess, stmt: Select, model: Any, limit: int, cursor: str | None,
+                        **params: Any) -> tuple[list[dict], int, str | None]:
     """``paginate`` for a Core ``select`` of columns, returning dicts instead of ORM objects, in one
     statement: the count rides along as an uncorrelated scalar subquery, which the database evaluates
     once (only a page with no rows, a cursor past the end, needs a second statement for the count).
 
     ``stmt`` is built once (a module constant) with its filter values as ``bindparam``s, given here as
     ``params``: the page statement is then built once per process too, since building a statement and
-    its cache key costs more than running it. Runs on the session's connection (its transaction),
-    without the ORM's per-row work."""
+    its cache key costs more than running it. Runs where ``access`` runs its statements (the event
+    loop on PostgreSQL), without the ORM's per-row work."""
     page, counted = _page_statements(stmt, model, bool(cursor))
     values = {**params, "page_limit": limit + 1}
     if cursor:
         values["after_created_at"], values["after_id"] = decode_cursor(cursor)
-    result = session.connection().execute(page, values)
-    names = list(result.keys())
+    names, result = await access.execute(page, values)
     rows = [dict(zip(names, row)) for row in result]
-    count = rows[0]["page_count"] if rows else session.connection().execute(counted, params).scalar()
+    count = rows[0]["page_count"] if rows else (await access.execute(counted, params))[1][0][0]
     for row in rows:
         del row["page_count"]
     next_cursor = encode_cursor(rows[limit - 1]["created_at"], rows[limit - 1]["id"]) if len(rows) > limit else None

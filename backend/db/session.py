@@ -8,6 +8,7 @@ from contextlib import contextmanager
 from functools import lru_cache
 
 from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.ext.asyncio import AsyncEngine, create_async_engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.core.config import get_settings
@@ -34,6 +35,11 @@ def make_engine(url: str) -> Engine:
             cursor.close()
 
         return engine
+    return create_engine(url, **_server_engine_options(url))
+
+
+def _server_engine_options(url: str) -> dict:
+    """Pool and connection options of a database server's engine (sync or async)."""
     # Unreachable or hung server: fail within seconds (the API answers 503) instead of tying up a thread.
     settings = get_settings()
     connect_args: dict = {}
@@ -42,8 +48,8 @@ def make_engine(url: str) -> Engine:
                         "options": f"-c statement_timeout={int(settings.db_statement_timeout_s * 1000)}",
                         # a server that stops answering mid-query is noticed by TCP keepalive
                         "keepalives": 1, "keepalives_idle": 5, "keepalives_interval": 2, "keepalives_count": 2}
-    return create_engine(url, pool_pre_ping=True, pool_size=settings.db_pool_size, max_overflow=settings.db_max_overflow,
-                         pool_timeout=settings.db_pool_timeout_s, connect_args=connect_args)
+    return {"pool_pre_ping": True, "pool_size": settings.db_pool_size, "max_overflow": settings.db_max_overflow,
+            "pool_timeout": settings.db_pool_timeout_s, "connect_args": connect_args}
 
 
 @lru_cache
@@ -53,6 +59,20 @@ def _engine_for(url: str, pid: int) -> Engine:
 
 def get_engine() -> Engine:
     return _engine_for(get_settings().database_url, os.getpid())
+
+
+@lru_cache
+def _read_engine_for(url: str, pid: int) -> AsyncEngine | None:
+    if not url.startswith("postgresql+psycopg"):
+        return None
+    return create_async_engine(url, isolation_level="AUTOCOMMIT", **_server_engine_options(url))
+
+
+def get_read_engine() -> AsyncEngine | None:
+    """On PostgreSQL, this process's asynchronous engine for read-only requests served on the event loop
+    (no thread hand-offs); its connections are in autocommit (no BEGIN/COMMIT round trips), so it is for
+    statements that need no transaction around them. None on SQLite (no asynchronous driver installed)."""
+    return _read_engine_for(get_settings().database_url, os.getpid())
 
 
 @lru_cache

@@ -12,7 +12,7 @@ from sqlalchemy import bindparam, or_, select
 
 from backend.api.audit import audit
 from backend.api.crud import apply_update, flush_or_conflict, get_owned
-from backend.api.deps import CurrentPrincipal, SessionDep
+from backend.api.deps import CurrentPrincipal, ReadAccessDep, SessionDep
 from backend.api.pagination import Cursor, Limit, paginate_rows
 from backend.core.errors import FieldError
 from backend.db.models import Patient, Plan
@@ -39,18 +39,18 @@ _MINE_MATCHING = _MINE.where(or_(Patient.external_id.ilike(bindparam("pattern"))
 
 
 @router.get("", response_model=Page[PatientPublic])
-def list_patients(
-    *, session: SessionDep, principal: CurrentPrincipal, limit: Limit = 50, cursor: Cursor = None,
+async def list_patients(
+    *, access: ReadAccessDep, limit: Limit = 50, cursor: Cursor = None,
     q: Annotated[str | None, Query(max_length=200, description="Searches the MRN and the notes")] = None,
 ) -> Response:
     """Patients, newest first; ``q`` searches the MRN and the notes."""
+    organisation_id = access.principal.organisation_id
     if q:
-        rows, count, next_cursor = paginate_rows(session, _MINE_MATCHING, Patient, limit, cursor,
-                                                 organisation_id=principal.organisation_id,
-                                                 pattern=f"%{q.strip()}%")
+        rows, count, next_cursor = await paginate_rows(access, _MINE_MATCHING, Patient, limit, cursor,
+                                                       organisation_id=organisation_id, pattern=f"%{q.strip()}%")
     else:
-        rows, count, next_cursor = paginate_rows(session, _MINE, Patient, limit, cursor,
-                                                 organisation_id=principal.organisation_id)
+        rows, count, next_cursor = await paginate_rows(access, _MINE, Patient, limit, cursor,
+                                                       organisation_id=organisation_id)
     page = PATIENT_PAGE.validate_python({"data": rows, "count": count, "next_cursor": next_cursor})
     return Response(PATIENT_PAGE.dump_json(page), media_type="application/json")
 

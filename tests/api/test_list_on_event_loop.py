@@ -1,0 +1,70 @@
+"""The patients list on PostgreSQL runs on the event loop: no thread-pool hand-off (each one, with the
+GIL shared between the loop and the pool, was where a request could wait for seconds under load), with
+the same checks of the signed-in user and the API key on every request."""
+
+from __future__ import annotations
+
+import uuid
+
+import anyio.to_thread
+import pytest
+
+from tests.factories import patient_body
+
+URL = "/api/v1/patients"
+
+
+@pytest.fixture
+def thread_hand_offs(monkeypatch):
+    """How many functions were handed to the thread pool since the fixture started."""
+    calls: list[object] = []
+    run_sync = anyio.to_thread.run_sync
+
+    async def counted(func, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
+        calls.append(func)
+        return await run_sync(func, *args, **kwargs)
+
+    monkeypatch.setattr(anyio.to_thread, "run_sync", counted)
+    return calls
+
+
+def test_the_list_on_postgresql_hands_nothing_to_the_thread_pool(client, tenant, stack, thread_hand_offs):
+    if stack.name != "postgresql":
+        pytest.skip("SQLite has no asynchronous driver here: its statements run in the thread pool")
+    assert client.post(URL, json=patient_body(external_id="LOOP-1"), headers=tenant.surgeon).status_code == 201
+    thread_hand_offs.clear()
+    listed = client.get(URL, params={"limit": 1, "q": "LOOP"}, headers=tenant.surgeon)
+    assert listed.status_code == 200 and listed.json()["count"] == 1
+    assert client.get(URL, params={"cursor": listed.json()["next_cursor"] or ""}, headers=tenant.surgeon).status_code == 200
+    assert thread_hand_offs == []
+
+
+def test_a_keyed_list_is_refused_once_the_key_is_revoked_and_records_its_use(client, tenant):
+    from backend.db.models import ApiKey
+    from backend.db.session import session_scope
+
+    created = client.post(f"{URL.rsplit('/', 1)[0]}/api-keys", json={"name": "HIS"}, headers=tenant.admin).json()
+    headers = {"X-API-Key": created["key"]}
+    assert client.post(URL, json=patient_body(external_id="KEY-1"), headers=tenant.surgeon).status_code == 201
+    listed = client.get(URL, headers=headers)
+    assert listed.status_code == 200 and [p["external_id"] for p in listed.json()["data"]] == ["KEY-1"]
+    with session_scope() as session:
+        assert session.get(ApiKey, uuid.UUID(created["id"])).last_used_at is not None
+    assert client.get(URL, headers={"X-API-Key": created["key"][:-1]}).status_code == 401
+    assert client.post(f"{URL.rsplit('/', 1)[0]}/api-keys/{created['id']}/revoke", headers=tenant.admin).status_code == 200
+    assert client.get(URL, headers=headers).status_code == 401
+
+
+def test_a_deactivated_user_is_refused_by_the_list_on_the_next_request(client, tenant):
+    me = client.get("/api/v1/users/me", headers=tenant.surgeon).json()
+    assert client.get(URL, headers=tenant.surgeon).status_code == 200
+    assert client.patch(f"/api/v1/users/{me['id']}", json={"is_active": False}, headers=tenant.admin).status_code == 200
+    refused = client.get(URL, headers=tenant.surgeon)
+    assert refused.status_code == 401 and refused.headers["www-authenticate"] == "Bearer"
+
+
+def test_credentials_are_checked_before_the_query_parameters(client, tenant):
+    """A refused sign-in is 401 whatever the parameters (as when the check ran in a dependency)."""
+    assert client.get(URL, params={"limit": 0}, headers={"X-API-Key": "ap_000000000000_nope"}).status_code == 401
+    assert client.get(URL, params={"limit": 0}).status_code == 401
+    assert client.get(URL, params={"limit": 0}, headers=tenant.surgeon).status_code == 422
