@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 
 from fastapi import APIRouter, FastAPI, Request
@@ -96,3 +97,6 @@ def _mount_frontend(app: FastAPI, dist) -> None:  # noqa: ANN001
 
 
 app = create_app()
+# What the import and the app built (modules, routes, schemas, statements) lives as long as the process:
+# out of the collector's generations, a full collection no longer walks it (150 ms each in an API worker).
+gc.freeze()
