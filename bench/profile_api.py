@@ -91,18 +91,22 @@ def main(kind: str, paths: list[str]) -> None:
         sys.path.insert(0, str(HERE.parent))
         from sqlalchemy import event
 
-        from backend.db.session import get_engine
+        from backend.db.session import get_engine, get_read_engine
         from backend.main import app
 
+        # the session's engine and, on PostgreSQL, the read-only endpoints' asynchronous one
+        engines = [get_engine()] + ([get_read_engine().sync_engine] if get_read_engine() else [])
         statements: list[str] = []
-        event.listen(get_engine(), "before_cursor_execute",
-                     lambda conn, cursor, statement, *a: statements.append(statement))
+        for engine in engines:
+            event.listen(engine, "before_cursor_execute",
+                         lambda conn, cursor, statement, *a: statements.append(statement))
         import anyio._backends._asyncio as anyio_asyncio
 
         if CPROFILE:
             anyio_asyncio.WorkerThread.run = _profiled(anyio_asyncio.WorkerThread.run)
         connects: list[int] = []
-        event.listen(get_engine(), "connect", lambda *a: connects.append(1))
+        for engine in engines:
+            event.listen(engine, "connect", lambda *a: connects.append(1))
         port = bench_api._free_port()
         server = uvicorn.Server(uvicorn.Config(app, port=port, log_level="warning"))
         threading.Thread(target=_profiled(server.run) if CPROFILE else server.run, daemon=True).start()
@@ -146,8 +150,9 @@ def main(kind: str, paths: list[str]) -> None:
             if not CPROFILE:
                 continue
             out = io.StringIO()
-            stats = pstats.Stats(PROFILES[0], stream=out)
-            for profile in PROFILES[1:]:
+            profiles = [p for p in PROFILES if p.getstats()]  # threads that ran something
+            stats = pstats.Stats(profiles[0], stream=out)
+            for profile in profiles[1:]:
                 stats.add(profile)
             if os.environ.get("ARTHROPLAN_PROFILE_DUMP"):  # for pstats / snakeviz
                 stats.dump_stats(os.environ["ARTHROPLAN_PROFILE_DUMP"])
