@@ -56,7 +56,9 @@ class Settings(BaseSettings):
     #: database connections each process keeps open, and how many more it may open for a burst; a
     #: request holds one for its duration, so the kept number should cover the requests a process
     #: serves at once (a burst beyond it opens and closes a connection per request: a PostgreSQL
-    #: backend started and stopped each time)
+    #: backend started and stopped each time). On PostgreSQL each process has two such pools: the
+    #: sessions' and the read-only endpoints' asynchronous one (``get_read_engine``), each filled only as
+    #: far as requests need it at once
     db_pool_size: int = Field(16, ge=1, validation_alias="ARTHROPLAN_DB_POOL_SIZE")
     db_max_overflow: int = Field(8, ge=0, validation_alias="ARTHROPLAN_DB_MAX_OVERFLOW")
     #: a running job's lease, s: its worker renews it every lease/3; past it the reaper re-enqueues

@@ -21,18 +21,23 @@ def _key_record(key_id: str):
         return record
 
 
-def _count_updates_of_api_keys(engine):
-    """A list that receives every UPDATE statement on ``api_keys`` the engine runs, and a remover."""
+def _count_updates_of_api_keys():
+    """A list that receives every UPDATE statement on ``api_keys`` this process runs (the sessions' engine
+    and, on PostgreSQL, the read-only endpoints' one), and a remover."""
     from sqlalchemy import event
 
+    from backend.db.session import get_engine, get_read_engine
+
+    engines = [get_engine()] + ([get_read_engine().sync_engine] if get_read_engine() else [])
     seen: list[str] = []
 
     def listen(conn, cursor, statement, *args):
         if statement.lstrip().upper().startswith("UPDATE API_KEYS"):
             seen.append(statement)
 
-    event.listen(engine, "before_cursor_execute", listen)
-    return seen, lambda: event.remove(engine, "before_cursor_execute", listen)
+    for engine in engines:
+        event.listen(engine, "before_cursor_execute", listen)
+    return seen, lambda: [event.remove(engine, "before_cursor_execute", listen) for engine in engines]
 
 
 def test_api_key_use_is_recorded_once_a_minute_and_revocation_acts_on_the_next_request(client, tenant):
@@ -40,14 +45,14 @@ def test_api_key_use_is_recorded_once_a_minute_and_revocation_acts_on_the_next_r
 
     from backend.api.deps import API_KEY_LAST_USED_RESOLUTION
     from backend.db.models import ApiKey
-    from backend.db.session import get_engine, session_scope
+    from backend.db.session import session_scope
 
     created = client.post(f"{URL}/api-keys", json={"name": "HIS load"}, headers=tenant.admin)
     assert created.status_code == 201
     key_id, headers = created.json()["id"], {"X-API-Key": created.json()["key"]}
     assert _key_record(key_id).last_used_at is None
 
-    updates, stop = _count_updates_of_api_keys(get_engine())
+    updates, stop = _count_updates_of_api_keys()
     try:
         for _ in range(5):
             assert client.get(f"{URL}/patients", headers=headers).status_code == 200
