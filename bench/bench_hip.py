@@ -6,7 +6,9 @@ issue's. Single-threaded BLAS so the figure means "one core". ``grid2601x1000`` 
 (combined grids, the three optima); ``_with_activity_maps`` also computes each activity's own grids,
 which a result computes on first use (its JSON and plots). ``robust_freehand`` adds the safe zone robust
 to freehand placement error (indices on the grid padded by 4 SD, then two Gaussian filters). Thesis reference: 3.7 s for 50
-optimisations = 74 ms each (MATLAB, Intel Core i7).
+optimisations = 74 ms each (MATLAB, Intel Core i7). Run by ``bench/run.py``, the figures are
+measured as a worker runs, glibc keeping freed large blocks for reuse (``worker/allocator.py``);
+``_default_allocator``: the optimisation and the sweep with glibc's defaults, in a fresh process.
 """
 
 from __future__ import annotations
@@ -17,7 +19,10 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS
     os.environ.setdefault(_var, "1")
 
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 from worker.engine.hip import (
     CupGrid,
@@ -66,10 +71,29 @@ def run() -> list[tuple[str, float, str]]:
         ("hip.optimise.thesis_ms", THESIS_MS_PER_OPTIMISATION, "ms"),
         ("hip.optimise.speedup_vs_thesis", THESIS_MS_PER_OPTIMISATION / optimise_ms, "x"),
     ]
+    figures += _default_allocator()
     print(f"{'figure':40s} {'median':>10s}")
     for name, value, unit in figures:
         print(f"{name:40s} {value:10.2f} {unit}")
     return figures
+
+
+def _default_allocator() -> list[tuple[str, float, str]]:
+    """The optimisation and the sweep in a fresh process with glibc's default thresholds (freed
+    large blocks returned to the system, so every call touches fresh pages): ``_default_allocator``."""
+    script = (
+        "import sys; sys.path[:0] = [sys.argv[1], sys.argv[2]]\n"
+        "import bench_hip as b\n"
+        "m = b.synthetic.daily_activities(1000); i = b.Implant(); g = b.CupGrid.from_ranges()\n"
+        "print(b._median_ms(lambda: b.optimise(m, i, grid=g), b.REPEATS))\n"
+        "print(b._median_ms(lambda: b.tilt_sweep(m, i, offsets_deg=range(-20, 21), grid=g), 7))\n"
+    )
+    here = Path(__file__).resolve().parent
+    done = subprocess.run([sys.executable, "-c", script, str(here), str(here.parent)], check=True,
+                          capture_output=True, text=True)  # fmt: skip
+    optimise_ms, sweep_ms = (float(v) for v in done.stdout.split())
+    return [("hip.optimise.grid2601x1000_default_allocator", optimise_ms, "ms"),
+            ("hip.tilt_sweep.41offsets_default_allocator", sweep_ms, "ms")]  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 per figure (each the median of several runs), then whatever tables the benchmarks print.
 
 Each benchmark module exposes ``run() -> list[tuple[str, float, str]]``. Numerical work is pinned
-to one thread (one core) before numpy is imported.
+to one thread (one core) before numpy is imported, and glibc keeps freed large blocks for reuse, as
+in the worker processes (``worker/allocator.py``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,12 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+from worker.allocator import keep_freed_memory  # noqa: E402
+
+# The engine runs in worker processes, which keep freed large blocks for reuse (worker/allocator.py);
+# the benchmarks run as they do. bench_hip also reports its main figures without it.
+keep_freed_memory()
 
 
 def main(selected: list[str]) -> int:

@@ -51,4 +51,7 @@ def _warm_all() -> None:
 
 @worker_process_init.connect
 def _warm_in_background(**_kwargs) -> None:  # noqa: ANN003
+    from worker.allocator import keep_freed_memory
+
+    keep_freed_memory()  # before the kernels' first arrays (worker/allocator.py)
     threading.Thread(target=_warm_all, name="warm-kernels", daemon=True).start()

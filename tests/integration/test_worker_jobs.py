@@ -85,7 +85,7 @@ def test_the_worker_warm_up_compiles_the_kernel_a_cup_optimisation_runs():
 
     warmup.warm_hip_kernel()
     kernels = (worst_frame._lowest_kernel, worst_frame._first_lowest,
-               worst_frame._best_cells, frame_kernels._pelvis_vectors)  # fmt: skip
+               worst_frame._criteria_best_cells, frame_kernels._pelvis_vectors)  # fmt: skip
     before = [len(kernel.signatures) for kernel in kernels]
     assert all(before)
     motions = synthetic.daily_activities(200)
@@ -110,3 +110,29 @@ def test_the_worker_warm_up_compiles_the_kernels_a_hip_forces_job_runs(shared_da
                         model_osim=shared_data(f"{WALK}/subject01_simbody.osim"))  # fmt: skip
     assert result.muscle_geometry == "model"
     assert [len(kernel.signatures) for kernel in kernels] == before  # nothing compiled again
+
+
+def test_worker_processes_keep_freed_memory_for_the_next_sweep():
+    """worker/allocator.py (applied at worker_process_init): a repeated tilt sweep touches no fresh
+    pages; with glibc's defaults each sweep faults in hundreds of them."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = (
+        "import resource, sys\n"
+        "from worker.engine.hip import CupGrid, Implant, synthetic\n"
+        "from worker.engine.hip.tilt import tilt_sweep\n"
+        "if sys.argv[1] == 'kept':\n"
+        "    from worker.allocator import keep_freed_memory\n"
+        "    assert keep_freed_memory()\n"
+        "m, g = synthetic.daily_activities(600), CupGrid.from_ranges()\n"
+        "for _ in range(3): tilt_sweep(m, Implant(), offsets_deg=range(-10, 11), grid=g)\n"
+        "before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "for _ in range(5): tilt_sweep(m, Implant(), offsets_deg=range(-10, 11), grid=g)\n"
+        "print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 5)\n"
+    )
+    faults = {mode: float(subprocess.run([sys.executable, "-c", script, mode], check=True, capture_output=True,
+                                         text=True, cwd=str(Path(__file__).resolve().parents[2])).stdout.split()[-1])
+              for mode in ("default", "kept")}  # fmt: skip
+    assert faults["kept"] < 20 and faults["default"] > 200, faults

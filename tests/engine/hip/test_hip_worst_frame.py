@@ -225,7 +225,7 @@ def test_tilt_sweep_near_ties_between_motions(daily, single_frame):
     tilted = tilt_axes_each(GRID.axes(), [0.0, 4.0]).reshape(2, *GRID.shape, 3)
     necks = worst_frame.FrameGroups([[p.neck_axes for p in optimiser._prepared]], [1.0])
     together = worst_frame.lowest_over_motions(tilted, necks, NEAR_TIE_COSINE)
-    assert np.array_equal(together[3][0], near)  # ... and so is that of every motion's frames searched together
+    assert np.array_equal(together[1][0], near)  # ... and so is that of every motion's frames searched together
     offsets = [-3.0, 0.0, 4.0]
     for motions in ([walking, nudged], [nudged, walking], [walking, copy], [light, walking], [light], [walking]):
         _assert_sweep_equals_brute_force(motions, Implant(), offsets)

@@ -506,14 +506,15 @@ def lowest_index_over_motions(
     from . import worst_frame  # here: numba is imported on first use (see worst_frame)
 
     clipped, which, frame_of, near = worst_frame.lowest_of_sets(min_cos, frame, NEAR_TIE_COSINE)
-    return _settle_near_ties(
-        to_deg, clipped, which, frame_of, near, lambda: (min_cos[:, near], frame[:, near]), activities, frame_times_s
-    )
+    first_frame = np.cumsum([0] + [t.size for t in frame_times_s[:-1]])
+    time_s = np.concatenate(frame_times_s)[first_frame[which] + frame_of]
+    return _settle_near_ties(to_deg, (clipped, near, time_s, np.asarray(activities)[which]),
+                             lambda: (min_cos[:, near], frame[:, near]), activities, frame_times_s)  # fmt: skip
 
 
 def lowest_index_of_motions(
     to_deg: Callable[[np.ndarray], np.ndarray],
-    found: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    found: tuple[np.ndarray, ...],
     axes_grids: np.ndarray,
     vector_sets: Sequence[np.ndarray],
     sign: float,
@@ -521,45 +522,46 @@ def lowest_index_of_motions(
     frame_times_s: Sequence[np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`lowest_index_over_motions` from what :func:`worst_frame.lowest_over_motions` found
-    for these motions (``found``: clipped smallest cosine, motion, frame, near-tie flag per cell),
+    for these motions (``found``: clipped smallest cosine, near-tie flag, instant and activity per
+    cell),
     identical: at the near-tie cells every motion's exact minimum comes from the brute force.
     ``axes_grids`` (n_grids, n_ante, n_incl, 3), compared with ``sign·a``; results flattened over
     (grids, cells)."""
     from . import worst_frame  # here: numba is imported on first use (see worst_frame)
 
-    clipped, which, frame_of, near = found
+    near = found[1]
 
     def exact_minima() -> tuple[np.ndarray, np.ndarray]:
         axes = axes_grids.reshape(-1, 3)[near]
         exact = [worst_frame.worst_frames_exhaustive(axes if sign > 0 else -axes, v) for v in vector_sets]
         return np.stack([low for low, _ in exact]), np.stack([first for _, first in exact])
 
-    return _settle_near_ties(to_deg, clipped, which, frame_of, near, exact_minima, activities, frame_times_s)
+    return _settle_near_ties(to_deg, found, exact_minima, activities, frame_times_s)
 
 
 def _settle_near_ties(
     to_deg: Callable[[np.ndarray], np.ndarray],
-    clipped: np.ndarray,
-    which: np.ndarray,
-    frame_of: np.ndarray,
-    near: np.ndarray,
+    found: tuple[np.ndarray, ...],
     near_minima: Callable[[], tuple[np.ndarray, np.ndarray]],
     activities: Sequence[int],
     frame_times_s: Sequence[np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The index (deg), activity and instant per cell from the smallest clipped cosine and its
-    motion and frame; at ``near`` cells, from every motion's minima there (``near_minima()``:
-    cosines and frames, (n_motions, near cells)), converted and compared as ``combine`` does."""
+    """The index (deg), activity and instant per cell from ``found``: the smallest clipped cosine,
+    the near-tie flag, the instant and activity of its frame. At ``near`` cells they come from every
+    motion's minima there (``near_minima()``: cosines and frames, (n_motions, near cells)),
+    converted and compared as ``combine`` does."""
+    clipped, near, time_s, activity = found
     index_deg = to_deg(clipped)
     if near.any():
         min_cos, frame = near_minima()
         candidates_deg = to_deg(min_cos)
-        which[near] = candidates_deg.argmin(axis=0)  # the first smallest
-        frame_of[near] = frame[which[near], np.arange(candidates_deg.shape[1])]
+        which = candidates_deg.argmin(axis=0)  # the first smallest
+        frame_of = frame[which, np.arange(candidates_deg.shape[1])]
         index_deg[near] = candidates_deg.min(axis=0)
-    first_frame = np.cumsum([0] + [t.size for t in frame_times_s[:-1]])
-    time_s = np.concatenate(frame_times_s)[first_frame[which] + frame_of]
-    return index_deg, np.asarray(activities)[which], time_s
+        first_frame = np.cumsum([0] + [t.size for t in frame_times_s[:-1]])
+        time_s[near] = np.concatenate(frame_times_s)[first_frame[which] + frame_of]
+        activity[near] = np.asarray(activities)[which]
+    return index_deg, activity, time_s
 
 
 class CupOptimiser:
@@ -662,11 +664,15 @@ class CupOptimiser:
         directions of the motions that have some (AED, compared with the pole p = −n)."""
         from . import worst_frame  # here: numba is imported on first use (see worst_frame)
 
+        with_aed = [k for k, p in enumerate(self._prepared) if p.aed_frames.size]
         sets = [[p.neck_axes for p in self._prepared]]
-        with_aed = [p.cup_force_directions for p in self._prepared if p.aed_frames.size]
+        times_s = [[p.motion.time_s for p in self._prepared]]
+        activities = [list(range(len(self._prepared)))]
         if with_aed:
-            sets.append(with_aed)
-        return worst_frame.FrameGroups(sets, [1.0, -1.0][: len(sets)]), sets
+            sets.append([self._prepared[k].cup_force_directions for k in with_aed])
+            times_s.append([self._prepared[k].motion.time_s[self._prepared[k].aed_frames] for k in with_aed])
+            activities.append(with_aed)
+        return worst_frame.FrameGroups(sets, [1.0, -1.0][: len(sets)], times_s, activities), sets
 
     def _combined_grids(self, tilted_axes: np.ndarray) -> IndexGrids:
         """Combined grids, (n_tilts, n_ante, n_incl), from the tilted cup axes (n_tilts, n_ante, n_incl, 3)."""

@@ -88,7 +88,7 @@ def worst_frames_of_sets(
         raise ValueError("worst_frames needs at least one vector per set, and one sign per set")
     axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
     # Each set a group of one motion: its own minimum (raw) and first frame.
-    _, _, frame, _, min_dot = _lowest_over_groups(axes, FrameGroups([[v] for v in vector_sets], signs), 0.0)
+    min_dot, frame = _lowest_over_groups(axes, FrameGroups([[v] for v in vector_sets], signs), 0.0, each_motion=True)
     shape = (len(signs), *axes.shape[:3])
     return min_dot.reshape(shape), frame.reshape(shape)
 
@@ -169,9 +169,7 @@ def _tile_filter(c0, c1, c2, radius, v, parent, k_parent, out, dots, margin):
     return still
 
 
-def lowest_over_motions(
-    axes_grids: np.ndarray, groups: FrameGroups, near_tie: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def lowest_over_motions(axes_grids: np.ndarray, groups: FrameGroups, near_tie: float) -> tuple[np.ndarray, ...]:
     """:func:`lowest_of_sets` of :func:`worst_frames_of_sets`, per group of motions (one index's
     motions), in one compiled pass over each group's frames together (one filtering per tile and
     group instead of one per motion; the tiles' balls serve every group).
@@ -181,22 +179,31 @@ def lowest_over_motions(
     kept frames, motion by motion in frame order, keeping every motion's own first smallest cosine;
     a motion none of whose frames is kept is worse than the kept best by more than ``DROP_MARGIN``
     everywhere in the tile, so it can neither win nor come within ``near_tie`` (< ``DROP_MARGIN``).
-    Returns, each (n_groups, n_grids · cells): the smallest clipped cosine, its motion (the first
-    on equal clipped values), its frame within that motion, and ``near`` (another motion's clipped
-    minimum lies above by at most ``near_tie``; the caller settles those cells from every motion's
-    exact minimum, :func:`worst_frames_exhaustive`).
+    Returns, each (n_groups, n_grids · cells): the smallest clipped cosine (the first motion on
+    equal clipped values), ``near`` (another motion's clipped minimum lies above by at most
+    ``near_tie``; the caller settles those cells from every motion's exact minimum,
+    :func:`worst_frames_exhaustive`), and the instant and activity of that motion's first frame
+    reaching it.
     """
     if not near_tie < DROP_MARGIN:
         raise ValueError("near_tie must be smaller than DROP_MARGIN")
-    return _lowest_over_groups(axes_grids, groups, near_tie)[:4]
+    return _lowest_over_groups(axes_grids, groups, near_tie, each_motion=False)
 
 
 class FrameGroups:
     """Groups of motions' vectors laid out for the kernel once (an optimiser searches the same
     frames for every grid and tilt): ``groups[g]`` the motions' vectors (n_m, 3), n_m ≥ 1,
-    compared with ``signs[g]·a``."""
+    compared with ``signs[g]·a``; ``frame_times_s[g]`` their frames' instants (s, one array per
+    motion, default 0) and ``activities[g]`` their activity numbers (default 0, 1, …), which the
+    search reports for each cell's winning frame."""
 
-    def __init__(self, groups: Sequence[Sequence[np.ndarray]], signs: Sequence[float]) -> None:
+    def __init__(
+        self,
+        groups: Sequence[Sequence[np.ndarray]],
+        signs: Sequence[float],
+        frame_times_s: Sequence[Sequence[np.ndarray]] | None = None,
+        activities: Sequence[Sequence[int]] | None = None,
+    ) -> None:
         if not groups or len(groups) != len(signs):
             raise ValueError("the worst-frame search needs at least one group, and one sign per group")
         vectors, sizes, motion_start, group_start, group_motions = [], [], [], [0], [0]
@@ -219,27 +226,42 @@ class FrameGroups:
         self.group_start = np.array(group_start, dtype=np.intp)
         self.group_motions = np.array(group_motions, dtype=np.intp)
         self.longest = int(np.diff(self.group_start).max())
+        if frame_times_s is None:
+            self.times_s = np.zeros(self.vectors.shape[0])
+        else:
+            self.times_s = np.concatenate([np.asarray(t, dtype=np.float64) for ts in frame_times_s for t in ts])
+            if self.times_s.shape[0] != self.vectors.shape[0]:
+                raise ValueError("every frame needs its instant")
+        self.activity = (local if activities is None else np.concatenate([np.asarray(a) for a in activities])).astype(np.intp)
 
 
-def _lowest_over_groups(axes_grids: np.ndarray, groups: FrameGroups, near_tie: float) -> tuple[np.ndarray, ...]:
-    """:func:`lowest_over_motions`, and also each cell's winning raw (unclipped) minimum cosine."""
+def _lowest_over_groups(
+    axes_grids: np.ndarray, groups: FrameGroups, near_tie: float, each_motion: bool
+) -> tuple[np.ndarray, ...]:
+    """The kernel's outputs, each (n_groups, n_grids · cells): with ``each_motion`` (groups of one
+    motion) the raw minimum cosine and its frame; else :func:`lowest_over_motions`'s clipped
+    smallest cosine, near-tie flag, instant and activity."""
     axes = np.ascontiguousarray(axes_grids, dtype=np.float64)
     if axes.ndim != 4 or axes.shape[3] != 3:
         raise ValueError("axes_grids must be (n_grids, n_anteversion, n_inclination, 3)")
     n, n_groups = axes.shape[0] * axes.shape[1] * axes.shape[2], groups.n_groups
-    clipped, near, raw = np.empty((n_groups, n)), np.empty((n_groups, n), dtype=np.bool_), np.empty((n_groups, n))
-    which, frame_of = np.empty((n_groups, n), dtype=np.intp), np.empty((n_groups, n), dtype=np.intp)
+    shape, unused = (n_groups, n), (n_groups, 1)
+    clipped, near = np.empty(unused if each_motion else shape), np.empty(unused if each_motion else shape, dtype=np.bool_)
+    time_s, activity = np.empty(unused if each_motion else shape), np.empty(unused if each_motion else shape, dtype=np.intp)
+    raw, frame_of = np.empty(shape if each_motion else unused), np.empty(shape if each_motion else unused, dtype=np.intp)
     pools = np.empty((3, groups.longest), dtype=np.intp)
     pools[0] = np.arange(groups.longest)
     _lowest_kernel(axes, groups.vectors, groups.motion_of, groups.motion_start, groups.group_start,
-                   groups.group_motions, GRIDS_PER_POOL, OUTER_TILE_CELLS, INNER_TILE_CELLS, DROP_MARGIN, near_tie,
-                   clipped, which, frame_of, near, raw, pools, np.empty(groups.longest))  # fmt: skip
-    return clipped, which, frame_of, near, raw
+                   groups.group_motions, groups.times_s, groups.activity, GRIDS_PER_POOL, OUTER_TILE_CELLS,
+                   INNER_TILE_CELLS, DROP_MARGIN, near_tie, each_motion, clipped, near, time_s, activity, raw, frame_of,
+                   pools, np.empty(groups.longest))  # fmt: skip
+    return (raw, frame_of) if each_motion else (clipped, near, time_s, activity)
 
 
 @numba.njit(cache=True, nogil=True)
-def _lowest_kernel(axes_grids, all_vectors, all_motion_of, all_motion_start, group_start, group_motions,
-                   grids_per_pool, outer, inner, margin, near_tie, clipped, which, frame_of, near, raw, pools, dots):  # fmt: skip
+def _lowest_kernel(axes_grids, all_vectors, all_motion_of, all_motion_start, group_start, group_motions, all_times,
+                   all_activity, grids_per_pool, outer, inner, margin, near_tie, each_motion, clipped, near, time_s,
+                   activity, raw, frame_of, pools, dots):  # fmt: skip
     n_grids, n_ante, n_incl = axes_grids.shape[0], axes_grids.shape[1], axes_grids.shape[2]
     every, outer_pool, inner_pool = pools[0], pools[1], pools[2]
     per_side = (outer + inner - 1) // inner
@@ -322,9 +344,13 @@ def _lowest_kernel(axes_grids, all_vectors, all_motion_of, all_motion_start, gro
                                         value = lows[m, n_cells]
                                         if value != np.inf and low < min(max(value, -1.0), 1.0) <= low + near_tie:
                                             close = True
-                                    clipped[grp, cell], which[grp, cell], near[grp, cell] = low, first, close
-                                    raw[grp, cell] = lows[first, n_cells]
-                                    frame_of[grp, cell] = bests[first, n_cells] - starts[first]
+                                    if each_motion:  # worst_frames_of_sets: the raw minimum and its frame
+                                        raw[grp, cell] = lows[first, n_cells]
+                                        frame_of[grp, cell] = bests[first, n_cells] - starts[first]
+                                    else:  # lowest_over_motions (fewer outputs: fewer pages to touch)
+                                        clipped[grp, cell], near[grp, cell] = low, close
+                                        time_s[grp, cell] = all_times[group_start[grp] + bests[first, n_cells]]
+                                        activity[grp, cell] = all_activity[group_motions[grp] + first]
                                     n_cells += 1
 
 
