@@ -17,6 +17,11 @@ tile by tile of the grid, the frames that are provably worse than another for ev
 tile; it gives bit for bit the brute force over every frame (``exhaustive=True``, the tests'
 reference). A pelvic tilt rotates the few cup axes instead of the many frames
 (:func:`geometry.tilt_axes`), so a tilt sweep prepares the motions once.
+
+An optimisation needs only the combined grids: every motion's frames are searched together for
+each index and combined on their minimum cosines (:func:`lowest_index_of_motions`), and the three
+criteria's optima are found in one compiled pass (:func:`find_optima_of_criteria`); each
+activity's own grids (:attr:`OptimisationResult.per_motion`) are computed on first use.
 """
 
 from __future__ import annotations
@@ -523,10 +528,9 @@ def lowest_index_of_motions(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`lowest_index_over_motions` from what :func:`worst_frame.lowest_over_motions` found
     for these motions (``found``: clipped smallest cosine, near-tie flag, instant and activity per
-    cell),
-    identical: at the near-tie cells every motion's exact minimum comes from the brute force.
-    ``axes_grids`` (n_grids, n_ante, n_incl, 3), compared with ``sign·a``; results flattened over
-    (grids, cells)."""
+    cell), identical: at the near-tie cells every motion's exact minimum comes from the brute
+    force. ``axes_grids`` (n_grids, n_ante, n_incl, 3), compared with ``sign·a``; results
+    flattened over (grids, cells)."""
     from . import worst_frame  # here: numba is imported on first use (see worst_frame)
 
     near = found[1]
