@@ -37,7 +37,8 @@ the tile: it can neither win nor come near. One filtering per tile instead of on
 
 The same module holds the other compiled reductions of :mod:`optimise`: the minimum over motions
 of their index grids (:func:`first_lowest`, :meth:`optimise.IndexGrids.combine`'s rule) and the
-best cell of each criterion (:func:`best_cells`).
+best cell of each criterion, its objective computed cell by cell (:func:`criteria_best_cells`;
+:func:`best_cells` for a given objective).
 
 The dot products are ``a₀v₀ + a₁v₁ + a₂v₂`` in that order, without fused multiply-adds (numba's
 default), which is what :func:`worst_frames_exhaustive` computes with numpy over every frame: the
