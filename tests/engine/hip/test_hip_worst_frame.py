@@ -267,21 +267,6 @@ def test_motions_combined_on_cosines_as_on_degrees():
     assert np.any(smallest_cosine != expected.aid_activity)
 
 
-def test_best_cells_are_numpys_argmax_with_ties_to_the_nearest():
-    rng = np.random.default_rng(11)
-    objective = rng.integers(0, 6, (40, 300)).astype(float) + rng.choice([0.0, 1e-10, 5e-9], (40, 300))
-    objective[rng.uniform(size=objective.shape) < 0.3] = np.nan
-    objective[3] = np.nan  # a row with no feasible cell
-    objective[4, :] = 2.0  # a row of exact ties
-    distance = rng.integers(0, 20, 300).astype(float)  # equal distances: the first cell wins
-    best, feasible = worst_frame.best_cells(objective, distance, 1e-9)
-    finite = np.isfinite(objective)
-    tied = finite & (objective >= np.fmax.reduce(objective, axis=1)[:, np.newaxis] - 1e-9)
-    assert np.array_equal(best, np.argmin(np.where(tied, distance, np.inf), axis=1))
-    assert np.array_equal(feasible, finite.any(axis=1))
-    assert not feasible[3] and best[4] == np.flatnonzero(distance == distance.min())[0]
-
-
 def test_first_lowest_is_indexgrids_combine(daily):
     per_motion = CupOptimiser(daily, Implant()).grids(GRID, 5.0, exhaustive=True)[0]
     expected = IndexGrids.combine(per_motion)

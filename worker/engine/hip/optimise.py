@@ -267,10 +267,11 @@ def _best_cells(objective: np.ndarray, grid: CupGrid) -> tuple[np.ndarray, np.nd
     """Per tilt of an (n_tilts, n_ante, n_incl) objective: the flat index of the argmax, ties
     (within ``TIE_TOLERANCE_DEG``) to the cell nearest the Lewinnek centre, then the first in grid
     order; and whether any cell is feasible (else the index means nothing)."""
-    from . import worst_frame  # here: numba is imported on first use (see worst_frame)
-
     flat = objective.reshape(objective.shape[0], -1)
-    return worst_frame.best_cells(flat, grid.lewinnek_distance_deg.ravel(), TIE_TOLERANCE_DEG)
+    finite = np.isfinite(flat)
+    best = np.fmax.reduce(flat, axis=1)  # the max ignoring NaN (infeasible cells)
+    tied = finite & (flat >= best[:, np.newaxis] - TIE_TOLERANCE_DEG)
+    return _nearest_lewinnek_cells(tied, grid), finite.any(axis=1)
 
 
 def _best_cell(objective: np.ndarray, grid: CupGrid) -> tuple[int, int] | None:
@@ -312,7 +313,8 @@ def find_optima_of_criteria(
     activities: Sequence[str],
 ) -> dict[int, tuple[Optimum | None, ...]]:
     """:func:`find_optima` of several criteria, their objectives searched in one compiled pass
-    (:func:`worst_frame.criteria_best_cells`: :func:`_criterion_objective` and :func:`_best_cells`)."""
+    (:func:`worst_frame.criteria_best_cells`: what :func:`_criterion_objective` and
+    :func:`_best_cells`, the tests' numpy reference, compute)."""
     from . import worst_frame  # here: numba is imported on first use (see worst_frame)
 
     for criterion in criteria:

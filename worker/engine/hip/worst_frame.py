@@ -37,8 +37,7 @@ the tile: it can neither win nor come near. One filtering per tile instead of on
 
 The same module holds the other compiled reductions of :mod:`optimise`: the minimum over motions
 of their index grids (:func:`first_lowest`, :meth:`optimise.IndexGrids.combine`'s rule) and the
-best cell of each criterion, its objective computed cell by cell (:func:`criteria_best_cells`;
-:func:`best_cells` for a given objective).
+best cell of each criterion, its objective computed cell by cell (:func:`criteria_best_cells`).
 
 The dot products are ``a₀v₀ + a₁v₁ + a₂v₂`` in that order, without fused multiply-adds (numba's
 default), which is what :func:`worst_frames_exhaustive` computes with numpy over every frame: the
@@ -334,17 +333,7 @@ def _lowest_kernel(axes_grids, all_vectors, all_motion_of, all_motion_start, gro
                             for i in range(ii, ii_end):
                                 for j in range(ij, ij_end):
                                     cell = (k * n_ante + i) * n_incl + j
-                                    # _lowest_of_sets over the motions' minima (inf: no kept frame)
-                                    low, first = np.inf, 0
-                                    for m in range(n_motions):
-                                        value = lows[m, n_cells]
-                                        if value != np.inf and min(max(value, -1.0), 1.0) < low:
-                                            low, first = min(max(value, -1.0), 1.0), m
-                                    close = False
-                                    for m in range(n_motions):
-                                        value = lows[m, n_cells]
-                                        if value != np.inf and low < min(max(value, -1.0), 1.0) <= low + near_tie:
-                                            close = True
+                                    low, first, close = _lowest_clipped(lows[:n_motions], n_cells, near_tie)
                                     if each_motion:  # worst_frames_of_sets: the raw minimum and its frame
                                         raw[grp, cell] = lows[first, n_cells]
                                         frame_of[grp, cell] = bests[first, n_cells] - starts[first]
@@ -356,20 +345,28 @@ def _lowest_kernel(axes_grids, all_vectors, all_motion_of, all_motion_start, gro
 
 
 @numba.njit(cache=True, nogil=True)
-def _lowest_of_sets(min_dot, frame, near_tie, clipped, which, frame_of, near):
-    n_sets, n_cells = min_dot.shape[0], min_dot.shape[1]
-    for c in range(n_cells):
-        low, first = np.inf, 0
-        for s in range(n_sets):
-            value = min(max(min_dot[s, c], -1.0), 1.0)
+def _lowest_clipped(values, c, near_tie):
+    """Over ``values[:, c]`` (the sets' minimum cosines at cell c; inf: a set with no kept frame,
+    skipped): the smallest value clipped to [−1, 1], the first set reaching it, and whether another
+    set's clipped value lies above it by at most ``near_tie``."""
+    low, first = np.inf, 0
+    for s in range(values.shape[0]):
+        if values[s, c] != np.inf:
+            value = min(max(values[s, c], -1.0), 1.0)
             if value < low:  # strictly lower: a tie keeps the earlier set
                 low, first = value, s
-        close = False
-        for s in range(n_sets):
-            value = min(max(min_dot[s, c], -1.0), 1.0)
-            if low < value <= low + near_tie:
-                close = True
-        clipped[c], which[c], frame_of[c], near[c] = low, first, frame[first, c], close
+    close = False
+    for s in range(values.shape[0]):
+        if values[s, c] != np.inf and low < min(max(values[s, c], -1.0), 1.0) <= low + near_tie:
+            close = True
+    return low, first, close
+
+
+@numba.njit(cache=True, nogil=True)
+def _lowest_of_sets(min_dot, frame, near_tie, clipped, which, frame_of, near):
+    for c in range(min_dot.shape[1]):
+        clipped[c], which[c], near[c] = _lowest_clipped(min_dot, c, near_tie)
+        frame_of[c] = frame[which[c], c]
 
 
 def lowest_of_sets(
@@ -419,25 +416,6 @@ def first_lowest(values: np.ndarray, nan_loses: bool) -> tuple[np.ndarray, np.nd
 
 
 @numba.njit(cache=True, nogil=True)
-def _best_cells(objective, distance, tolerance, best_cell, feasible):
-    for t in range(objective.shape[0]):
-        best_cell[t], feasible[t] = _best_cell_of_row(objective[t], distance, tolerance)
-
-
-def best_cells(objective: np.ndarray, distance: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per row of ``objective`` (rows × cells, NaN: infeasible): of the finite cells within
-    ``tolerance`` of the row's largest value, the one with the smallest ``distance`` (cells,), the
-    first in cell order on equal distances; and whether the row has a finite cell (else the index
-    is 0 and means nothing). Exactly ``argmin(where(tied, distance, inf))`` with ``tied = finite &
-    (objective >= fmax.reduce(objective) - tolerance)``."""
-    objective = np.ascontiguousarray(objective, dtype=np.float64)
-    best_cell = np.empty(objective.shape[0], dtype=np.intp)
-    feasible = np.empty(objective.shape[0], dtype=np.bool_)
-    _best_cells(objective, np.ascontiguousarray(distance, dtype=np.float64), float(tolerance), best_cell, feasible)
-    return best_cell, feasible
-
-
-@numba.njit(cache=True, nogil=True)
 def _criteria_best_cells(aid, aed, criteria, threshold_aid, threshold_aed, distance, tolerance, best_cell, feasible,
                          value):  # fmt: skip
     n_tilts, n_cells = aid.shape[0], aid.shape[1]
@@ -484,10 +462,12 @@ def criteria_best_cells(
     distance: np.ndarray,
     tolerance: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`best_cells` of the objectives of several criteria (eqs. 3.20–3.22, as
+    """The best cell of the objectives of several criteria (eqs. 3.20–3.22, as
     ``optimise._criterion_objective`` computes them) over (n_tilts, cells) index grids, without
-    forming them: rows criterion-major, (criteria · tilts). Returns the best cell, whether the row
-    has a feasible cell, and the objective there (deg)."""
+    forming them: of the finite cells within ``tolerance`` of a row's largest value, the one with
+    the smallest ``distance`` (cells,), the first on equal distances (``optimise._best_cells``).
+    Rows criterion-major, (criteria · tilts). Returns the best cell, whether the row has a
+    feasible cell (else the cell is 0 and means nothing), and the objective there (deg)."""
     aid = np.ascontiguousarray(min_aid_deg, dtype=np.float64)
     aed = np.ascontiguousarray(min_aed_deg, dtype=np.float64)
     aid, aed = aid.reshape(aid.shape[0], -1), aed.reshape(aed.shape[0], -1)
