@@ -203,6 +203,20 @@ def plan_report_pdf(plan: Plan, patient: Patient, result: PlanResult, images: di
     return buffer.getvalue()
 
 
+def _recorded_details(motion) -> str:  # noqa: ANN001
+    """A recorded activity's row: its peak, which ground reactions it rests on, the in vivo check."""
+    if motion is None:
+        return "recorded motion, hip forces by inverse dynamics"
+    details = (f"recorded motion, hip forces by inverse dynamics: peak {motion.peak_hip_force_bw:.2f} × body weight "
+               f"at {motion.peak_time_s:.2f} s")
+    if not motion.static_optimisation_converged:
+        details += "; the muscle forces did NOT converge on every frame"
+    for sentence in (motion.reactions, motion.hip_load_limitation):
+        if sentence:
+            details += ". " + sentence
+    return details
+
+
 def _hip_section(plan: Plan, result: PlanResult, images: dict[str, bytes], styles) -> list:  # noqa: ANN001
     """The hip part after the recommendation: implant, activities, optima, tilt study, maps, assumptions."""
     h2, body = styles["Heading2"], styles["BodyText"]
@@ -229,8 +243,10 @@ def _hip_section(plan: Plan, result: PlanResult, images: dict[str, bytes], style
                              getattr(motion, "motion_comparison", None) if motion else None):
                 if sentence:
                     details += ". " + sentence
+        elif activity["type"] == "recorded":
+            details = _recorded_details(result.recorded_motions.get(name))
         else:
-            details = "uploaded recording" if activity["type"] == "uploaded" else "recorded motion, inverse dynamics"
+            details = "hip angles and forces from an uploaded file (computed outside ArthroPlan)"
         instants = limiting_instants(result, name)
         if instants:
             details += "; limiting instants: " + "; ".join(instants)

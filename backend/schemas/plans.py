@@ -33,12 +33,12 @@ from backend.jobs.kinds.knee_placement import KneePlacementResult, KneeTargetFie
 from backend.jobs.kinds.knee_sensitivity import KneeSensitivityResult
 from backend.jobs.kinds.predictive_simulation import (
     ConditionName,
-    HipLoadCheck,
     PelvicTiltsUsed,
     PredictedActivityFields,
     PredictedSeries,
     StickFigure,
 )
+from backend.jobs.hip_load import HipLoadCheck
 from backend.jobs.motions import MotionInput
 from backend.schemas.common import Line, ORMModel
 from backend.schemas.jobs import JobPublic
@@ -155,6 +155,25 @@ class PredictedMotion(EngineBlock):
     stick_figure: StickFigure
 
 
+class RecordedMotion(BaseModel):
+    """A recorded activity's hip-force result in a few fields (its frames are the cup job's input):
+    which ground reactions it rests on, its peak, and the peak against the range measured in vivo."""
+
+    job_id: uuid.UUID
+    grf_source: Literal["measured", "estimated"] = Field(description="measured: force plates; estimated: from "
+                                                                     "the motion")
+    n_frames: int
+    peak_hip_force_bw: float = Field(description="Peak hip contact force, body weights")
+    peak_time_s: float = Field(description="When the peak occurs, s from the recording's start")
+    static_optimisation_converged: bool
+    # None in results stored before these fields existed
+    reactions: str | None = Field(None, description="Which reactions were measured and how that was validated, "
+                                                    "in words")
+    hip_load_check: HipLoadCheck | None = None
+    hip_load_limitation: str | None = Field(None, description="In words, when the peak is above the in vivo "
+                                                              "range; null otherwise")
+
+
 class _ComponentMove(BaseModel):
     """One DoF of one component's placement change, in the surgeon's terms (thesis Fig. 5.14 signs)."""
 
@@ -248,6 +267,9 @@ class PlanResult(BaseModel):
     cup: PlanCupResult | None = Field(description="The cup optimisation result (grids, optima, tilt study); "
                                                   "null without a hip part")
     predicted_motions: dict[str, PredictedMotion] = Field(description="Per predicted activity: summary and series")
+    recorded_motions: dict[str, RecordedMotion] = Field(
+        default_factory=dict, description="Per recorded activity (hip forces by inverse dynamics): the ground "
+                                          "reactions used and the peak")
     knee: PlanKneeResult | None = Field(description="The knee part; null without one")
     artifacts: list[str]
 
@@ -294,5 +316,7 @@ class PlanResultSummary(BaseModel):
                                                                      "the recommended cup (stiff or hypermobile "
                                                                      "patients with a predicted sit-to-stand)")
     predicted_motions: dict[str, PredictedMotionSummary]
+    recorded_motions: dict[str, RecordedMotion] = Field(default_factory=dict, description="Per recorded "
+                                                        "activity: the ground reactions used and the peak")
     knee: KneeSummary | None = Field(description="The knee part; null without one")
     artifacts: list[str] = Field(description="Paths relative to /api/v1 (the hip's maps; none for a knee-only plan)")

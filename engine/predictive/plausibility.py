@@ -34,13 +34,15 @@ class HipLoadCheck:
     def above_measured(self) -> bool:
         return self.peak_bw > self.range_bw[1]
 
-    def limitation(self, activity_label: str) -> str | None:
+    def limitation(self, activity_label: str, recorded: bool = False) -> str | None:
         """A sentence for the surgeon (page and report) when the peak exceeds the measured range;
-        None when it does not."""
+        None when it does not. ``recorded``: the load was computed from a recorded motion, not predicted."""
         if not self.above_measured:
             return None
         low, high = self.range_bw
-        return (f"The predicted peak hip load of the {activity_label} ({self.peak_bw:.1f} × body weight) is "
+        what = f"peak hip load computed from the recorded {activity_label}" if recorded else \
+            f"predicted peak hip load of the {activity_label}"
+        return (f"The {what} ({self.peak_bw:.1f} × body weight) is "
                 f"above what instrumented hip implants have measured in daily activities ({low:.1f}–{high:.1f} × "
                 f"body weight; {self.source}). Read it as a limitation of the model, not as this patient's "
                 "load.")

@@ -248,3 +248,43 @@ def test_a_surgeon_on_an_admin_page_and_the_activity_card(page: Page, base_url: 
     expect(page.locator(".field:has(label:text('Recommend by')) .field-hint")).to_contain_text(
         "largest impingement margin")
     assert page_errors == []
+
+
+def test_a_recorded_motion_says_which_ground_reactions_it_rests_on(
+    page: Page, base_url: str, live_server, shared_data, page_errors: list[str]
+) -> None:
+    """A plan of a recorded walk without force plates: the page's "Recorded motions" names the
+    estimated reactions and their validation (``engine.inverse.reactions``), the peak with its
+    unit, and a peak above the in vivo range with its source; the PDF's activity row says the same."""
+    from tests.integration.test_cup_optimisation_job import WALK
+
+    with api_client(live_server.base_url) as client:
+        patients = client.get("/api/v1/patients", params={"q": DEMO_PATIENT_MRN}).json()["data"]
+        demo = next(p for p in patients if p["external_id"] == DEMO_PATIENT_MRN)
+        motion = client.post("/api/v1/uploads", files={"file": (
+            "walk_ik.mot", shared_data(f"{WALK}/subject01_walk1_ik.mot").read_bytes(), "text/plain")})
+        assert motion.status_code == 201, motion.text
+        created = client.post("/api/v1/plans", json={
+            "patient_id": demo["id"], "name": "recorded walk", "tilt_offsets_deg": [0],
+            "activities": [{"type": "recorded", "name": "walking", "motion_upload_id": motion.json()["id"]}]})
+        assert created.status_code == 202, created.text
+        plan = wait_for_plan(client, created.json()["id"])
+        assert plan["status"] == "succeeded", plan
+        walk = client.get(f"/api/v1/plans/{plan['id']}/result").json()["recorded_motions"]["walking"]
+        words = re.sub(r"\s+", " ", pdf_text(client.get(f"/api/v1/plans/{plan['id']}/report.pdf").content))
+    signed_in(page, base_url)
+    page.goto(f"{base_url}/plans/{plan['id']}")
+    view = page.locator("[data-recorded='walking']")
+    expect(view).to_be_visible(timeout=30_000)
+    expect(view.get_by_test_id("recorded-summary")).to_contain_text(
+        f"peak hip contact force {walk['peak_hip_force_bw']:.2f} × body weight at {walk['peak_time_s']:.2f} s")
+    expect(view.get_by_test_id("recorded-reactions")).to_have_text(walk["reactions"])
+    assert walk["reactions"].startswith("Ground reactions: estimated from the motion")
+    limitation = view.get_by_test_id("hip-load-limitation")
+    if walk["hip_load_check"]["above_measured"]:
+        expect(limitation).to_contain_text("instrumented hip implants")
+    else:
+        expect(limitation).to_have_count(0)
+    assert "Ground reactions: estimated from the motion" in words
+    assert f"peak {walk['peak_hip_force_bw']:.2f}" in words
+    assert not page_errors

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from tests.conftest import wait_for
-from tests.factories import patient_body
+from tests.factories import patient_body, pdf_words
 from tests.integration.conftest import job_when
 from tests.integration.test_cup_optimisation_job import WALK, upload
 
@@ -26,6 +26,11 @@ def test_inverse_dynamics_job_with_measured_grfs(live, tenant, shared_data):
     assert len(frames["time"]) == len(frames["force_y"]) > 50 and result["grf_source"] != "estimated"
     # the uploaded gait2392 model supplies its inertias, strengths and via-point muscle paths
     assert result["muscle_geometry"] == "model" and result["static_optimisation_strengths"] == "model"
+    # what the surgeon reads beside the forces: the reactions were measured (engine.inverse.reactions)
+    assert result["reactions"].startswith("Ground reactions: measured with force plates.")
+    check = result["hip_load_check"]
+    assert check["peak_bw"] == result["summary"]["peak_hip_force_bw"] and check["in_vivo_range_bw"] == [1.72, 3.90]
+    assert (result["hip_load_limitation"] is not None) == check["above_measured"]
     csv = live.get(f"/api/v1/jobs/{job['id']}/artifacts/frames.csv", headers=tenant.surgeon)
     assert csv.text.startswith("time,hip_flexion,hip_adduction,hip_rotation,force_x,force_y,force_z")
 
@@ -42,3 +47,14 @@ def test_plan_with_a_recorded_activity_runs_inverse_dynamics_first(live, tenant,
     assert plan["status"] == "succeeded", plan
     assert [j["plan_step"] for j in plan["jobs"]] == ["inverse:walking", "cup"]
     assert plan["jobs"][0]["parameters"]["side"] is None  # the worker used the patient's operated side
+    # the plan says which reactions the recorded walk's forces rest on: none were measured here
+    for view in ("full", "summary"):
+        result = live.get(f"/api/v1/plans/{plan['id']}/result?view={view}", headers=tenant.surgeon).json()
+        walk = result["recorded_motions"]["walking"]
+        assert walk["grf_source"] == "estimated" and walk["job_id"] == plan["jobs"][0]["id"]
+        assert walk["reactions"].startswith("Ground reactions: estimated from the motion (no force plates")
+        assert walk["peak_hip_force_bw"] == walk["hip_load_check"]["peak_bw"] > 1.0
+    report = live.get(f"/api/v1/plans/{plan['id']}/report.pdf", headers=tenant.surgeon)
+    assert report.status_code == 200
+    words = pdf_words(report.content)
+    assert "Ground reactions: estimated from the motion" in words and "likely overestimates" in words

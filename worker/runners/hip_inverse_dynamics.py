@@ -15,6 +15,8 @@ from worker.runners.context import JobContext
 def run(params: HipInverseDynamicsParameters, ctx: JobContext) -> dict[str, Any]:
     from engine.frames import frames_lists
     from engine.inverse import HipForcesSettings, hip_forces
+    from engine.inverse.reactions import reactions_statement
+    from engine.predictive.plausibility import HipLoadCheck
 
     patient = ctx.patient() or {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -43,4 +45,11 @@ def run(params: HipInverseDynamicsParameters, ctx: JobContext) -> dict[str, Any]
     ctx.add_artifact("forces.mot", "text/plain", result.mot_text().encode())
     data = json.loads(result.to_json())
     data["frames"] = frames_lists(result.frames_columns())
+    # what the surgeon reads beside these forces: which reactions they rest on, and a peak above
+    # what instrumented implants measure flagged with its source
+    data["reactions"] = reactions_statement(result.grf_source,
+                                            chair_estimated=result.grf_source == "measured" and bool(result.seat_off_s))
+    check = HipLoadCheck(data["summary"]["peak_hip_force_bw"])
+    data["hip_load_check"] = check.to_json()
+    data["hip_load_limitation"] = check.limitation("motion", recorded=True)
     return data

@@ -39,6 +39,7 @@ from backend.schemas.plans import (
     PlanResult,
     PlanResultSummary,
     PredictedMotionSummary,
+    RecordedMotion,
 )
 from engine.knee.recommendation import recommend
 
@@ -206,23 +207,34 @@ def _succeeded_plan(session, principal, plan_id: uuid.UUID) -> tuple[Plan, list[
 
 def plan_result(session, plan: Plan, jobs: list[Job]) -> PlanResult:
     cup = next((j for j in jobs if j.plan_step == flow.CUP_STEP), None)
-    predicted = {}
+    predicted, recorded = {}, {}
     for job in jobs:
-        if job.plan_step and job.plan_step.startswith(flow.PREDICT_PREFIX) and job.result:  # not recorded ones
+        if job.plan_step and job.plan_step.startswith(flow.PREDICT_PREFIX) and job.result:
             predicted[job.plan_step.removeprefix(flow.PREDICT_PREFIX)] = {
                 "job_id": job.id, **{k: v for k, v in job.result.items() if k != "frames"}}
+        elif job.plan_step and job.plan_step.startswith(flow.INVERSE_PREFIX) and job.result:
+            recorded[job.plan_step.removeprefix(flow.INVERSE_PREFIX)] = recorded_motion(job)
     names = [] if cup is None else session.scalars(select(JobArtifact.name).where(JobArtifact.job_id == cup.id)).all()
     try:
         return PlanResult(plan_id=plan.id, status=plan.status, review_reason=plan.review_reason,
                           recommendation=cup.result.get("recommendation") if cup else None,
                           optima_table=cup.result["optima_table"] if cup else [],
                           cup={"job_id": cup.id, **cup.result} if cup else None, predicted_motions=predicted,
-                          knee=knee_result({j.plan_step: j for j in jobs if j.plan_step in flow.KNEE_STEPS},
+                          recorded_motions=recorded, knee=knee_result({j.plan_step: j for j in jobs if j.plan_step in flow.KNEE_STEPS},
                                            (plan.patient_profile or {}).get("operated_side", "right")),
                           artifacts=[f"jobs/{cup.id}/artifacts/{n}" for n in names])
     except ValidationError as exc:  # stored before the kinds' result models changed
         raise FieldError("status", "this plan's results were stored in an older format; retry the plan's steps "
                                    "to recompute them", 409) from exc
+
+
+def recorded_motion(job: Job) -> RecordedMotion:
+    """A recorded activity's ``hip_inverse_dynamics`` result cut to what the page and the report read."""
+    result = job.result
+    return RecordedMotion(job_id=job.id, grf_source=result["grf_source"], **{
+        k: result["summary"][k] for k in ("n_frames", "peak_hip_force_bw", "peak_time_s",
+                                          "static_optimisation_converged")},
+        **{k: result.get(k) for k in ("reactions", "hip_load_check", "hip_load_limitation")})
 
 
 def knee_result(jobs: dict[str, Job], side: str) -> PlanKneeResult | None:
@@ -273,6 +285,7 @@ def result_summary(result: PlanResult) -> PlanResultSummary:
         mobility_effect=None if result.cup is None else result.cup.mobility_effect,
         predicted_motions={name: PredictedMotionSummary(**m.model_dump(include=set(PredictedMotionSummary.model_fields)))
                            for name, m in result.predicted_motions.items()},
+        recorded_motions=result.recorded_motions,
         knee=None if knee is None else KneeSummary(
             converged=knee.converged, co_simulation=knee.evaluation.co_simulation,
             unconverged_frames=len(knee.evaluation.unconverged_frames), side=knee.side,

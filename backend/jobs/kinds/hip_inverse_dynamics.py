@@ -15,6 +15,7 @@ from backend.core.errors import FieldError
 from backend.db.models import Patient, Upload
 from backend.jobs.contract import CheckContext, EngineBlock, JobKind, JobParameters
 from backend.jobs.frames import FramesColumns
+from backend.jobs.hip_load import HipLoadCheck
 from backend.jobs.queues import DEFAULT_QUEUE
 
 MOTION_FORMATS = ("mot", "sto", "bvh", "c3d")
@@ -66,6 +67,13 @@ class HipInverseDynamicsResult(EngineBlock):
     hip_rotation_deg: list[float]
     hip_force_on_head_femur_N: list[list[float]] = Field(description="Per frame (x, y, z), femur frame, N")
     frames: FramesColumns
+    # None in results stored before these fields existed
+    reactions: str | None = Field(None, description="Which ground reactions these hip forces rest on (measured "
+                                  "by force plates or estimated from the motion) and how that was validated, in words")
+    hip_load_check: HipLoadCheck | None = Field(None, description="The peak hip force against the range measured "
+                                                "in vivo")
+    hip_load_limitation: str | None = Field(None, description="In words, when the peak is above the range measured "
+                                            "in vivo; null otherwise")
 
 
 def check(params: HipInverseDynamicsParameters, ctx: CheckContext) -> None:

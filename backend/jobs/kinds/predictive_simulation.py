@@ -16,6 +16,7 @@ from backend.core.errors import FieldError
 from backend.db.models import Patient
 from backend.jobs.contract import CheckContext, EngineBlock, JobKind, JobParameters, JobResultModel
 from backend.jobs.frames import FramesColumns
+from backend.jobs.hip_load import HipLoadCheck
 from backend.jobs.queues import SIMULATION_QUEUE
 from engine.condition_names import CONDITION_NAMES, conditions_for_profile
 from engine.seat_heights import CHAIR_HEIGHT_SCALE_RANGE, seat_height_range_m
@@ -92,16 +93,6 @@ class PelvicTiltsUsed(JobResultModel):
 
     standing_pelvic_tilt_deg: float
     sitting_pelvic_tilt_deg: float | None = Field(description="null for a stoop, which does not sit")
-
-
-class HipLoadCheck(EngineBlock):
-    """The predicted peak hip contact force against the range measured in vivo
-    (``engine.predictive.plausibility``)."""
-
-    peak_bw: float
-    in_vivo_range_bw: list[float] = Field(description="Lowest and highest measured peak, body weights")
-    above_measured: bool
-    source: str = Field(description="The publication the range comes from")
 
 
 class PredictiveSimulationResult(EngineBlock):

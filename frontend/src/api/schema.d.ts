@@ -1950,12 +1950,24 @@ export interface components {
              * @description Per frame (x, y, z), femur frame, N
              */
             hip_force_on_head_femur_N: number[][];
+            /** @description The peak hip force against the range measured in vivo */
+            hip_load_check?: components["schemas"]["HipLoadCheck"] | null;
+            /**
+             * Hip Load Limitation
+             * @description In words, when the peak is above the range measured in vivo; null otherwise
+             */
+            hip_load_limitation?: string | null;
             /** Hip Rotation Deg */
             hip_rotation_deg: number[];
             /** Mass Kg */
             mass_kg: number;
             /** Notes */
             notes: string[];
+            /**
+             * Reactions
+             * @description Which ground reactions these hip forces rest on (measured by force plates or estimated from the motion) and how that was validated, in words
+             */
+            reactions?: string | null;
             /**
              * Side
              * @enum {string}
@@ -1971,8 +1983,8 @@ export interface components {
         };
         /**
          * HipLoadCheck
-         * @description The predicted peak hip contact force against the range measured in vivo
-         *     (``engine.predictive.plausibility``).
+         * @description The peak hip contact force (predicted, or computed from a recorded motion) against the range
+         *     measured in vivo (``engine.predictive.plausibility``).
          */
         HipLoadCheck: {
             /** Above Measured */
@@ -3699,6 +3711,13 @@ export interface components {
             /** @description The recommended cup orientation: the plan's criterion over all activities, then alternatives; null without a hip part */
             recommendation: components["schemas"]["Recommendation"] | null;
             /**
+             * Recorded Motions
+             * @description Per recorded activity (hip forces by inverse dynamics): the ground reactions used and the peak
+             */
+            recorded_motions?: {
+                [key: string]: components["schemas"]["RecordedMotion"];
+            };
+            /**
              * Review Reason
              * @description Why the plan needs review before use; null when it succeeded
              */
@@ -3737,6 +3756,13 @@ export interface components {
             };
             /** @description The recommended cup orientation; null without a hip part */
             recommendation: components["schemas"]["Recommendation"] | null;
+            /**
+             * Recorded Motions
+             * @description Per recorded activity: the ground reactions used and the peak
+             */
+            recorded_motions?: {
+                [key: string]: components["schemas"]["RecordedMotion"];
+            };
             /** Review Reason */
             review_reason: string | null;
             /** @description succeeded, or needs_review (the reason in review_reason) */
@@ -4051,6 +4077,49 @@ export interface components {
              * @enum {string}
              */
             type: "recorded";
+        };
+        /**
+         * RecordedMotion
+         * @description A recorded activity's hip-force result in a few fields (its frames are the cup job's input):
+         *     which ground reactions it rests on, its peak, and the peak against the range measured in vivo.
+         */
+        RecordedMotion: {
+            /**
+             * Grf Source
+             * @description measured: force plates; estimated: from the motion
+             * @enum {string}
+             */
+            grf_source: "measured" | "estimated";
+            hip_load_check?: components["schemas"]["HipLoadCheck"] | null;
+            /**
+             * Hip Load Limitation
+             * @description In words, when the peak is above the in vivo range; null otherwise
+             */
+            hip_load_limitation?: string | null;
+            /**
+             * Job Id
+             * Format: uuid
+             */
+            job_id: string;
+            /** N Frames */
+            n_frames: number;
+            /**
+             * Peak Hip Force Bw
+             * @description Peak hip contact force, body weights
+             */
+            peak_hip_force_bw: number;
+            /**
+             * Peak Time S
+             * @description When the peak occurs, s from the recording's start
+             */
+            peak_time_s: number;
+            /**
+             * Reactions
+             * @description Which reactions were measured and how that was validated, in words
+             */
+            reactions?: string | null;
+            /** Static Optimisation Converged */
+            static_optimisation_converged: boolean;
         };
         /**
          * Recosimulation

@@ -53,6 +53,7 @@ export type OptimaRow = Schemas["OptimaRow"];
 export type LimitingFrame = Schemas["LimitingFrame"];
 export type TiltSweep = Schemas["TiltSweep"];
 export type PredictedMotion = Schemas["PredictedMotion"];
+export type RecordedMotion = Schemas["RecordedMotion"];
 export type PlanCupResult = Schemas["PlanCupResult"];
 
 export const TERMINAL_PLAN_STATUSES: readonly PlanStatus[] = [

@@ -22,6 +22,7 @@ import { progressCard, type ProgressCard } from "../jobs/progress-card";
 import { contourMaps } from "../plans/contour-maps";
 import { kneeResultView } from "../plans/knee-views";
 import { limitingInstants, motionView } from "../plans/motion-view";
+import { recordedView } from "../plans/recorded-view";
 import { loadPlotly } from "../plans/plotly";
 import { recommendationCard } from "../plans/recommendation";
 import { optimaTable, tiltPlot } from "../plans/result-views";
@@ -261,18 +262,15 @@ async function showResults(planId: string, container: HTMLElement, signal: Abort
       : null,
     result.cup ? recommendationCard(result.recommendation, result.cup.combined, result.cup.mobility_effect) : null,
     h("div", { class: "report-actions" }, report, reportStatus),
-    result.cup ? hipResults(Plotly, result.cup, result.optima_table, result.predicted_motions, signal) : null,
+    result.cup ? hipResults(Plotly, result, result.cup, signal) : null,
     result.knee ? kneeResultView(Plotly, result.knee, signal) : null,
   );
 }
 
-function hipResults(
-  Plotly: PlotlyStatic,
-  cup: PlanCupResult,
-  rows: PlanResult["optima_table"],
-  motions: PlanResult["predicted_motions"],
-  signal: AbortSignal,
-): HTMLElement[] {
+function hipResults(Plotly: PlotlyStatic, result: PlanResult, cup: PlanCupResult, signal: AbortSignal): HTMLElement[] {
+  const rows = result.optima_table;
+  const motions = result.predicted_motions;
+  const recorded = result.recorded_motions ?? {};
   const maps = contourMaps(Plotly, cup.combined, signal);
   return [
     h("h2", {}, "Cup orientation maps"),
@@ -288,6 +286,12 @@ function hipResults(
           ...Object.entries(motions).map(([name, motion]) =>
             motionView(Plotly, name, motion, limitingInstants(name, rows), signal),
           ),
+        ]
+      : []),
+    ...(Object.keys(recorded).length > 0
+      ? [
+          h("h2", {}, "Recorded motions"),
+          ...Object.entries(recorded).map(([name, motion]) => recordedView(name, motion)),
         ]
       : []),
   ];

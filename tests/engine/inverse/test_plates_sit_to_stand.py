@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from engine.inverse import HipForcesSettings, hip_forces
+from engine.inverse.reactions import PLATES_VALIDATION
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tools" / "inverse"))
 from plates_validation import feet_setup_xml, grf_comparison, opensim_comparison  # noqa: E402
@@ -106,6 +107,10 @@ def test_against_opensim_static_optimisation_and_joint_reaction(sts1):
     c = opensim_comparison(sts1, _golden("STS1"))
     assert len(c["peak_error_pct"]) == 5
     assert 0.0 < min(c["peak_error_pct"]) and max(c["peak_error_pct"]) < 15.0
+    # as the plan page and the report state it for measured plates (engine.inverse.reactions)
+    assert (round(min(c["peak_error_pct"])), round(max(c["peak_error_pct"]))) == \
+        PLATES_VALIDATION.opensim_peak_error_pct_right
+    assert len(sts1.rise_peaks()) == PLATES_VALIDATION.rises
     assert c["rms_bw"] < 0.5
     assert c["median_angle_deg"] < 3.0
 
@@ -117,6 +122,9 @@ def test_the_left_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial, r
     c = opensim_comparison(_run(plates_dir, tmp_path, trial, side="left"), _golden(trial))
     assert len(c["peak_error_pct"]) == 5
     assert np.abs(c["peak_error_pct"]).max() <= 10.0
+    if trial == "STS1":  # the normal rises, as the plan page and the report state them
+        assert (round(min(c["peak_error_pct"])), round(max(c["peak_error_pct"]))) == \
+            PLATES_VALIDATION.opensim_peak_error_pct_left
     assert c["rms_bw"] <= rms_bw
 
 
@@ -172,6 +180,9 @@ def test_our_ground_reaction_estimate_against_the_plates(sts1, sts1_estimated):
     assert max(g["vertical_rms_pctBW_r"], g["vertical_rms_pctBW_l"]) <= 10.0
     assert max(g["cop_rms_cm_r"], g["cop_rms_cm_l"]) < 7.0
     assert g["hip_rms_bw"] < 1.0
+    # as the plan page and the report state them for estimated reactions (engine.inverse.reactions)
+    assert (round(g["cop_rms_cm_r"], 1), round(g["cop_rms_cm_l"], 1)) == PLATES_VALIDATION.estimate_cop_rms_cm
+    assert round(g["hip_rms_bw"], 2) == PLATES_VALIDATION.estimate_hip_rms_bw
 
 
 @pytest.mark.xfail(strict=True, reason="issue 23 goal, measured (STS1): centre of pressure 5.9 / 6.3 cm RMS, hip "
@@ -189,10 +200,14 @@ def test_the_estimate_overshoots_the_plates_at_the_peaks(sts1, sts1_estimated):
     model's inertia require it: with the plates a sagittal pelvis residual remains), which trades
     knee for hip extension moment (1.22–1.49 vs 0.83–1.01 N·m/kg); the estimated hip force there is
     1.4–1.7× the measured one."""
+    ratios = []
     for side in ("r",):
         for _, peak, t_peak in sts1.rise_peaks():
             k = int(np.searchsorted(sts1.time_s, t_peak))
             forward_m = sts1_estimated.grf_cop_m[side][k, 0] - sts1.grf_cop_m[side][k, 0]
             assert 0.07 < forward_m < 0.11
             assert -sts1_estimated.hip_moment_Nm[k, 0] > 1.25 * -sts1.hip_moment_Nm[k, 0]
-            assert 1.35 < sts1_estimated.hip_force_magnitude_bw[k] / peak < 1.8
+            ratios.append(sts1_estimated.hip_force_magnitude_bw[k] / peak)
+            assert 1.35 < ratios[-1] < 1.8
+    # as the plan page and the report state it for estimated reactions
+    assert (round(min(ratios), 1), round(max(ratios), 1)) == PLATES_VALIDATION.estimate_peak_ratio
