@@ -1,4 +1,4 @@
-"""Plain numbers of the knee engine (a leaf module, no imports): the flexion bands of the indices
+"""Plain numbers and names of the knee engine (a leaf module, no imports): the flexion bands of the indices,
 and Table 5.3's weightings of the placement cost. The API serves them (``GET /api/v1/reference``)
 without loading the knee solvers; ``indices`` and ``optimise`` take them from here.
 
@@ -15,3 +15,5 @@ BANDS = ("low", "mid", "high")
 PRESETS = {1: (4.0, 0.0, 0.0), 2: (0.0, 4.0, 0.0), 3: (0.0, 0.0, 1.0), 4: (4.0, 4.0, 1.0)}
 #: the preset used when neither a preset nor weights are given (all three indices)
 DEFAULT_PRESET = 4
+#: the artifact a knee job stores its 3D scene under (``scene.knee_scene``)
+SCENE_FILE = "knee-scene.json"

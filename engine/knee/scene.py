@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .constants import SCENE_FILE  # noqa: F401  (re-exported: the runners store the scene under it)
 from .equilibrium import BODY_INDEX, FEMUR, PATELLA, KneeFrames, KneeModel
 from .placement import (
     ROTATION_DOFS,
@@ -38,8 +39,6 @@ from .placement import (
     tibial_component_centre_m,
 )
 
-#: the artifact a knee job stores the scene under
-SCENE_FILE = "knee-scene.json"
 DM_MESHES_JSON = Path(__file__).resolve().parent / "data" / "dm_meshes.json"
 #: frames in a scene at most (the UI's slider); every k-th converged frame is kept
 MAX_SCENE_FRAMES = 30

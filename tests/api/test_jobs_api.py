@@ -91,6 +91,29 @@ def test_results_are_typed_per_kind_and_an_old_format_is_a_409_not_a_500(client,
     assert old.status_code == 409 and old.json()["loc"] == ["status"] and "older format" in old.json()["detail"]
 
 
+def test_the_knee_scene_route_serves_the_stored_scene_and_404s_without_one(client, tenant, make_tenant):
+    """``artifacts/knee-scene.json`` is typed in the spec (``KneeScene``) and answers the stored bytes
+    unchanged; a job without a scene is a 404 naming the artifacts it has, another organisation's 404."""
+    import uuid as uuid_
+
+    from backend.db.models import Job, JobArtifact
+    from backend.db.session import session_scope
+
+    job_id = client.post(URL, json={"kind": "diagnostic", "parameters": {}}, headers=tenant.surgeon).json()["id"]
+    client.post(f"{URL}/{job_id}/cancel", headers=tenant.surgeon)
+    scene_url = f"{URL}/{job_id}/artifacts/knee-scene.json"
+    missing = client.get(scene_url, headers=tenant.surgeon)
+    assert missing.status_code == 404 and "has none" in missing.json()["detail"], missing.text
+    stored = b'{"frame":"tibia_r","frames":[]}'
+    with session_scope() as session:
+        job = session.get(Job, uuid_.UUID(job_id))
+        session.add(JobArtifact(job_id=job.id, name="knee-scene.json", media_type="application/json", content=stored))
+    served = client.get(scene_url, headers=tenant.surgeon)
+    assert served.status_code == 200 and served.content == stored
+    assert served.headers["content-type"].startswith("application/json")
+    assert client.get(scene_url, headers=make_tenant().surgeon).status_code == 404
+
+
 def test_a_job_records_the_patient_profile_it_computes_with(client, tenant):
     """The profile is recorded on the job's row at submission; the runner reads it from there
     (``JobContext.patient``), so editing the patient afterwards changes neither a queued job nor what

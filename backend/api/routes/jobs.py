@@ -23,6 +23,7 @@ from backend.jobs import state
 from backend.jobs.contract import CheckContext, JobParameters
 from backend.jobs.kinds import JOB_KINDS
 from backend.schemas.common import Page
+from backend.schemas.knee_scene import KneeScene
 from backend.schemas.jobs import (
     JOB_RESULT_TYPES,
     ConditionPublic,
@@ -32,6 +33,7 @@ from backend.schemas.jobs import (
     JobResult,
 )
 from engine.condition_names import CONDITION_NAMES, PROFILE_CONDITIONS
+from engine.knee.constants import SCENE_FILE
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 log = logging.getLogger(__name__)
@@ -174,11 +176,24 @@ def read_job_result(*, session: SessionDep, principal: CurrentPrincipal, request
     return json_with_etag(request, typed)
 
 
+@router.get("/{job_id}/artifacts/" + SCENE_FILE, response_model=KneeScene,
+            responses={404: {"description": "Not a knee job, or one stored before the 3D view existed"}})
+def read_knee_scene(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID):
+    """A knee job's 3D scene (component meshes, contact spheres, ligament lines per frame), as the
+    worker validated and stored it; the file ``read_job_artifact`` also serves."""
+    return _artifact_response(session, principal, job_id, SCENE_FILE)
+
+
 @router.get("/{job_id}/artifacts/{name}", response_class=Response,
             responses={200: {"content": {"image/png": {}, "image/svg+xml": {}, "application/json": {}}}})
 def read_job_artifact(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.UUID, name: str):
     """A file the job produced, e.g. ``contours.png``/``.svg``, ``tilt-sweep.png``/``.svg`` or a knee
-    job's ``knee-scene.json`` (the 3D view: component meshes, contact spheres and ligament lines per frame)."""
+    job's ``knee-scene.json`` (the 3D view, typed by ``read_knee_scene``)."""
+    return _artifact_response(session, principal, job_id, name)
+
+
+def _artifact_response(session: Session, principal: Principal, job_id: uuid.UUID, name: str) -> Response:
+    """The stored bytes as they are (a scene is not parsed and re-serialised on the way out)."""
     job = get_owned(session, Job, job_id, principal, "Job")
     artifact = session.get(JobArtifact, (job.id, name))
     if artifact is None:

@@ -384,6 +384,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/jobs/{job_id}/artifacts/knee-scene.json": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Knee Scene
+         * @description A knee job's 3D scene (component meshes, contact spheres, ligament lines per frame), as the
+         *     worker validated and stored it; the file ``read_job_artifact`` also serves.
+         */
+        get: operations["jobs-read_knee_scene"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/jobs/{job_id}/artifacts/{name}": {
         parameters: {
             query?: never;
@@ -394,7 +415,7 @@ export interface paths {
         /**
          * Read Job Artifact
          * @description A file the job produced, e.g. ``contours.png``/``.svg``, ``tilt-sweep.png``/``.svg`` or a knee
-         *     job's ``knee-scene.json`` (the 3D view: component meshes, contact spheres and ligament lines per frame).
+         *     job's ``knee-scene.json`` (the 3D view, typed by ``read_knee_scene``).
          */
         get: operations["jobs-read_job_artifact"];
         put?: never;
@@ -2877,6 +2898,40 @@ export interface components {
             worse: components["schemas"]["KneeIndexChange"][];
         };
         /**
+         * KneeScene
+         * @description A knee job's 3D scene (``GET /jobs/{job_id}/artifacts/knee-scene.json``): the meshes once, then
+         *     at most 30 converged frames spread over the knee flexion they span, in time order.
+         */
+        KneeScene: {
+            /**
+             * Frame
+             * @description The coordinate frame and unit, in words
+             */
+            frame: string;
+            /** Frames */
+            frames: components["schemas"]["SceneFrame"][];
+            ligaments: components["schemas"]["SceneLigaments"];
+            meshes: components["schemas"]["SceneMeshes"];
+            /**
+             * N Converged Frames
+             * @description Of those, the frames whose solve converged
+             */
+            n_converged_frames: number;
+            /**
+             * N Solved Frames
+             * @description Frames the 12-DoF knee was solved at
+             */
+            n_solved_frames: number;
+            placement: components["schemas"]["ScenePlacement"];
+            /**
+             * Spheres
+             * @description The seven contact spheres by name (MFC, LFC, MTG, LTG, MTP, LTP, P)
+             */
+            spheres: {
+                [key: string]: components["schemas"]["SceneSphere"];
+            };
+        };
+        /**
          * KneeSecondary
          * @description Secondary kinematics: DM's knee_r (tibia in femur) and pf_r (patella in femur) coordinates.
          */
@@ -4301,6 +4356,138 @@ export interface components {
          * @enum {string}
          */
         Role: "surgeon" | "admin";
+        /** SceneFrame */
+        SceneFrame: {
+            /**
+             * Frame
+             * @description Index of the frame in the job result's ``frames``
+             */
+            frame: number;
+            /** Knee Flexion Deg */
+            knee_flexion_deg: number;
+            /**
+             * Ligament Insertion Mm
+             * @description Each strand's insertion, tibia frame, mm
+             */
+            ligament_insertion_mm: number[][];
+            /**
+             * Ligament Origin Mm
+             * @description Each strand's origin, tibia frame, mm
+             */
+            ligament_origin_mm: number[][];
+            /**
+             * Ligament Tension N
+             * @description Each strand's tension, N (0 when slack)
+             */
+            ligament_tension_N: number[];
+            poses: components["schemas"]["ScenePoses"];
+            /**
+             * Sphere Centres Mm
+             * @description Each contact sphere's centre, tibia frame, mm
+             */
+            sphere_centres_mm: {
+                [key: string]: number[];
+            };
+            /**
+             * Time S
+             * @description Time in the sit-to-stand, s
+             */
+            time_s: number;
+        };
+        /** SceneLigaments */
+        SceneLigaments: {
+            /**
+             * Bundles
+             * @description Each strand's bundle (thesis Table 5.1), e.g. 'aMCL'
+             */
+            bundles: string[];
+            /**
+             * Names
+             * @description One per strand, in the order of each frame's strand lists
+             */
+            names: string[];
+        };
+        /** SceneMesh */
+        SceneMesh: {
+            /**
+             * Body
+             * @description The bone the component is fixed to
+             * @enum {string}
+             */
+            body: "femur_r" | "tibia_r" | "patella_r";
+            /**
+             * Faces
+             * @description Vertex indices of each triangle
+             */
+            faces: number[][];
+            /**
+             * Label
+             * @description The component in words, e.g. 'tibial insert'
+             */
+            label: string;
+            /**
+             * Vertices Mm
+             * @description In the body's frame with the placement applied, mm
+             */
+            vertices_mm: number[][];
+        };
+        /** SceneMeshes */
+        SceneMeshes: {
+            femoral: components["schemas"]["SceneMesh"];
+            patellar: components["schemas"]["SceneMesh"];
+            tibial: components["schemas"]["SceneMesh"];
+        };
+        /**
+         * ScenePlacement
+         * @description The placement the scene shows: per component, translations (anterior, superior, lateral) in mm
+         *     and rotations (abduction, internal, flexion) in degrees, keyed by the engine's names.
+         */
+        ScenePlacement: {
+            /** Femoral */
+            femoral: {
+                [key: string]: number;
+            };
+            /** Tibial */
+            tibial: {
+                [key: string]: number;
+            };
+        };
+        /**
+         * ScenePose
+         * @description A rigid pose on the fixed tibia: x_tibia = rotation · x_body + translation_mm.
+         */
+        ScenePose: {
+            /**
+             * Rotation
+             * @description Rotation matrix, rows
+             */
+            rotation: number[][];
+            /** Translation Mm */
+            translation_mm: number[];
+        };
+        /**
+         * ScenePoses
+         * @description The moving bones' poses (the tibia is fixed: the scene's frame).
+         */
+        ScenePoses: {
+            femur_r: components["schemas"]["ScenePose"];
+            patella_r: components["schemas"]["ScenePose"];
+        };
+        /** SceneSphere */
+        SceneSphere: {
+            /**
+             * Body
+             * @enum {string}
+             */
+            body: "femur_r" | "tibia_r" | "patella_r";
+            /**
+             * Concave
+             * @description True for a concave surface (the tibial plateaus)
+             */
+            concave: boolean;
+            /** Radius Mm */
+            radius_mm: number;
+        };
         /** SensitivityBaseline */
         SensitivityBaseline: {
             bands: components["schemas"]["KneeBands"];
@@ -7386,6 +7573,107 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["ErrorMessage"];
                 };
+            };
+            /** @description Conflicts with the record's current state */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorMessage"];
+                };
+            };
+            /** @description The request body is larger than the limit */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorMessage"];
+                };
+            };
+            /** @description Unsupported file type */
+            415: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorMessage"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description The database or the job queue is unavailable; retry after ``Retry-After`` seconds */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorMessage"];
+                };
+            };
+        };
+    };
+    "jobs-read_knee_scene": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                job_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["KneeScene"];
+                };
+            };
+            /** @description The body is not valid JSON or form data */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorMessage"];
+                };
+            };
+            /** @description Not signed in, or the credentials are invalid, expired or revoked */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorMessage"];
+                };
+            };
+            /** @description Signed in, but this role may not do this */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorMessage"];
+                };
+            };
+            /** @description Not a knee job, or one stored before the 3D view existed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Conflicts with the record's current state */
             409: {

@@ -19,6 +19,10 @@ export type SubtaskPublic = Schemas["SubtaskPublic"];
 export type JobStatus = Schemas["JobStatus"];
 export type HealthPublic = Schemas["Health"];
 export type Reference = Schemas["Reference"];
+/** A knee job's 3D scene, its `knee-scene.json` artifact. */
+export type KneeScene = Schemas["KneeScene"];
+export type SceneFrame = Schemas["SceneFrame"];
+export type ScenePose = Schemas["ScenePose"];
 
 export const TERMINAL_JOB_STATUSES: readonly JobStatus[] = ["succeeded", "failed", "cancelled"];
 

@@ -9,39 +9,15 @@ import type { PlotlyStatic } from "plotly.js-dist-min";
 
 import { api, unwrap } from "../api/client";
 import { ApiProblem, describeError } from "../api/errors";
-import type { PlanKneeResult } from "../api/types";
+import type { KneeScene, PlanKneeResult, SceneFrame, ScenePose } from "../api/types";
 import { h, replaceChildren } from "../dom";
 import { errorNotice, loadingNotice } from "../ui";
 import { PLOT_CONFIG, whenAttached } from "./plotly";
 
-type Vec3 = [number, number, number];
-type Component = "femoral" | "tibial" | "patellar";
+/** Three numbers (x, y, z): the generated type says an array, the spec says of length 3. */
+type Vec3 = number[];
+type Component = keyof KneeScene["meshes"];
 
-interface Pose {
-  rotation: [Vec3, Vec3, Vec3];
-  translation_mm: Vec3;
-}
-
-interface SceneFrame {
-  frame: number;
-  time_s: number;
-  knee_flexion_deg: number;
-  poses: { femur_r: Pose; patella_r: Pose };
-  sphere_centres_mm: Record<string, Vec3>;
-  ligament_origin_mm: Vec3[];
-  ligament_insertion_mm: Vec3[];
-  ligament_tension_N: number[];
-}
-
-export interface KneeScene {
-  frame: string;
-  meshes: Record<Component, { label: string; body: string; vertices_mm: Vec3[]; faces: Vec3[] }>;
-  spheres: Record<string, { body: string; radius_mm: number; concave: boolean }>;
-  ligaments: { names: string[]; bundles: string[] };
-  frames: SceneFrame[];
-}
-
-export const SCENE_FILE = "knee-scene.json";
 
 const COMPONENTS: { name: Component; colour: string }[] = [
   { name: "femoral", colour: "#a7a9b4" },
@@ -90,7 +66,7 @@ const TENSION_SCALE: [number, string][] = [
   [1, "#4a1500"],
 ];
 
-function posed(vertices: Vec3[], pose: Pose | null): Vec3[] {
+function posed(vertices: Vec3[], pose: ScenePose | null): Vec3[] {
   if (!pose) return vertices;
   const [r, t] = [pose.rotation, pose.translation_mm];
   return vertices.map(([x, y, z]) => [
@@ -100,7 +76,7 @@ function posed(vertices: Vec3[], pose: Pose | null): Vec3[] {
   ]);
 }
 
-function poseOf(frame: SceneFrame, body: string): Pose | null {
+function poseOf(frame: SceneFrame, body: string): ScenePose | null {
   if (body === "femur_r") return frame.poses.femur_r;
   if (body === "patella_r") return frame.poses.patella_r;
   return null; // the tibia is fixed: the scene's frame
@@ -335,12 +311,8 @@ export function kneeScenePanel(Plotly: PlotlyStatic, knee: PlanKneeResult, signa
     let pending = cache.get(job);
     if (!pending) {
       pending = unwrap(
-        api.GET("/api/v1/jobs/{job_id}/artifacts/{name}", {
-          params: { path: { job_id: job, name: SCENE_FILE } },
-          parseAs: "json",
-          signal,
-        }),
-      ) as Promise<KneeScene>;
+        api.GET("/api/v1/jobs/{job_id}/artifacts/knee-scene.json", { params: { path: { job_id: job } }, signal }),
+      );
       pending.catch(() => cache.delete(job)); // a failed download may work next time
       cache.set(job, pending);
     }

@@ -174,6 +174,24 @@ def test_scene_json_is_compact_and_complete(solved):
     assert "tibia_r" in scene["frame"] and "millimetres" in scene["frame"]
 
 
+def test_the_scene_is_what_the_spec_says(solved):
+    """The engine's scene validates as the API's ``KneeScene`` (extra keys refused) and reads back
+    unchanged, so the spec and the UI's generated type describe the stored artifact."""
+    from pydantic import ValidationError
+
+    from backend.schemas.knee_scene import KneeScene
+
+    frames, model, implant, _ = solved
+    scene = json.loads(knee_scene_json(frames, model, implant, placement=PLACED))
+    assert KneeScene.model_validate(scene).model_dump(mode="json") == scene
+    with pytest.raises(ValidationError, match="extra"):
+        KneeScene.model_validate({**scene, "unexpected": 1})
+    broken = json.loads(json.dumps(scene))
+    broken["frames"][0]["ligament_origin_mm"][0] = [1.0, 2.0]
+    with pytest.raises(ValidationError, match="ligament_origin_mm"):
+        KneeScene.model_validate(broken)
+
+
 def test_a_mesh_on_the_wrong_body_or_a_missing_one_is_refused(solved):
     frames, model, implant, _ = solved
     meshes = load_dm_meshes()

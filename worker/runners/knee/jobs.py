@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from backend.jobs.kinds.knee_evaluation import KneeCaseFields, KneePlacement, age_from_birth_year
+from backend.schemas.knee_scene import KneeScene
 from engine.condition_names import conditions_for_profile
 from engine.knee.evaluate import KneeCase, KneeEvaluation
 from engine.knee.placement import Placement
@@ -341,13 +342,15 @@ def add_knee_scene(ctx: JobContext, case: KneeCase, evaluation: KneeEvaluation,
                    implant_geometry: dict | None = None) -> None:
     """Keep the 3D scene of ``evaluation`` (meshes, spheres, ligament lines per frame: the knee
     plan's 3D view) as the job's ``knee-scene.json`` artifact: DM's meshes, or the uploaded
-    implant's own (``implant_geometry``: the job's ``ImplantProvenance``)."""
+    implant's own (``implant_geometry``: the job's ``ImplantProvenance``), checked against the
+    spec's ``KneeScene`` before it is stored."""
     from engine.knee.scene import SCENE_FILE, knee_scene_json
 
     model = KneeCase.model(case, evaluation.placement)  # the plain build: no progress callback of an ObservedCase
     meshes = uploaded_meshes(implant_geometry)
-    ctx.add_artifact(SCENE_FILE, "application/json",
-                     knee_scene_json(evaluation.frames, model, case.implant, meshes, placement=evaluation.placement))
+    scene = knee_scene_json(evaluation.frames, model, case.implant, meshes, placement=evaluation.placement)
+    KneeScene.model_validate_json(scene)
+    ctx.add_artifact(SCENE_FILE, "application/json", scene)
 
 
 def uploaded_meshes(implant_geometry: dict | None):
