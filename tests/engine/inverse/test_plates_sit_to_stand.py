@@ -131,7 +131,8 @@ def test_the_left_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial, r
 @pytest.mark.xfail(strict=True, reason="issue 23 goal, measured on the right hip of STS1: peak errors +3…+13 % "
                    "(the first rise 4.81 vs 4.27 BW), RMS 0.42 BW over the rising frames (the left hips meet the peak "
                    "goal in every trial; the right hips of STSweakLegs1 and STSAsym1: +12…+34 % and −1…+15 %); "
-                   "docs/validation.md")
+                   "cause: the lumped gluteus maximus unit (tools/inverse/lumping_probe.py: right-hip muscle force "
+                   "×1.04–1.36 of per-muscle static optimisation, left ×0.97–1.12); docs/validation.md")
 def test_against_opensim_goal_peak_10pct_rms_0_3_bw(sts1):
     c = opensim_comparison(sts1, _golden("STS1"))
     assert np.abs(c["peak_error_pct"]).max() <= 10.0
