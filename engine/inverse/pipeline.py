@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .dynamics import ExternalWrench, Kinematics, forward_kinematics, inverse_dynamics
+from .dynamics import ExternalWrench, InverseDynamicsResult, Kinematics, forward_kinematics, inverse_dynamics
 from .filtering import smooth_and_differentiate
 from .grf import EstimatedGrf, estimate_grf
 from .model import Model
@@ -151,46 +151,48 @@ def _measured_loads(measured, time_s: np.ndarray) -> list[ExternalWrench]:
     return loads
 
 
-def hip_forces(
+@dataclass(frozen=True)
+class RecordedDynamics:
+    """A recorded motion's inverse dynamics, before any muscle is solved for: the model, the
+    filtered coordinates (rad or m, their rates), the external loads (measured plates with the
+    seat's estimated reaction, or the estimate from the kinematics) and the Newton–Euler result
+    (``dynamics.inverse_dynamics``: generalised forces and each joint's wrench on its child, ground
+    frame). ``notes`` are the run's so far."""
+
+    model: Model
+    osim_root: ET.Element | None
+    names: list[str]
+    q: dict[str, np.ndarray]
+    qd: dict[str, np.ndarray]
+    qdd: dict[str, np.ndarray]
+    time_s: np.ndarray
+    loads: list[ExternalWrench]
+    grf_source: str
+    estimated: EstimatedGrf | None
+    seated: SeatReaction | None
+    dynamics: InverseDynamicsResult
+    notes: list[str]
+
+
+def recorded_dynamics(
     motion_path: str | Path,
     settings: HipForcesSettings = HipForcesSettings(),
-    *,
-    grf_mot: str | Path | None = None,
-    grf_xml: str | Path | None = None,
-    height_m: float | None = None,
-    mass_kg: float | None = None,
-    model_osim: str | Path | None = None,
-    on_progress: ProgressCallback | None = None,
-    support: np.ndarray | None = None,
-    seat: np.ndarray | None = None,
-) -> HipForcesResult:
-    """Per-frame hip angles and hip contact force (on the head, femur frame) of one hip.
-
-    ``settings``: what is computed (side, filter, balance, strengths, paths, cost, GRF estimate;
-    ``settings.py``). ``model_osim``: an OpenSim model whose inertial parameters and joint
-    centres are used as they are (``height_m``/``mass_kg`` are then ignored); otherwise the
-    §3.3.1 model is scaled to ``height_m`` and ``mass_kg``. ``grf_mot`` + ``grf_xml``: measured
-    external loads (OpenSim), the result then covers only the frames inside their time range;
-    without them the ground (and seat) reactions are estimated from the kinematics. With measured
-    loads and a seated phase in the data (``settings.seat_from_plates``), seat-off and the phases
-    come from the data and the seat's reaction is estimated before seat-off (``seat.py``).
-    ``support`` / ``seat``: optional (n, 2) contact flags (right, left) of the feet / thighs
-    overriding the detection. A left hip is mirrored into the right-hip frame (Z negated) as
-    docs/conventions.md states.
-    """
+    progress: Callable[[float, str], None] = lambda fraction, message: None,
+    **recording,
+) -> RecordedDynamics:
+    """The first half of ``hip_forces``: model, motion, filter, ground (and seat) reactions and the
+    inverse dynamics of the whole body, for any joint's loads. ``recording``: ``hip_forces``'s keyword
+    arguments ``grf_mot``, ``grf_xml``, ``height_m``, ``mass_kg``, ``model_osim``, ``support``,
+    ``seat`` (same meaning)."""
+    unknown = set(recording) - {"grf_mot", "grf_xml", "height_m", "mass_kg", "model_osim", "support", "seat"}
+    if unknown:
+        raise TypeError(f"recorded_dynamics() got unexpected arguments {sorted(unknown)}")
+    grf_mot, grf_xml, model_osim = (recording.get(k) for k in ("grf_mot", "grf_xml", "model_osim"))
+    height_m, mass_kg, support, seat = (recording.get(k) for k in ("height_m", "mass_kg", "support", "seat"))
     s = settings.side_code
-    balance, exponent = settings.balance, settings.exponent
-    muscle_strengths, muscle_geometry, normaliser = (
-        settings.muscle_strengths, settings.muscle_geometry, settings.normaliser
-    )
     cutoff_hz = settings.cutoff_hz
     if (grf_mot is None) != (grf_xml is None):
         raise ValueError("measured ground reactions need both the .mot data and the .xml setup")
-
-    def progress(fraction: float, message: str) -> None:
-        if on_progress is not None:
-            on_progress(fraction, message)
-
     progress(0.0, "loading model")
     osim_root = None if model_osim is None else ET.parse(model_osim).getroot()  # parsed once per run
     model, feet = load_model(osim_root, height_m, mass_kg)
@@ -234,6 +236,53 @@ def hip_forces(
         notes += estimated.notes
     progress(0.5, "inverse dynamics")
     dyn = inverse_dynamics(model, q, qd, qdd, loads)
+    return RecordedDynamics(model, osim_root, names, q, qd, qdd, time_s, loads, grf_source, estimated, seated,
+                            dyn, notes)
+
+
+def hip_forces(
+    motion_path: str | Path,
+    settings: HipForcesSettings = HipForcesSettings(),
+    *,
+    grf_mot: str | Path | None = None,
+    grf_xml: str | Path | None = None,
+    height_m: float | None = None,
+    mass_kg: float | None = None,
+    model_osim: str | Path | None = None,
+    on_progress: ProgressCallback | None = None,
+    support: np.ndarray | None = None,
+    seat: np.ndarray | None = None,
+) -> HipForcesResult:
+    """Per-frame hip angles and hip contact force (on the head, femur frame) of one hip.
+
+    ``settings``: what is computed (side, filter, balance, strengths, paths, cost, GRF estimate;
+    ``settings.py``). ``model_osim``: an OpenSim model whose inertial parameters and joint
+    centres are used as they are (``height_m``/``mass_kg`` are then ignored); otherwise the
+    §3.3.1 model is scaled to ``height_m`` and ``mass_kg``. ``grf_mot`` + ``grf_xml``: measured
+    external loads (OpenSim), the result then covers only the frames inside their time range;
+    without them the ground (and seat) reactions are estimated from the kinematics. With measured
+    loads and a seated phase in the data (``settings.seat_from_plates``), seat-off and the phases
+    come from the data and the seat's reaction is estimated before seat-off (``seat.py``).
+    ``support`` / ``seat``: optional (n, 2) contact flags (right, left) of the feet / thighs
+    overriding the detection. A left hip is mirrored into the right-hip frame (Z negated) as
+    docs/conventions.md states.
+    """
+    s = settings.side_code
+    balance, exponent = settings.balance, settings.exponent
+    muscle_strengths, muscle_geometry, normaliser = (
+        settings.muscle_strengths, settings.muscle_geometry, settings.normaliser
+    )
+    cutoff_hz = settings.cutoff_hz
+
+    def progress(fraction: float, message: str) -> None:
+        if on_progress is not None:
+            on_progress(fraction, message)
+
+    rec = recorded_dynamics(motion_path, settings, progress, grf_mot=grf_mot, grf_xml=grf_xml, height_m=height_m,
+                            mass_kg=mass_kg, model_osim=model_osim, support=support, seat=seat)
+    model, osim_root, names, notes = rec.model, rec.osim_root, rec.names, rec.notes
+    q, qd, qdd, time_s, loads, dyn = rec.q, rec.qd, rec.qdd, rec.time_s, rec.loads, rec.dynamics
+    estimated, seated, grf_source = rec.estimated, rec.seated, rec.grf_source
     progress(0.7, "static optimisation")
     model_muscles = read_muscle_paths(osim_root) if osim_root is not None else {}
     strengths = None

@@ -221,6 +221,29 @@ def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years:
         return result(status, 0, [], solution)
 
     psi = SEKJoint.passive(model, solution.body.mass_kg, solve_knee) if sek is None else sek
+
+    def loads_for(psi: SEKJoint, scale) -> MotionKneeLoads:
+        return knee_loads_from_solution(solution, age_years=age_years, sek=psi, dm=dm, stance=stance,
+                                        tension_scale=scale)
+
+    status, iterations, history, motion_loads, frames, psi = iterate_knee(
+        model, psi, loads_for, solution.body, solve_knee, tolerance_mm=tolerance_mm, tolerance_deg=tolerance_deg,
+        max_iterations=max_iterations, balance_flexion=balance_flexion, tension_scale=tension_scale,
+        initial=initial, on_progress=on_progress, should_cancel=cancelled)
+    return result(status, iterations, history, solution, motion_loads, frames, psi)
+
+
+def iterate_knee(model: KneeModel, psi: SEKJoint, loads_for: Callable[[SEKJoint, np.ndarray | None], MotionKneeLoads],
+                 body: PatientBody, solve_knee: Callable[[KneeLoads, KneeModel, np.ndarray | None], KneeFrames], *,
+                 tolerance_mm: float = TOLERANCE_MM, tolerance_deg: float = TOLERANCE_DEG,
+                 max_iterations: int = MAX_ITERATIONS, balance_flexion: bool = True,
+                 tension_scale: np.ndarray | None = None, initial: np.ndarray | None = None,
+                 on_progress: CoSimulationProgressFn | None = None,
+                 should_cancel: Callable[[], bool] = lambda: False):
+    """Steps 2–6 of the loop (module docstring) from the SEK joint ``psi``: ``loads_for(psi, scale)``
+    gives the knee loads of the motion (a prediction's, or a recorded one's) for a Psi and a tension
+    scale. Returns (status, iterations, history, motion loads, frames, psi) of the last pass; status
+    ``converged``, ``frames-not-converged``, ``sek-not-converged`` or ``cancelled``."""
     history: list[CoSimulationIteration] = []
     # the first 12-DoF pass continues frame by frame from the least-flexed one (solve_frames'
     # own start): started at every frame from a poor Psi (DM's extended-knee defaults at 100 deg
@@ -231,11 +254,10 @@ def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years:
     flexion_range = None
     scale = tension_scale
     for iteration in range(1, max_iterations + 1):
-        if cancelled():
-            return result("cancelled", iteration - 1, history, solution, motion_loads, frames, psi)
+        if should_cancel():
+            return "cancelled", iteration - 1, history, motion_loads, frames, psi
         knee_started = time.perf_counter()
-        motion_loads = knee_loads_from_solution(solution, age_years=age_years, sek=psi, dm=dm, stance=stance,
-                                                tension_scale=scale)
+        motion_loads = loads_for(psi, scale)
         frames = solve_knee(motion_loads.loads, model, initial)
         usable = np.asarray(frames.converged, bool)
         flexion = np.asarray(frames.knee_flexion_deg, float)
@@ -248,7 +270,7 @@ def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years:
         else:
             new_psi = psi
         balanced_by, new_scale, unbalanced = _flexion_balance(motion_loads, frames, model, usable, balance_flexion)
-        weight = solution.body.weight_N
+        weight = body.weight_N
         total = np.linalg.norm(frames.medial_force_N + frames.lateral_force_N, axis=1) / weight
         history.append(CoSimulationIteration(iteration, change, int(usable.sum()), int(usable.size),
                                              float(total[usable].max()) if usable.any() else float("nan"),
@@ -257,17 +279,17 @@ def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years:
             on_progress("knee", iteration, np.nan if change is None else
                         max(change.tibiofemoral_mm, change.patellofemoral_mm))
         if usable.sum() < 2:
-            return result("frames-not-converged", iteration, history, solution, motion_loads, frames, psi)
+            return "frames-not-converged", iteration, history, motion_loads, frames, psi
         # the change is measured between the Psi these loads used and the Psi their frames give
         # back: once below tolerance, the loads and frames are consistent with one Psi
-        balanced = not balanced_by.any() or unbalanced <= FLEXION_TOLERANCE_NM_PER_KG * solution.body.mass_kg
+        balanced = not balanced_by.any() or unbalanced <= FLEXION_TOLERANCE_NM_PER_KG * body.mass_kg
         if change.within(tolerance_mm, tolerance_deg) and balanced:
             status = "converged" if usable.all() else "frames-not-converged"
-            return result(status, iteration, history, solution, motion_loads, frames, psi)
+            return status, iteration, history, motion_loads, frames, psi
         psi = new_psi
         scale = new_scale
         initial = frames.unknowns
-    return result("sek-not-converged", max_iterations, history, solution, motion_loads, frames, psi)
+    return "sek-not-converged", max_iterations, history, motion_loads, frames, psi
 
 
 def _flexion_balance(motion_loads: MotionKneeLoads, frames: KneeFrames, model: KneeModel, usable: np.ndarray,

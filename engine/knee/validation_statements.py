@@ -11,6 +11,8 @@ Each measured figure is checked against what the model gives now by the test tha
   test_stated_gait_validation_is_measured``;
 - the per-millimetre stiffness of each side: ``tests/engine/knee/test_ligaments.py::
   test_per_millimetre_the_lateral_ligaments_are_the_stiffer_on_dms_attachments``;
+- the knee on one adult's recorded rises with measured plates: ``tests/engine/inverse/test_plates_knee.py::
+  test_stated_recorded_rise_figures_are_measured``;
 - how many of the thesis's stated directions hold: ``tests/engine/knee/test_knee_placement_directions.py::
   test_stated_count_of_directions_that_hold`` (with the strict xfails of the cases that do not).
 
@@ -51,6 +53,11 @@ GAIT_R2_LATERAL = 0.74
 FLUOROSCOPY_AP_RMS_MM = 4.9
 FLUOROSCOPY_IE_RMS_DEG = 7.4
 
+# --- measured: one adult's recorded rises with a force plate under each foot ----------------------------
+#: peak total tibiofemoral force after each seat-off (OpenCap LabValidation subject 4, STS1, five rises,
+#: right and left knee; DM implant and ligaments), body weights: lowest, highest
+RECORDED_RISE_PEAK_FORCE_BW = (2.82, 3.16)
+
 # --- measured: the implant, the ligaments, the thesis's sensitivity study -----------------------------
 #: RMS residuals of the seven contact spheres fitted to DM's component meshes, mm
 IMPLANT_SPHERE_RESIDUAL_MM = (0.46, 0.83)
@@ -70,6 +77,8 @@ TURCOT_KNEE_MOMENT_NM_PER_KG = 0.72
 #: the Knee Grand Challenge's best entries (Kinney 2013): RMS ranges, N, and the best R²
 GRAND_CHALLENGE = {"rms_medial_N": (229.0, 312.0), "rms_lateral_N": (238.0, 326.0), "best_r2_medial": 0.91,
                    "best_r2_lateral": 0.70}
+#: peak resultant tibiofemoral force standing up, instrumented knees (Kutzner 2010, n = 5), BW
+KUTZNER_STANDING_UP_BW = 2.46
 #: shear over axial force of instrumented knees: below this (Kutzner 2010: 0.1–0.2)
 SHEAR_TO_AXIAL_MAX = 0.2
 #: medial share measured at the peaks of the thesis's patient walking, %
@@ -78,6 +87,10 @@ JW_GAIT_MEDIAL_SHARE_PERCENT = (54, 63)
 
 def _range(bounds: tuple[float, float], digits: int = 2) -> str:
     return f"{bounds[0]:.{digits}f}–{bounds[1]:.{digits}f}"
+
+
+def _percent_above(value: float, reference: float) -> str:
+    return f"{100 * (value / reference - 1):.0f}"
 
 
 def sensitivity_note() -> str:
@@ -121,7 +134,13 @@ def limitations() -> list[str]:
         f"(R² {GAIT_R2_MEDIAL:.2f} medial, {GAIT_R2_LATERAL:.2f} lateral; the best challenge entries: "
         f"{gc['rms_medial_N'][0]:.0f} N and {gc['rms_lateral_N'][0]:.0f} N, R² {gc['best_r2_medial']:.2f} and "
         f"{gc['best_r2_lateral']:.2f}, Kinney 2013). The knee's secondary motion does not match that patient's "
-        f"fluoroscopy (front-to-back RMS {FLUOROSCOPY_AP_RMS_MM:.1f} mm, rotation {FLUOROSCOPY_IE_RMS_DEG:.1f}°)."),
+        f"fluoroscopy (front-to-back RMS {FLUOROSCOPY_AP_RMS_MM:.1f} mm, rotation {FLUOROSCOPY_IE_RMS_DEG:.1f}°). "
+        "On one healthy adult's recorded rises from a chair with a force plate under each foot (OpenCap "
+        "LabValidation), this knee model gives a peak tibiofemoral force of "
+        f"{_range(RECORDED_RISE_PEAK_FORCE_BW)} body weights just after seat-off, "
+        f"{_percent_above(RECORDED_RISE_PEAK_FORCE_BW[0], KUTZNER_STANDING_UP_BW)}–"
+        f"{_percent_above(RECORDED_RISE_PEAK_FORCE_BW[1], KUTZNER_STANDING_UP_BW)} % above the mean of instrumented "
+        f"knees standing up ({KUTZNER_STANDING_UP_BW:.2f} body weights, Kutzner 2010)."),
         ("Outside published in vivo ranges (flagged, not fixed): posterior rollback of the contact from extension "
         f"to {ROLLBACK_FLEXION_DEG}° is {ROLLBACK_MEDIAL_MM:.1f} mm medially and {ROLLBACK_LATERAL_MM:.1f} mm "
         "laterally, against 3–4 mm ± 3 mm in fluoroscopy of cruciate-retaining knees (Scott 2016); front-to-back "

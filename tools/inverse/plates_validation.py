@@ -1,7 +1,7 @@
 """Figures of the measured-plate sit-to-stand (OpenCap LabValidation subject 4), printed for
 docs/validation.md ("Hip inverse dynamics: real sit-to-stand") and returned to ``bench/bench_inverse.py``.
 
-    PYTHONPATH=. .venv/bin/python tools/inverse/plates_validation.py
+    PYTHONPATH=. .venv/bin/python tools/inverse/plates_validation.py [--knee]
 
 Per trial (STS1, STSweakLegs1, STSAsym1) and hip: seat-offs found from the data, the peak hip
 force of each rise (seat-off to standing, measured plates, seat estimated before seat-off);
@@ -15,11 +15,15 @@ force from estimated vs measured reactions (RMS, BW).
 from __future__ import annotations
 
 import json
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+# Kutzner 2010's standing-up peak (instrumented knees), BW: one source, the knee page's statements
+from engine.knee.validation_statements import KUTZNER_STANDING_UP_BW
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT.parent / "shared" / "data" / "opencap-labvalidation-subject4"
@@ -133,6 +137,64 @@ def grf_comparison(measured, estimated, phases=("rising", "standing")) -> dict:
     return out
 
 
+#: every 5th frame (20 Hz) of the 100 Hz recording for the 12-DoF knee
+KNEE_STEP = 5
+
+
+@dataclass
+class KneeRises:
+    trial: str
+    side: str
+    result: object  # engine.knee.recorded.RecordedKneeResult
+    time_s: np.ndarray
+    knee_flexion_moment_Nm: np.ndarray
+    generalised_knee_force_Nm: np.ndarray  # the inverse dynamics' knee_angle generalised force
+    rises: list  # (seat-off s, peak BW, time of the peak s, knee flexion at the peak deg)
+
+
+def knee_rises(trial: str = "STS1", side: str = "right") -> KneeRises:
+    """The 12-DoF knee (DM implant, ``dm`` ligaments) on a measured-plate trial
+    (``engine.knee.recorded``): per rise, the peak total tibiofemoral force from seat-off to 1 s after."""
+    import dataclasses
+
+    from engine.inverse import HipForcesSettings
+    from engine.inverse.pipeline import recorded_dynamics
+    from engine.knee.recorded import recorded_knee, recorded_leg_motion
+
+    with tempfile.TemporaryDirectory() as tmp:
+        setup = Path(tmp) / f"{trial}_feet.xml"
+        setup.write_text(feet_setup_xml(trial))
+        rec = recorded_dynamics(DATA / "IK" / f"{trial}_ik.mot", HipForcesSettings(side=side),
+                                grf_mot=DATA / "ID" / f"{trial}_grf.mot", grf_xml=setup, model_osim=MODEL)
+    motion, body = recorded_leg_motion(rec, side[0])
+    k = np.arange(0, motion.time_s.size, KNEE_STEP)
+    motion = dataclasses.replace(motion, **{f.name: getattr(motion, f.name)[k] for f in dataclasses.fields(motion)
+                                            if isinstance(getattr(motion, f.name), np.ndarray)})  # fmt: skip
+    result = recorded_knee(motion, body)
+    total = result.total_force_bw()
+    rises = []
+    for t_off in rec.seated.phases.seat_off_s:
+        w = np.flatnonzero((motion.time_s >= t_off) & (motion.time_s <= t_off + 1.0))
+        j = w[np.nanargmax(total[w])]
+        rises.append((t_off, float(total[j]), float(motion.time_s[j]), float(np.degrees(motion.knee_flexion_rad[j]))))
+    return KneeRises(trial, side, result, motion.time_s, motion.knee_flexion_moment_Nm,
+                     rec.dynamics.generalized_forces[f"knee_angle_{side[0]}"][k], rises)
+
+
+def knee_figures() -> list[tuple[str, float, str]]:
+    """BENCH lines of the knee on STS1: each knee's median and largest rise peak and the median's
+    distance to Kutzner 2010's standing-up mean."""
+    lines = []
+    for side in ("right", "left"):
+        knee = knee_rises("STS1", side)
+        peaks = [p for _, p, _, _ in knee.rises]
+        median = float(np.median(peaks))
+        lines += [(f"knee.plates.STS1.{side}.peak_after_seatoff_median_BW", median, "BW"),
+                  (f"knee.plates.STS1.{side}.peak_after_seatoff_max_BW", float(np.max(peaks)), "BW"),
+                  (f"knee.plates.STS1.{side}.median_vs_kutzner_pct", 100 * (median / KUTZNER_STANDING_UP_BW - 1), "%")]
+    return lines
+
+
 def figures() -> list[tuple[str, float, str]]:
     """BENCH lines: per-trial figures of the right hip and their worst over the trials."""
     lines = []
@@ -161,7 +223,7 @@ def figures() -> list[tuple[str, float, str]]:
         worst["hip_estimated_vs_measured_rms_BW"] = max(worst.get("hip_estimated_vs_measured_rms_BW", 0.0), g["hip_rms_bw"])
     return [(f"hip.plates.{k}", v, u) for k, v, u in
             ((k, v, "%" if k.endswith("pct") else "%BW" if k.endswith("pctBW") else "cm" if k.endswith("cm") else "BW")
-             for k, v in worst.items())] + lines  # fmt: skip
+             for k, v in worst.items())] + lines + knee_figures()  # fmt: skip
 
 
 def main() -> None:
@@ -198,5 +260,21 @@ def main() -> None:
                   + "; estimated hip force there " + ", ".join(f"{e.hip_force_magnitude_bw[j]:.2f}" for j in k) + " BW")  # fmt: skip
 
 
+def main_knee() -> None:
+    for side in ("right", "left"):
+        knee = knee_rises("STS1", side)
+        r = knee.result
+        print(f"\nSTS1 {side} knee (12-DoF, DM implant, dm ligaments, planar load, {KNEE_STEP * 10} ms frames): "
+              f"{r.status} after {r.iterations} passes, {int(np.sum(r.frames.converged))}/{r.frames.converged.size} "
+              "frames converged")
+        for t_off, peak, t_peak, flexion in knee.rises:
+            print(f"  rise at {t_off:.2f}: peak {peak:.2f} BW at +{t_peak - t_off:.2f} s, knee flexion {flexion:.0f} deg "
+                  f"({100 * (peak / KUTZNER_STANDING_UP_BW - 1):+.0f} % vs Kutzner 2010's {KUTZNER_STANDING_UP_BW} BW)")
+        d = knee.knee_flexion_moment_Nm - knee.generalised_knee_force_Nm
+        print(f"  planar knee moment vs the inverse dynamics' knee_angle force: RMS {np.sqrt(np.mean(d**2)):.2f} N·m, "
+              f"peak extension {-knee.knee_flexion_moment_Nm.min():.1f} N·m "
+              f"({-knee.knee_flexion_moment_Nm.min() / r.body.mass_kg:.2f} N·m/kg)")
+
+
 if __name__ == "__main__":
-    main()
+    main_knee() if sys.argv[1:] == ["--knee"] else main()
