@@ -16,7 +16,7 @@ import type {
   SubtaskPublic,
   WorkerPublic,
 } from "../api/types";
-import { h, replaceChildren } from "../dom";
+import { type Attributes, type Child, h, replaceChildren } from "../dom";
 import { field } from "../forms";
 import { type Page, type RouteContext, navigate } from "../router";
 import { errorNotice, formatDateTime, pageHeading, statusBadge } from "../ui";
@@ -32,43 +32,102 @@ const AGES: [string, string][] = [
   ["168", "Last 7 days"],
 ];
 
+/** What the page's parts share: the URL's filters, the areas refreshed in place, the names shown. */
+interface JobsPageState {
+  query: URLSearchParams;
+  signal: AbortSignal;
+  organisationName: Map<string, string>;
+  jobsArea: HTMLElement;
+  workersArea: HTMLElement;
+  feedback: HTMLElement;
+  refreshed: HTMLElement;
+}
+
+/** A job in the table: its own row, or (`subtasksOf`) the row holding its sub-tasks under it. */
+type JobRow = { job: AdminJobPublic; subtasksOf?: true };
+
 export async function adminJobsPage(context: RouteContext): Promise<Page> {
-  const query = context.query;
+  const { organisations, kinds } = await loadFilterChoices(context.signal);
+  const state: JobsPageState = {
+    query: context.query,
+    signal: context.signal,
+    organisationName: new Map(organisations.map((o) => [o.id, o.name])),
+    jobsArea: h("div", { class: "jobs-area", "data-testid": "admin-jobs" }),
+    workersArea: h("div", { class: "workers-area", "data-testid": "workers" }),
+    feedback: h("div", { class: "form-feedback" }),
+    refreshed: h("p", { class: "muted", "aria-live": "off" }),
+  };
+  await refreshJobs(state);
+  pollJobs(state);
+  return {
+    title: "Jobs",
+    content: h(
+      "section",
+      { class: "admin-jobs-page" },
+      pageHeading("Jobs"),
+      h("h2", {}, "Workers"),
+      state.workersArea,
+      h("h2", {}, "All jobs"),
+      filterForm(context.query, organisations, kinds),
+      state.refreshed,
+      state.feedback,
+      state.jobsArea,
+    ),
+  };
+}
+
+/** The organisations and job kinds the filters offer (none of a list that cannot be read). */
+async function loadFilterChoices(
+  signal: AbortSignal,
+): Promise<{ organisations: OrganisationPublic[]; kinds: string[] }> {
   const [organisations, kinds] = await Promise.all([
-    unwrap(api.GET("/api/v1/organisations", { signal: context.signal }))
+    unwrap(api.GET("/api/v1/organisations", { signal }))
       .then((p) => p.data)
       .catch(() => [] as OrganisationPublic[]),
-    unwrap(api.GET("/api/v1/jobs/kinds", { signal: context.signal }))
+    unwrap(api.GET("/api/v1/jobs/kinds", { signal }))
       .then((k) => k.map((kind) => kind.name))
       .catch(() => [] as string[]),
   ]);
-  const organisationName = new Map(organisations.map((o) => [o.id, o.name]));
+  return { organisations, kinds };
+}
 
-  const select = (name: string, options: [string, string][]): HTMLSelectElement =>
-    h(
-      "select",
-      { name },
-      options.map(([value, label]) =>
-        h("option", { value, selected: (query.get(name) ?? "") === value }, label),
-      ),
-    );
+/** A filter's select box, showing the URL's choice. */
+function filterSelect(query: URLSearchParams, name: string, options: [string, string][]): HTMLSelectElement {
+  return h(
+    "select",
+    { name },
+    options.map(([value, label]) =>
+      h("option", { value, selected: (query.get(name) ?? "") === value }, label),
+    ),
+  );
+}
+
+/** The filters (status, kind, organisation, age); a change puts them in the URL, which reloads the page. */
+function filterForm(
+  query: URLSearchParams,
+  organisations: OrganisationPublic[],
+  kinds: string[],
+): HTMLElement {
   const status = field(
     "Status",
-    select("status", [["", "Any status"], ...STATUSES.map((s): [string, string] => [s, s])]),
+    filterSelect(query, "status", [["", "Any status"], ...STATUSES.map((s): [string, string] => [s, s])]),
   );
   const kind = field(
     "Kind",
-    select("kind", [["", "Any kind"], ...kinds.map((k): [string, string] => [k, k.replace(/_/g, " ")])]),
+    filterSelect(query, "kind", [
+      ["", "Any kind"],
+      ...kinds.map((k): [string, string] => [k, k.replace(/_/g, " ")]),
+    ]),
   );
   const organisation = field(
     "Organisation",
-    select("organisation_id", [
+    filterSelect(query, "organisation_id", [
       ["", "All organisations"],
       ...organisations.map((o): [string, string] => [o.id, o.name]),
     ]),
   );
-  const age = field("Created", select("max_age_hours", AGES));
-  const filters = h(
+  const age = field("Created", filterSelect(query, "max_age_hours", AGES));
+  return h(
     "form",
     {
       class: "filter-form",
@@ -86,267 +145,246 @@ export async function adminJobsPage(context: RouteContext): Promise<Page> {
     organisation.element,
     age.element,
   );
+}
 
-  const jobsArea = h("div", { class: "jobs-area", "data-testid": "admin-jobs" });
-  const workersArea = h("div", { class: "workers-area", "data-testid": "workers" });
-  const feedback = h("div", { class: "form-feedback" });
-  const refreshed = h("p", { class: "muted", "aria-live": "off" });
+/** Refresh every few seconds until the page is left. */
+function pollJobs(state: JobsPageState): void {
+  const timer = window.setInterval(() => void refreshJobs(state), JOBS_REFRESH_MS);
+  state.signal.addEventListener("abort", () => window.clearInterval(timer), { once: true });
+}
 
-  async function refresh(): Promise<void> {
-    try {
-      const [jobs, workers] = await Promise.all([
-        unwrap(
-          api.GET("/api/v1/admin/jobs", {
-            params: {
-              query: {
-                limit: 100,
-                status: (query.get("status") as JobStatus | null) || undefined,
-                kind: query.get("kind") || undefined,
-                organisation_id: query.get("organisation_id") || undefined,
-                max_age_hours: query.get("max_age_hours") ? Number(query.get("max_age_hours")) : undefined,
-              },
+/** Reload the jobs (as the URL's filters say) and the workers into their areas. */
+async function refreshJobs(state: JobsPageState): Promise<void> {
+  const { query, signal } = state;
+  try {
+    const [jobs, workers] = await Promise.all([
+      unwrap(
+        api.GET("/api/v1/admin/jobs", {
+          params: {
+            query: {
+              limit: 100,
+              status: (query.get("status") as JobStatus | null) || undefined,
+              kind: query.get("kind") || undefined,
+              organisation_id: query.get("organisation_id") || undefined,
+              max_age_hours: query.get("max_age_hours") ? Number(query.get("max_age_hours")) : undefined,
             },
-            signal: context.signal,
-          }),
-        ),
-        unwrap(api.GET("/api/v1/workers", { signal: context.signal })),
-      ]);
-      replaceChildren(
-        jobsArea,
-        jobs.data.length > 0
-          ? jobTable(jobs.data, jobs.count)
-          : h("p", { class: "empty-state" }, "No jobs match these filters."),
-      );
-      replaceChildren(workersArea, workerList(workers));
-      refreshed.textContent = `Updated ${new Date().toLocaleTimeString()}; refreshes every ${JOBS_REFRESH_MS / 1000} s.`;
-    } catch (error) {
-      if (context.signal.aborted) return;
-      replaceChildren(jobsArea, errorNotice(`The jobs could not be loaded. ${describeError(error)}`));
-    }
-  }
-
-  async function act(job: JobPublic, action: "cancel" | "retry"): Promise<void> {
-    try {
-      if (action === "cancel")
-        await unwrap(
-          api.POST("/api/v1/admin/jobs/{job_id}/cancel", { params: { path: { job_id: job.id } } }),
-        );
-      else await unwrap(api.POST("/api/v1/jobs/{job_id}/retry", { params: { path: { job_id: job.id } } }));
-      replaceChildren(
-        feedback,
-        h(
-          "p",
-          { class: "notice success", role: "status" },
-          `✓ ${action === "cancel" ? "Cancellation requested for" : "Retry started for"} job ${job.id.slice(0, 8)}.`,
-        ),
-      );
-    } catch (error) {
-      replaceChildren(
-        feedback,
-        errorNotice(
-          `The job could not be ${action === "cancel" ? "cancelled" : "retried"}. ${describeError(error)}`,
-        ),
-      );
-    }
-    await refresh();
-  }
-
-  /** A job's sub-tasks, fetched when its summary is opened. */
-  function subtaskDetails(job: AdminJobPublic): HTMLElement {
-    const counts = job.subtasks!;
-    const parts = (["succeeded", "running", "queued", "failed", "cancelled"] as const)
-      .filter((s) => counts[s])
-      .map((s) => `${counts[s]} ${s === "succeeded" ? "done" : s}`);
-    const list = h("div", { class: "subtask-list" });
-    const details = h(
-      "details",
-      { class: "subtasks", "data-testid": "subtasks" },
-      h(
-        "summary",
-        {},
-        `${counts.total} sub-tasks of job ${job.id.slice(0, 8)}: ${parts.join(", ")}`,
-        counts.workers?.length ? ` · on ${counts.workers.join(", ")}` : "",
+          },
+          signal,
+        }),
       ),
-      list,
+      unwrap(api.GET("/api/v1/workers", { signal })),
+    ]);
+    replaceChildren(
+      state.jobsArea,
+      jobs.data.length > 0
+        ? jobTable(state, jobs.data, jobs.count)
+        : h("p", { class: "empty-state" }, "No jobs match these filters."),
     );
-    details.addEventListener("toggle", () => {
-      if (!details.open || list.childElementCount) return;
-      void unwrap(api.GET("/api/v1/admin/jobs/{job_id}/subtasks", { params: { path: { job_id: job.id } } }))
-        .then((rows: SubtaskPublic[]) =>
-          replaceChildren(
-            list,
-            dataTable({
-              label: `Sub-tasks of job ${job.id.slice(0, 8)}`,
-              className: "subtasks-table",
-              rows,
-              rowAttributes: (row) => ({ "data-subtask": String(row.position) }),
-              columns: [
-                {
-                  label: "Placement",
-                  numeric: true,
-                  rowHeader: true,
-                  cell: (row) => String(row.position + 1),
-                },
-                { label: "Status", cell: (row) => statusBadge(row.status) },
-                { label: "Tries", numeric: true, cell: (row) => String(row.attempts) },
-                { label: "Started", cell: (row) => formatTime(row.started_at) },
-                {
-                  label: "Took",
-                  numeric: true,
-                  cell: (row) => duration(row.started_at, row.finished_at, null),
-                },
-                { label: "Worker", cell: (row) => row.worker_host ?? "—" },
-              ] satisfies Column<SubtaskPublic>[],
-            }),
-          ),
-        )
-        .catch((error) =>
-          replaceChildren(list, errorNotice(`The sub-tasks could not be loaded. ${describeError(error)}`)),
-        );
-    });
-    return details;
+    replaceChildren(state.workersArea, workerList(workers));
+    state.refreshed.textContent = `Updated ${new Date().toLocaleTimeString()}; refreshes every ${JOBS_REFRESH_MS / 1000} s.`;
+  } catch (error) {
+    if (signal.aborted) return;
+    replaceChildren(state.jobsArea, errorNotice(`The jobs could not be loaded. ${describeError(error)}`));
   }
+}
 
-  function jobTable(jobs: AdminJobPublic[], count: number): HTMLElement {
-    // each job with sub-tasks is followed by one row holding them
-    type Row = { job: AdminJobPublic; subtasksOf?: true };
-    const rows: Row[] = jobs.flatMap((job) =>
-      job.subtasks ? [{ job }, { job, subtasksOf: true as const }] : [{ job }],
-    );
-    const labelled = (
-      label: string,
-      cell: (job: AdminJobPublic) => ReturnType<Column<Row>["cell"]>,
-      extra: Partial<Column<Row>> = {},
-    ): Column<Row> => ({
-      label,
-      cell: (row) => cell(row.job),
-      cellAttributes: () => ({ "data-label": label || extra.hiddenLabel || "" }),
-      ...extra,
-    });
-    return h(
-      "div",
-      {},
+/** Cancel or retry a job, say how that went, and refresh. */
+async function actOnJob(state: JobsPageState, job: JobPublic, action: "cancel" | "retry"): Promise<void> {
+  try {
+    if (action === "cancel")
+      await unwrap(api.POST("/api/v1/admin/jobs/{job_id}/cancel", { params: { path: { job_id: job.id } } }));
+    else await unwrap(api.POST("/api/v1/jobs/{job_id}/retry", { params: { path: { job_id: job.id } } }));
+    replaceChildren(
+      state.feedback,
       h(
         "p",
-        { class: "result-summary" },
-        count > jobs.length
-          ? `${count} jobs; showing the newest ${jobs.length}.`
-          : `${count} ${count === 1 ? "job" : "jobs"}.`,
+        { class: "notice success", role: "status" },
+        `✓ ${action === "cancel" ? "Cancellation requested for" : "Retry started for"} job ${job.id.slice(0, 8)}.`,
       ),
-      dataTable({
-        label: "Jobs",
-        className: "jobs-table",
-        rows,
-        rowAttributes: (row) =>
-          row.subtasksOf
-            ? { class: "subtask-row", "data-parent-job-id": row.job.id }
-            : {
-                "data-job-id": row.job.id,
-                "data-kind": row.job.kind,
-                class: row.job.plan_id ? "clickable" : null,
-                // the whole row opens the job's plan; its links and buttons keep their own action
-                onclick: (event: Event) => {
-                  if (!row.job.plan_id || (event.target as HTMLElement).closest("a, button, summary")) return;
-                  navigate(`/plans/${row.job.plan_id}`);
-                },
-              },
-        spanning: (row) => (row.subtasksOf ? { from: 0, content: subtaskDetails(row.job) } : null),
-        columns: [
-          labelled("Job", (job) => h("code", {}, job.id.slice(0, 8)), { rowHeader: true }),
-          labelled("Kind / step", (job) => [
-            job.kind.replace(/_/g, " "),
-            job.plan_step ? h("span", { class: "muted block" }, stepTitle(job.plan_step, job.kind)) : null,
-          ]),
-          labelled("Status", (job) => [
-            statusBadge(job.status),
-            ` ${Math.round((job.progress ?? 0) * 100)} %`,
-            job.error
-              ? h("span", { class: "muted block job-error" }, plainWorkerError(job.error).slice(0, 200))
-              : null,
-          ]),
-          labelled("Plan / patient", (job) => [
-            job.plan_id
-              ? h(
-                  "a",
-                  { href: `/plans/${job.plan_id}`, "aria-label": `Plan of job ${job.id.slice(0, 8)}` },
-                  "Plan",
-                )
-              : h("span", { class: "muted" }, "no plan"),
-            job.patient_id
-              ? h("a", { class: "block", href: `/patients/${job.patient_id}` }, job.patient_mrn ?? "Patient")
-              : null,
-          ]),
-          labelled("Started", (job) =>
-            job.started_at ? formatTime(job.started_at) : `queued since ${formatTime(job.created_at)}`,
-          ),
-          labelled("Duration", (job) => duration(job.started_at, job.finished_at, job.duration_s), {
-            numeric: true,
-          }),
-          labelled("Worker", (job) => job.worker_host ?? "—"),
-          labelled(
-            "Organisation",
-            (job) => organisationName.get(job.organisation_id) ?? job.organisation_id.slice(0, 8),
-            {
-              wideOnly: true,
-            },
-          ),
-          labelled(
-            "",
-            (job) =>
-              h(
-                "div",
-                { class: "row-actions" },
-                ["queued", "running"].includes(job.status)
-                  ? h(
-                      "button",
-                      {
-                        type: "button",
-                        class: "button danger",
-                        "aria-label": `Cancel job ${job.id.slice(0, 8)}`,
-                        onclick: () => void act(job, "cancel"),
-                      },
-                      "Cancel",
-                    )
-                  : null,
-                ["failed", "cancelled"].includes(job.status)
-                  ? h(
-                      "button",
-                      {
-                        type: "button",
-                        class: "button secondary",
-                        "aria-label": `Retry job ${job.id.slice(0, 8)}`,
-                        onclick: () => void act(job, "retry"),
-                      },
-                      "Retry",
-                    )
-                  : null,
-              ),
-            { hiddenLabel: "Actions" },
-          ),
-        ] satisfies Column<Row>[],
-      }),
+    );
+  } catch (error) {
+    replaceChildren(
+      state.feedback,
+      errorNotice(
+        `The job could not be ${action === "cancel" ? "cancelled" : "retried"}. ${describeError(error)}`,
+      ),
     );
   }
+  await refreshJobs(state);
+}
 
-  await refresh();
-  const timer = window.setInterval(() => void refresh(), JOBS_REFRESH_MS);
-  context.signal.addEventListener("abort", () => window.clearInterval(timer), { once: true });
-
-  return {
-    title: "Jobs",
-    content: h(
-      "section",
-      { class: "admin-jobs-page" },
-      pageHeading("Jobs"),
-      h("h2", {}, "Workers"),
-      workersArea,
-      h("h2", {}, "All jobs"),
-      filters,
-      refreshed,
-      feedback,
-      jobsArea,
+/** A job's sub-tasks, fetched when its summary is opened. */
+function subtaskDetails(job: AdminJobPublic): HTMLElement {
+  const counts = job.subtasks!;
+  const parts = (["succeeded", "running", "queued", "failed", "cancelled"] as const)
+    .filter((s) => counts[s])
+    .map((s) => `${counts[s]} ${s === "succeeded" ? "done" : s}`);
+  const list = h("div", { class: "subtask-list" });
+  const details = h(
+    "details",
+    { class: "subtasks", "data-testid": "subtasks" },
+    h(
+      "summary",
+      {},
+      `${counts.total} sub-tasks of job ${job.id.slice(0, 8)}: ${parts.join(", ")}`,
+      counts.workers?.length ? ` · on ${counts.workers.join(", ")}` : "",
     ),
+    list,
+  );
+  details.addEventListener("toggle", () => {
+    if (!details.open || list.childElementCount) return;
+    void unwrap(api.GET("/api/v1/admin/jobs/{job_id}/subtasks", { params: { path: { job_id: job.id } } }))
+      .then((rows: SubtaskPublic[]) => replaceChildren(list, subtaskTable(job, rows)))
+      .catch((error) =>
+        replaceChildren(list, errorNotice(`The sub-tasks could not be loaded. ${describeError(error)}`)),
+      );
+  });
+  return details;
+}
+
+/** The sub-tasks of a job: placement, status, tries, start, duration, worker. */
+function subtaskTable(job: AdminJobPublic, rows: SubtaskPublic[]): HTMLElement {
+  return dataTable({
+    label: `Sub-tasks of job ${job.id.slice(0, 8)}`,
+    className: "subtasks-table",
+    rows,
+    rowAttributes: (row) => ({ "data-subtask": String(row.position) }),
+    columns: [
+      {
+        label: "Placement",
+        numeric: true,
+        rowHeader: true,
+        cell: (row) => String(row.position + 1),
+      },
+      { label: "Status", cell: (row) => statusBadge(row.status) },
+      { label: "Tries", numeric: true, cell: (row) => String(row.attempts) },
+      { label: "Started", cell: (row) => formatTime(row.started_at) },
+      {
+        label: "Took",
+        numeric: true,
+        cell: (row) => duration(row.started_at, row.finished_at, null),
+      },
+      { label: "Worker", cell: (row) => row.worker_host ?? "—" },
+    ] satisfies Column<SubtaskPublic>[],
+  });
+}
+
+/** How many jobs there are, and their table (each job with sub-tasks followed by a row holding them). */
+function jobTable(state: JobsPageState, jobs: AdminJobPublic[], count: number): HTMLElement {
+  const rows: JobRow[] = jobs.flatMap((job) =>
+    job.subtasks ? [{ job }, { job, subtasksOf: true as const }] : [{ job }],
+  );
+  return h(
+    "div",
+    {},
+    h(
+      "p",
+      { class: "result-summary" },
+      count > jobs.length
+        ? `${count} jobs; showing the newest ${jobs.length}.`
+        : `${count} ${count === 1 ? "job" : "jobs"}.`,
+    ),
+    dataTable({
+      label: "Jobs",
+      className: "jobs-table",
+      rows,
+      rowAttributes: jobRowAttributes,
+      spanning: (row) => (row.subtasksOf ? { from: 0, content: subtaskDetails(row.job) } : null),
+      columns: jobColumns(state),
+    }),
+  );
+}
+
+/** A job's row opens its plan (its links and buttons keep their own action); a sub-task row names its job. */
+function jobRowAttributes(row: JobRow): Attributes {
+  if (row.subtasksOf) return { class: "subtask-row", "data-parent-job-id": row.job.id };
+  return {
+    "data-job-id": row.job.id,
+    "data-kind": row.job.kind,
+    class: row.job.plan_id ? "clickable" : null,
+    onclick: (event: Event) => {
+      if (!row.job.plan_id || (event.target as HTMLElement).closest("a, button, summary")) return;
+      navigate(`/plans/${row.job.plan_id}`);
+    },
   };
+}
+
+/** A column of the jobs table whose cells carry their label (shown when the row stacks as a card). */
+function labelled(
+  label: string,
+  cell: (job: AdminJobPublic) => ReturnType<Column<JobRow>["cell"]>,
+  extra: Partial<Column<JobRow>> = {},
+): Column<JobRow> {
+  return {
+    label,
+    cell: (row) => cell(row.job),
+    cellAttributes: () => ({ "data-label": label || extra.hiddenLabel || "" }),
+    ...extra,
+  };
+}
+
+function jobColumns(state: JobsPageState): Column<JobRow>[] {
+  return [
+    labelled("Job", (job) => h("code", {}, job.id.slice(0, 8)), { rowHeader: true }),
+    labelled("Kind / step", (job) => [
+      job.kind.replace(/_/g, " "),
+      job.plan_step ? h("span", { class: "muted block" }, stepTitle(job.plan_step, job.kind)) : null,
+    ]),
+    labelled("Status", (job) => [
+      statusBadge(job.status),
+      ` ${Math.round((job.progress ?? 0) * 100)} %`,
+      job.error
+        ? h("span", { class: "muted block job-error" }, plainWorkerError(job.error).slice(0, 200))
+        : null,
+    ]),
+    labelled("Plan / patient", planAndPatientLinks),
+    labelled("Started", (job) =>
+      job.started_at ? formatTime(job.started_at) : `queued since ${formatTime(job.created_at)}`,
+    ),
+    labelled("Duration", (job) => duration(job.started_at, job.finished_at, job.duration_s), {
+      numeric: true,
+    }),
+    labelled("Worker", (job) => job.worker_host ?? "—"),
+    labelled(
+      "Organisation",
+      (job) => state.organisationName.get(job.organisation_id) ?? job.organisation_id.slice(0, 8),
+      { wideOnly: true },
+    ),
+    labelled("", (job) => jobActions(state, job), { hiddenLabel: "Actions" }),
+  ];
+}
+
+/** Links to a job's plan and patient. */
+function planAndPatientLinks(job: AdminJobPublic): Child {
+  return [
+    job.plan_id
+      ? h("a", { href: `/plans/${job.plan_id}`, "aria-label": `Plan of job ${job.id.slice(0, 8)}` }, "Plan")
+      : h("span", { class: "muted" }, "no plan"),
+    job.patient_id
+      ? h("a", { class: "block", href: `/patients/${job.patient_id}` }, job.patient_mrn ?? "Patient")
+      : null,
+  ];
+}
+
+/** Cancel (a queued or running job) or retry (a failed or cancelled one). */
+function jobActions(state: JobsPageState, job: AdminJobPublic): HTMLElement {
+  const button = (action: "cancel" | "retry", look: string, text: string) =>
+    h(
+      "button",
+      {
+        type: "button",
+        class: `button ${look}`,
+        "aria-label": `${text} job ${job.id.slice(0, 8)}`,
+        onclick: () => void actOnJob(state, job, action),
+      },
+      text,
+    );
+  return h(
+    "div",
+    { class: "row-actions" },
+    ["queued", "running"].includes(job.status) ? button("cancel", "danger", "Cancel") : null,
+    ["failed", "cancelled"].includes(job.status) ? button("retry", "secondary", "Retry") : null,
+  );
 }
 
 /** A time of day with seconds (a job's start), or "—". */
