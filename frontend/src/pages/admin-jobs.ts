@@ -57,6 +57,7 @@ export async function adminJobsPage(context: RouteContext): Promise<Page> {
     feedback: h("div", { class: "form-feedback" }),
     refreshed: h("p", { class: "muted", "aria-live": "off" }),
   };
+  const filters = filterForm(context.query, organisations, kinds);
   await refreshJobs(state);
   pollJobs(state);
   return {
@@ -68,7 +69,7 @@ export async function adminJobsPage(context: RouteContext): Promise<Page> {
       h("h2", {}, "Workers"),
       state.workersArea,
       h("h2", {}, "All jobs"),
-      filterForm(context.query, organisations, kinds),
+      filters,
       state.refreshed,
       state.feedback,
       state.jobsArea,
