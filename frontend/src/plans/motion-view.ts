@@ -3,7 +3,7 @@
  * positions `stick_figure.points_m`, sagittal plane, x forward and y up, metres) next to its
  * joint-angle plots, with the limiting instants of the cup optima for this activity marked on both.
  */
-import type { PlotlyStatic } from "plotly.js-dist-min";
+import type { Data, Layout, PlotlyStatic } from "plotly.js-dist-min";
 
 import { h, uniqueId } from "../dom";
 import { PLOT_CONFIG, whenAttached } from "./plotly";
@@ -62,6 +62,43 @@ export function instantPhase(times: number[], t: number, movementEndS: number | 
   return "";
 }
 
+type StickFigure = NonNullable<PredictedMotion["stick_figure"]>;
+
+/** The joint-angle plot and what moving its time cursor needs. */
+interface AnglePlot {
+  element: HTMLElement;
+  /** The limiting instants' lines, drawn under the cursor. */
+  instantShapes: Layout[];
+  plotted: boolean;
+}
+
+/** The stick figure's drawing: the joints' positions per frame and the SVG parts a frame moves. */
+interface FigureDrawing {
+  figure: StickFigure;
+  points: number[][][];
+  svg: SVGSVGElement;
+  body: SVGPolylineElement;
+  heel: SVGLineElement;
+  dots: SVGCircleElement[];
+  head: SVGCircleElement;
+}
+
+/** The animation's state: the frame shown, the play timer, and what a frame updates. */
+interface Player {
+  Plotly: PlotlyStatic;
+  times: number[];
+  instants: MarkedInstant[];
+  signal: AbortSignal;
+  drawing: FigureDrawing;
+  plot: AnglePlot;
+  sliderId: string;
+  slider: HTMLInputElement;
+  timeLabel: HTMLOutputElement;
+  play: HTMLButtonElement;
+  frame: number;
+  timer: number | null;
+}
+
 export function motionView(
   Plotly: PlotlyStatic,
   name: string,
@@ -71,9 +108,63 @@ export function motionView(
 ): HTMLElement {
   const times = motion.series.time_s;
   const figure = motion.stick_figure;
+  const status = motionSummary(name, motion);
+  const [limitation, comparison] = motionNotes(motion);
+  const plot = anglePlot(Plotly, name, motion, instants, signal);
+
+  if (!figure || times.length === 0) {
+    return h(
+      "article",
+      { class: "motion-view" },
+      h("h3", {}, name),
+      status,
+      limitation,
+      comparison,
+      h("p", {}, "No joint positions were stored for this motion."),
+      plot.element,
+    );
+  }
+
+  const player = createPlayer(Plotly, times, instants, signal, stickFigure(name, figure), plot);
+  wirePlayer(player);
+  drawFrame(player, 0, false);
+  const jumps = jumpButtons(player, motion);
+
+  return h(
+    "article",
+    { class: "motion-view", "data-motion": name },
+    h("h3", {}, name),
+    status,
+    limitation,
+    comparison,
+    h(
+      "div",
+      { class: "motion-grid" },
+      h(
+        "div",
+        { class: "stick-panel" },
+        player.drawing.svg,
+        h(
+          "div",
+          { class: "player" },
+          player.play,
+          h("label", { for: player.sliderId, class: "visually-hidden" }, `Frame of ${name}`),
+          player.slider,
+          player.timeLabel,
+        ),
+        jumps.length > 0 ? h("div", { class: "instant-jumps" }, jumps) : null,
+      ),
+      plot.element,
+    ),
+  );
+}
+
+/** The motion in one paragraph: its movement, seat-off, peaks and how long it is shown; or that it did not converge. */
+function motionSummary(name: string, motion: PredictedMotion): HTMLElement {
+  const times = motion.series.time_s;
   const seriesEnd = times.length > 0 ? times[times.length - 1] : 0;
   const hipLoadAbove = motion.hip_load_check?.above_measured === true;
-  const status = h(
+  return h(
     "p",
     { class: motion.converged === false ? "notice error" : "muted", "data-testid": "motion-summary" },
     motion.converged === false
@@ -100,6 +191,10 @@ export function motionView(
             : "",
         ].join(""),
   );
+}
+
+/** The hip load's limitation and the comparison with a measured motion, for a converged prediction. */
+function motionNotes(motion: PredictedMotion): [HTMLElement | null, HTMLElement | null] {
   const limitation =
     motion.converged !== false && motion.hip_load_limitation
       ? h(
@@ -112,23 +207,50 @@ export function motionView(
     motion.converged !== false && motion.motion_comparison
       ? h("p", { class: "muted", "data-testid": "motion-comparison" }, motion.motion_comparison)
       : null;
+  return [limitation, comparison];
+}
 
-  const anglePlot = h("div", {
+/** The joint angles over time with the limiting instants and a time cursor, plotted once attached. */
+function anglePlot(
+  Plotly: PlotlyStatic,
+  name: string,
+  motion: PredictedMotion,
+  instants: MarkedInstant[],
+  signal: AbortSignal,
+): AnglePlot {
+  const element = h("div", {
     class: "angle-plot",
     "data-testid": "joint-angle-plot",
     role: "img",
     "aria-label": `Joint angles of ${name}`,
   });
-  const angleTraces = Object.entries(motion.series.joint_angles_deg).map(([joint, values], k) => ({
+  const plot: AnglePlot = { element, instantShapes: instants.map(instantShape), plotted: false };
+  const traces = angleTraces(motion);
+  const layout = angleLayout(motion, instants, plot.instantShapes);
+  whenAttached(
+    element,
+    () => void Plotly.newPlot(element, traces, layout, PLOT_CONFIG).then(() => (plot.plotted = true)),
+    signal,
+  );
+  return plot;
+}
+
+/** One line per joint angle, told apart by colour and dash. */
+function angleTraces(motion: PredictedMotion): Data[] {
+  return Object.entries(motion.series.joint_angles_deg).map(([joint, values], k) => ({
     type: "scatter",
     mode: "lines",
-    x: times,
+    x: motion.series.time_s,
     y: values,
     name: joint,
     line: { color: JOINT_COLOURS[k % JOINT_COLOURS.length], dash: DASHES[k % DASHES.length], width: 2 },
     hovertemplate: `${joint} %{y:.1f}° at %{x:.2f} s<extra></extra>`,
   }));
-  const instantShapes = instants.map((m) => ({
+}
+
+/** A limiting instant's dashed line across the plot. */
+function instantShape(m: MarkedInstant): Layout {
+  return {
     type: "line",
     xref: "x",
     yref: "paper",
@@ -137,7 +259,26 @@ export function motionView(
     y0: 0,
     y1: 1,
     line: { color: "#1a1f24", width: 2, dash: "dash" },
-  }));
+  };
+}
+
+/** The time cursor's line at `t`. */
+function cursorShape(t: number): Layout {
+  return {
+    type: "line",
+    xref: "x",
+    yref: "paper",
+    x0: t,
+    x1: t,
+    y0: 0,
+    y1: 1,
+    line: { color: "#0072B2", width: 1 },
+  };
+}
+
+function angleLayout(motion: PredictedMotion, instants: MarkedInstant[], instantShapes: Layout[]): Layout {
+  const times = motion.series.time_s;
+  const seriesEnd = times.length > 0 ? times[times.length - 1] : 0;
   const instantLabels = instants.map((m, k) => ({
     x: m.time_s,
     y: 1 - 0.08 * k,
@@ -150,17 +291,7 @@ export function motionView(
     font: { size: 10 },
     bgcolor: "rgba(255,255,255,0.85)",
   }));
-  const cursor = (t: number) => ({
-    type: "line",
-    xref: "x",
-    yref: "paper",
-    x0: t,
-    x1: t,
-    y0: 0,
-    y1: 1,
-    line: { color: "#0072B2", width: 1 },
-  });
-  const angleLayout = {
+  return {
     height: 320,
     margin: { l: 52, r: 12, t: 12, b: 44 },
     // the unit on every tick too, not only in the axis title; the axis spans the movement shown (the
@@ -172,46 +303,15 @@ export function motionView(
     },
     yaxis: { title: { text: "Joint angle (°)" }, ticksuffix: "°" },
     legend: { orientation: "h", y: -0.25, font: { size: 11 } },
-    shapes: [...instantShapes, cursor(times[0] ?? 0)],
+    shapes: [...instantShapes, cursorShape(times[0] ?? 0)],
     annotations: instantLabels,
   };
-  let plotted = false;
-  whenAttached(
-    anglePlot,
-    () => void Plotly.newPlot(anglePlot, angleTraces, angleLayout, PLOT_CONFIG).then(() => (plotted = true)),
-    signal,
-  );
+}
 
-  if (!figure || times.length === 0) {
-    return h(
-      "article",
-      { class: "motion-view" },
-      h("h3", {}, name),
-      status,
-      limitation,
-      comparison,
-      h("p", {}, "No joint positions were stored for this motion."),
-      anglePlot,
-    );
-  }
-
-  // Fixed view box over all frames, so the figure moves within a still frame.
+/** The stick figure's SVG: ground, foot, and the body, head and joints a frame moves. */
+function stickFigure(name: string, figure: StickFigure): FigureDrawing {
   const points = figure.joints.map((joint) => figure.points_m[joint] ?? []);
-  const xs = points
-    .flat()
-    .map((p) => p[0])
-    .concat([figure.heel_x_m ?? 0, figure.toe_x_m ?? 0]);
-  const ys = points
-    .flat()
-    .map((p) => p[1])
-    .concat([0]);
-  const pad = 0.15;
-  const [xMin, xMax, yMin, yMax] = [
-    Math.min(...xs) - pad,
-    Math.max(...xs) + pad,
-    Math.min(...ys) - 0.05,
-    Math.max(...ys) + 0.3,
-  ];
+  const [xMin, xMax, yMin, yMax] = figureBounds(figure, points);
   const svg = svgElement("svg", {
     viewBox: `${xMin} ${-yMax} ${xMax - xMin} ${yMax - yMin}`,
     class: "stick-figure",
@@ -241,7 +341,32 @@ export function motionView(
   const dots = figure.joints.map(() => svgElement("circle", { r: 0.022, fill: "#D55E00" }));
   const head = svgElement("circle", { r: 0.09, fill: "#ffffff", stroke: "#0072B2", "stroke-width": 0.025 });
   svg.append(heel, body, head, ...dots);
+  return { figure, points, svg, body, heel, dots, head };
+}
 
+/** A fixed view box over all frames (x min, x max, y min, y max, m), so the figure moves within a still frame. */
+function figureBounds(figure: StickFigure, points: number[][][]): [number, number, number, number] {
+  const xs = points
+    .flat()
+    .map((p) => p[0])
+    .concat([figure.heel_x_m ?? 0, figure.toe_x_m ?? 0]);
+  const ys = points
+    .flat()
+    .map((p) => p[1])
+    .concat([0]);
+  const pad = 0.15;
+  return [Math.min(...xs) - pad, Math.max(...xs) + pad, Math.min(...ys) - 0.05, Math.max(...ys) + 0.3];
+}
+
+/** The player's controls (play button, frame slider, time reading) at frame 0, not playing. */
+function createPlayer(
+  Plotly: PlotlyStatic,
+  times: number[],
+  instants: MarkedInstant[],
+  signal: AbortSignal,
+  drawing: FigureDrawing,
+  plot: AnglePlot,
+): Player {
   const sliderId = uniqueId("frame");
   const slider = h("input", {
     id: sliderId,
@@ -254,112 +379,113 @@ export function motionView(
   });
   const timeLabel = h("output", { for: sliderId, class: "frame-time" });
   const play = h("button", { type: "button", class: "button secondary", "aria-pressed": "false" }, "▶ Play");
-  let frame = 0;
-  let timer: number | null = null;
+  return {
+    Plotly,
+    times,
+    instants,
+    signal,
+    drawing,
+    plot,
+    sliderId,
+    slider,
+    timeLabel,
+    play,
+    frame: 0,
+    timer: null,
+  };
+}
 
-  function draw(k: number, updatePlot: boolean): void {
-    frame = k;
-    const at = points.map((series) => series[k] ?? series[series.length - 1]);
-    body.setAttribute("points", at.map(([x, y]) => `${x},${-y}`).join(" "));
-    at.forEach(([x, y], j) => {
-      dots[j].setAttribute("cx", String(x));
-      dots[j].setAttribute("cy", String(-y));
-    });
-    // The head sits on the trunk line, one head radius and a neck beyond the shoulder.
-    const [lumbar, shoulder] = [at[figure!.joints.indexOf("lumbar")], at[figure!.joints.indexOf("shoulder")]];
-    if (lumbar && shoulder) {
-      const [dx, dy] = [shoulder[0] - lumbar[0], shoulder[1] - lumbar[1]];
-      const length = Math.hypot(dx, dy) || 1;
-      head.setAttribute("cx", String(shoulder[0] + (dx / length) * 0.13));
-      head.setAttribute("cy", String(-(shoulder[1] + (dy / length) * 0.13)));
-    }
-    const ankle = at[figure!.joints.indexOf("ankle")];
-    if (ankle) {
-      heel.setAttribute("x1", String(ankle[0]));
-      heel.setAttribute("y1", String(-ankle[1]));
-      heel.setAttribute("x2", String(figure!.heel_x_m ?? ankle[0]));
-      heel.setAttribute("y2", "0");
-    }
-    slider.value = String(k);
-    const near = instants.find((m) => nearestFrame(times, m.time_s) === k);
-    timeLabel.textContent = `t = ${times[k].toFixed(2)} s${near ? ` · limiting instant (${near.label})` : ""}`;
-    if (updatePlot && plotted && !signal.aborted)
-      void Plotly.relayout(anglePlot, { shapes: [...instantShapes, cursor(times[k])] });
-  }
-
-  function stop(): void {
-    if (timer !== null) window.clearInterval(timer);
-    timer = null;
-    play.textContent = "▶ Play";
-    play.setAttribute("aria-pressed", "false");
-    draw(frame, true);
-  }
-
-  function start(): void {
-    if (frame >= times.length - 1) frame = 0;
-    const stepMs = Math.max(
-      16,
-      ((times[times.length - 1] - times[0]) / Math.max(1, times.length - 1)) * 1000,
-    );
-    timer = window.setInterval(() => {
-      if (signal.aborted || frame >= times.length - 1) {
-        stop();
-        return;
-      }
-      draw(frame + 1, false);
-    }, stepMs);
-    play.textContent = "❚❚ Pause";
-    play.setAttribute("aria-pressed", "true");
-  }
-
-  play.addEventListener("click", () => (timer === null ? start() : stop()));
-  slider.addEventListener("input", () => {
-    if (timer !== null) stop();
-    draw(Number(slider.value), true);
+/** Play / pause, the slider, and the timer's end when the page is left. */
+function wirePlayer(player: Player): void {
+  player.play.addEventListener("click", () =>
+    player.timer === null ? startPlaying(player) : stopPlaying(player),
+  );
+  player.slider.addEventListener("input", () => {
+    if (player.timer !== null) stopPlaying(player);
+    drawFrame(player, Number(player.slider.value), true);
   });
-  signal.addEventListener("abort", () => timer !== null && window.clearInterval(timer), { once: true });
-  draw(0, false);
+  player.signal.addEventListener("abort", () => player.timer !== null && window.clearInterval(player.timer), {
+    once: true,
+  });
+}
 
-  const jumps = instants.map((m) =>
+/** One button per limiting instant, showing the frame nearest it. */
+function jumpButtons(player: Player, motion: PredictedMotion): HTMLButtonElement[] {
+  const { times } = player;
+  return player.instants.map((m) =>
     h(
       "button",
       {
         type: "button",
         class: "button secondary",
         onclick: () => {
-          if (timer !== null) stop();
-          draw(nearestFrame(times, m.time_s), true);
+          if (player.timer !== null) stopPlaying(player);
+          drawFrame(player, nearestFrame(times, m.time_s), true);
         },
       },
       `Go to limiting instant ${m.label} (${m.time_s.toFixed(2)} s${instantPhase(times, m.time_s, motion.movement_end_s)})`,
     ),
   );
+}
 
-  return h(
-    "article",
-    { class: "motion-view", "data-motion": name },
-    h("h3", {}, name),
-    status,
-    limitation,
-    comparison,
-    h(
-      "div",
-      { class: "motion-grid" },
-      h(
-        "div",
-        { class: "stick-panel" },
-        svg,
-        h(
-          "div",
-          { class: "player" },
-          play,
-          h("label", { for: sliderId, class: "visually-hidden" }, `Frame of ${name}`),
-          slider,
-          timeLabel,
-        ),
-        jumps.length > 0 ? h("div", { class: "instant-jumps" }, jumps) : null,
-      ),
-      anglePlot,
-    ),
-  );
+/** Show frame `k`: the figure, the slider, the time reading and (`updatePlot`) the plot's cursor. */
+function drawFrame(player: Player, k: number, updatePlot: boolean): void {
+  const { times, plot } = player;
+  player.frame = k;
+  poseFigure(player.drawing, k);
+  player.slider.value = String(k);
+  const near = player.instants.find((m) => nearestFrame(times, m.time_s) === k);
+  player.timeLabel.textContent = `t = ${times[k].toFixed(2)} s${near ? ` · limiting instant (${near.label})` : ""}`;
+  if (updatePlot && plot.plotted && !player.signal.aborted)
+    void player.Plotly.relayout(plot.element, { shapes: [...plot.instantShapes, cursorShape(times[k])] });
+}
+
+/** Move the figure's body, joints, head and heel to frame `k`. */
+function poseFigure(drawing: FigureDrawing, k: number): void {
+  const { figure, body, dots, head, heel } = drawing;
+  const at = drawing.points.map((series) => series[k] ?? series[series.length - 1]);
+  body.setAttribute("points", at.map(([x, y]) => `${x},${-y}`).join(" "));
+  at.forEach(([x, y], j) => {
+    dots[j].setAttribute("cx", String(x));
+    dots[j].setAttribute("cy", String(-y));
+  });
+  // The head sits on the trunk line, one head radius and a neck beyond the shoulder.
+  const [lumbar, shoulder] = [at[figure.joints.indexOf("lumbar")], at[figure.joints.indexOf("shoulder")]];
+  if (lumbar && shoulder) {
+    const [dx, dy] = [shoulder[0] - lumbar[0], shoulder[1] - lumbar[1]];
+    const length = Math.hypot(dx, dy) || 1;
+    head.setAttribute("cx", String(shoulder[0] + (dx / length) * 0.13));
+    head.setAttribute("cy", String(-(shoulder[1] + (dy / length) * 0.13)));
+  }
+  const ankle = at[figure.joints.indexOf("ankle")];
+  if (ankle) {
+    heel.setAttribute("x1", String(ankle[0]));
+    heel.setAttribute("y1", String(-ankle[1]));
+    heel.setAttribute("x2", String(figure.heel_x_m ?? ankle[0]));
+    heel.setAttribute("y2", "0");
+  }
+}
+
+function stopPlaying(player: Player): void {
+  if (player.timer !== null) window.clearInterval(player.timer);
+  player.timer = null;
+  player.play.textContent = "▶ Play";
+  player.play.setAttribute("aria-pressed", "false");
+  drawFrame(player, player.frame, true);
+}
+
+/** Play from the frame shown (from the start when at the end), at the series' own pace (≥ 16 ms a frame). */
+function startPlaying(player: Player): void {
+  const { times } = player;
+  if (player.frame >= times.length - 1) player.frame = 0;
+  const stepMs = Math.max(16, ((times[times.length - 1] - times[0]) / Math.max(1, times.length - 1)) * 1000);
+  player.timer = window.setInterval(() => {
+    if (player.signal.aborted || player.frame >= times.length - 1) {
+      stopPlaying(player);
+      return;
+    }
+    drawFrame(player, player.frame + 1, false);
+  }, stepMs);
+  player.play.textContent = "❚❚ Pause";
+  player.play.setAttribute("aria-pressed", "true");
 }
