@@ -63,90 +63,149 @@ export async function newKneePlanPage(context: RouteContext): Promise<Page> {
   };
 }
 
+/** The form's fields, each also in `all` under the API's path for it (where a refusal is shown). */
+interface KneeFields {
+  all: Map<string, Field>;
+  patient: Field;
+  implant: Field;
+  calibration: Field;
+  targets: Record<"I_LD" | "I_LB" | "alpha_VV_deg", Field>;
+  preset: Field;
+  weights: Record<keyof typeof WEIGHT_WORDS, Field>;
+  boundsMm: Field;
+  boundsDeg: Field;
+  iterations: Field;
+}
+
 function kneeForm(patients: PatientPublic[], wanted: string | null, signal: AbortSignal): HTMLElement {
-  const fields = new Map<string, Field>();
-  const add = <F extends Field>(path: string, f: F): F => {
-    fields.set(path, f);
-    return f;
+  const all = new Map<string, Field>();
+  const fields: KneeFields = {
+    all,
+    patient: register(all, "patient_id", patientField(patients, wanted)),
+    implant: register(all, "knee.knee_implant_id", implantField()),
+    calibration: register(all, "knee.calibration_upload_id", calibrationField()),
+    targets: targetFields(all),
+    preset: register(all, "knee.preset", presetField()),
+    weights: weightFields(all),
+    boundsMm: register(
+      all,
+      "knee.bounds_mm",
+      field("Bound of each translation", numberInput({ value: 2, min: 0.1, max: 10, step: 0.1 }), {
+        unit: "± mm",
+      }),
+    ),
+    boundsDeg: register(
+      all,
+      "knee.bounds_deg",
+      field("Bound of each rotation", numberInput({ value: 3, min: 0.1, max: 15, step: 0.1 }), {
+        unit: "± °",
+      }),
+    ),
+    iterations: register(
+      all,
+      "knee.max_iterations",
+      field("Optimiser iterations (at most)", numberInput({ value: 15, min: 1, max: 50, step: 1 })),
+    ),
   };
-  const patient = add(
-    "patient_id",
-    field(
-      "Patient",
+  wireCalibration(fields, wanted, signal);
+  const custom = customWeights(fields);
+  const feedback = h("div", { role: "alert" });
+  const submit = h(
+    "button",
+    { type: "submit", class: "button primary", "data-testid": "knee-plan-submit" },
+    "Start the knee plan",
+  );
+  const onSubmit = (e: Event) => void submitKneePlan(e, fields, feedback, submit, signal);
+  return h(
+    "section",
+    { class: "knee-plan-page" },
+    pageHeading("New knee plan (TKA)"),
+    h(
+      "form",
+      { class: "knee-plan-form", novalidate: true, onsubmit: onSubmit },
+      feedback,
+      fields.patient.element,
+      fields.implant.element,
+      fields.calibration.element,
       h(
-        "select",
-        { name: "patient" },
-        h("option", { value: "" }, "Choose a patient…"),
-        patients.map((p) =>
-          h(
-            "option",
-            { value: p.id, selected: p.id === wanted },
-            `${p.external_id} · ${p.sex}, born ${p.birth_year}`,
-          ),
+        "fieldset",
+        {},
+        h("legend", {}, "Targets (what the optimised placement aims at)"),
+        Object.values(fields.targets).map((t) => t.element),
+      ),
+      fields.preset.element,
+      custom,
+      h(
+        "fieldset",
+        {},
+        h("legend", {}, "Limits of the search (each move from the reference placement)"),
+        fields.boundsMm.element,
+        fields.boundsDeg.element,
+        fields.iterations.element,
+      ),
+      h("div", { class: "form-actions" }, submit),
+    ),
+  );
+}
+
+/** `f`, noted in `all` under the API's `path` for it. */
+function register<F extends Field>(all: Map<string, Field>, path: string, f: F): F {
+  all.set(path, f);
+  return f;
+}
+
+function patientField(patients: PatientPublic[], wanted: string | null): Field {
+  return field(
+    "Patient",
+    h(
+      "select",
+      { name: "patient" },
+      h("option", { value: "" }, "Choose a patient…"),
+      patients.map((p) =>
+        h(
+          "option",
+          { value: p.id, selected: p.id === wanted },
+          `${p.external_id} · ${p.sex}, born ${p.birth_year}`,
         ),
       ),
-      { hint: "Height, mass, age and conditions come from the profile." },
     ),
+    { hint: "Height, mass, age and conditions come from the profile." },
   );
-  const implant = add(
-    "knee.knee_implant_id",
-    field(
-      "Knee implant",
-      h(
-        "select",
-        { name: "knee_implant" },
-        h("option", { value: "" }, "Grand Challenge DM implant (default)"),
-      ),
-      { hint: "Stored knee implant records carry no articular geometry yet." },
-    ),
+}
+
+function implantField(): Field {
+  return field(
+    "Knee implant",
+    h("select", { name: "knee_implant" }, h("option", { value: "" }, "Grand Challenge DM implant (default)")),
+    { hint: "Stored knee implant records carry no articular geometry yet." },
   );
-  const calibration = add(
-    "knee.calibration_upload_id",
-    field(
-      "Calibrate ligaments to this patient's measured knee forces",
-      h("select", { name: "calibration", "data-testid": "knee-calibration" }),
-      {
-        hint:
-          "Fits each ligament bundle's slack length (within ±10 %) to the measured medial and lateral knee " +
-          "forces before the evaluation. Measured forces of another movement than the " +
-          "sit-to-stand are fitted too, and the result says so.",
-      },
-    ),
+}
+
+/** The choice of measured knee forces to calibrate to, hidden until the patient has some. */
+function calibrationField(): Field {
+  const calibration = field(
+    "Calibrate ligaments to this patient's measured knee forces",
+    h("select", { name: "calibration", "data-testid": "knee-calibration" }),
+    {
+      hint:
+        "Fits each ligament bundle's slack length (within ±10 %) to the measured medial and lateral knee " +
+        "forces before the evaluation. Measured forces of another movement than the " +
+        "sit-to-stand are fitted too, and the result says so.",
+    },
   );
   calibration.element.hidden = true;
-  const describeUpload = (u: UploadPublic) =>
-    `${u.filename} (${(u.activity ?? "other").replace(/-/g, " ")}, uploaded ${u.created_at.slice(0, 10)})`;
-  async function loadMeasurements(patientId: string): Promise<void> {
-    const select = calibration.input as HTMLSelectElement;
-    replaceChildren(select);
-    calibration.element.hidden = true;
-    if (!patientId) return;
-    const found = await unwrap(
-      api.GET("/api/v1/uploads", {
-        params: { query: { patient_id: patientId, purpose: "knee_forces", limit: 50 } },
-        signal,
-      }),
-    );
-    if (patient.input.value !== patientId || found.data.length === 0) return;
-    replaceChildren(
-      select,
-      h("option", { value: "" }, "No: nominal ligament slack lengths"),
-      found.data.map((u) => h("option", { value: u.id }, `Yes: ${describeUpload(u)}`)),
-    );
-    calibration.element.hidden = false;
-  }
-  patient.input.addEventListener("change", () => {
-    loadMeasurements(patient.input.value).catch(() => {
-      calibration.element.hidden = true;
-    });
-  });
-  if (wanted) void loadMeasurements(wanted).catch(() => undefined);
+  return calibration;
+}
+
+/** The three targets (load distribution, ligament balance, varus/valgus angle), 0 by default. */
+function targetFields(all: Map<string, Field>): KneeFields["targets"] {
   const targetField = (name: string, label: string, unit: string, hint: string, min: number, max: number) =>
-    add(
+    register(
+      all,
       `knee.targets.${name}`,
       field(label, numberInput({ value: 0, min, max, step: 0.01 }), { unit, hint }),
     );
-  const targets = {
+  return {
     I_LD: targetField(
       "I_LD",
       "Target load distribution (I_LD, 0 = equal medial/lateral)",
@@ -174,33 +233,44 @@ function kneeForm(patients: PatientPublic[], wanted: string | null, signal: Abor
       10,
     ),
   };
-  const preset = add(
-    "knee.preset",
-    field(
-      "What the placement aims at",
-      h(
-        "select",
-        { name: "preset" },
-        PRESETS.map((p) => h("option", { value: p.value }, p.label)),
-        h("option", { value: CUSTOM_WEIGHTS }, "Custom weights"),
-      ),
-      { hint: PRESETS[0]?.weights ?? "" },
+}
+
+/** Table 5.3's weightings (the default first) or custom weights; the hint gives the weights in words. */
+function presetField(): Field {
+  return field(
+    "What the placement aims at",
+    h(
+      "select",
+      { name: "preset" },
+      PRESETS.map((p) => h("option", { value: p.value }, p.label)),
+      h("option", { value: CUSTOM_WEIGHTS }, "Custom weights"),
     ),
+    { hint: PRESETS[0]?.weights ?? "" },
   );
+}
+
+/** The three custom weights, 1 by default. */
+function weightFields(all: Map<string, Field>): KneeFields["weights"] {
   const weightField = (name: keyof typeof WEIGHT_WORDS) =>
-    add(
+    register(
+      all,
       `knee.weights.${name}`,
       field(
         `Weight of ${WEIGHT_WORDS[name]}${WEIGHT_PER[name] ? ` (${WEIGHT_PER[name]})` : ""}`,
         numberInput({ value: 1, min: 0, max: 100, step: 0.1 }),
       ),
     );
-  const weights = { w_LD: weightField("w_LD"), w_LB: weightField("w_LB"), w_VV: weightField("w_VV") };
+  return { w_LD: weightField("w_LD"), w_LB: weightField("w_LB"), w_VV: weightField("w_VV") };
+}
+
+/** The custom weights' fieldset, shown when the preset choice is "Custom weights" (its hint follows the choice). */
+function customWeights(fields: KneeFields): HTMLFieldSetElement {
+  const { preset } = fields;
   const custom = h(
     "fieldset",
     { class: "knee-weights", hidden: true },
     h("legend", {}, "Custom weights (how much each target counts; 0 ignores it)"),
-    Object.values(weights).map((w) => w.element),
+    Object.values(fields.weights).map((w) => w.element),
   );
   const presetHint = preset.element.querySelector(".field-hint");
   preset.input.addEventListener("change", () => {
@@ -211,114 +281,114 @@ function kneeForm(patients: PatientPublic[], wanted: string | null, signal: Abor
         "Set the three weights below.";
     }
   });
-  const boundsMm = add(
-    "knee.bounds_mm",
-    field("Bound of each translation", numberInput({ value: 2, min: 0.1, max: 10, step: 0.1 }), {
-      unit: "± mm",
+  return custom;
+}
+
+function describeUpload(u: UploadPublic): string {
+  return `${u.filename} (${(u.activity ?? "other").replace(/-/g, " ")}, uploaded ${u.created_at.slice(0, 10)})`;
+}
+
+/** The calibration choice follows the chosen patient (and the patient in the URL, at once). */
+function wireCalibration(fields: KneeFields, wanted: string | null, signal: AbortSignal): void {
+  const { patient, calibration } = fields;
+  patient.input.addEventListener("change", () => {
+    loadMeasurements(fields, patient.input.value, signal).catch(() => {
+      calibration.element.hidden = true;
+    });
+  });
+  if (wanted) void loadMeasurements(fields, wanted, signal).catch(() => undefined);
+}
+
+/** Offer the patient's measured knee forces for calibration; the choice stays hidden when there are none. */
+async function loadMeasurements(fields: KneeFields, patientId: string, signal: AbortSignal): Promise<void> {
+  const { patient, calibration } = fields;
+  const select = calibration.input as HTMLSelectElement;
+  replaceChildren(select);
+  calibration.element.hidden = true;
+  if (!patientId) return;
+  const found = await unwrap(
+    api.GET("/api/v1/uploads", {
+      params: { query: { patient_id: patientId, purpose: "knee_forces", limit: 50 } },
+      signal,
     }),
   );
-  const boundsDeg = add(
-    "knee.bounds_deg",
-    field("Bound of each rotation", numberInput({ value: 3, min: 0.1, max: 15, step: 0.1 }), { unit: "± °" }),
+  if (patient.input.value !== patientId || found.data.length === 0) return;
+  replaceChildren(
+    select,
+    h("option", { value: "" }, "No: nominal ligament slack lengths"),
+    found.data.map((u) => h("option", { value: u.id }, `Yes: ${describeUpload(u)}`)),
   );
-  const iterations = add(
-    "knee.max_iterations",
-    field("Optimiser iterations (at most)", numberInput({ value: 15, min: 1, max: 50, step: 1 })),
-  );
-  const feedback = h("div", { role: "alert" });
-  const submit = h(
-    "button",
-    { type: "submit", class: "button primary", "data-testid": "knee-plan-submit" },
-    "Start the knee plan",
-  );
+  calibration.element.hidden = false;
+}
 
-  async function onSubmit(event: Event): Promise<void> {
-    event.preventDefault();
-    clearFieldErrors(fields.values());
-    replaceChildren(feedback);
-    submit.disabled = true;
-    try {
-      // An empty box is left out (the API's default); text in a number box stops here, unsent.
-      const reader = FormReader.start();
-      if (!patient.input.value) reader.note("patient_id", "Choose the patient this plan is for.");
-      const inKnee = reader.within("knee");
-      const inTargets = inKnee.within("targets");
-      const inWeights = inKnee.within("weights");
-      const knee: KneePlanPart = {
-        targets: {
-          I_LD: inTargets.optionalNumber("I_LD", targets.I_LD.input),
-          I_LB: inTargets.optionalNumber("I_LB", targets.I_LB.input),
-          alpha_VV_deg: inTargets.optionalNumber("alpha_VV_deg", targets.alpha_VV_deg.input),
-        },
-        bounds_mm: inKnee.optionalNumber("bounds_mm", boundsMm.input),
-        bounds_deg: inKnee.optionalNumber("bounds_deg", boundsDeg.input),
-        max_iterations: inKnee.optionalNumber("max_iterations", iterations.input),
-      };
-      if (implant.input.value) knee.knee_implant_id = implant.input.value;
-      if (!calibration.element.hidden && calibration.input.value) {
-        knee.calibration_upload_id = calibration.input.value;
-      }
-      if (preset.input.value === CUSTOM_WEIGHTS) {
-        knee.weights = {
-          w_LD: inWeights.number("w_LD", weights.w_LD.input),
-          w_LB: inWeights.number("w_LB", weights.w_LB.input),
-          w_VV: inWeights.number("w_VV", weights.w_VV.input),
-        };
-      } else {
-        knee.preset = inKnee.choice(
-          "preset",
-          preset.input.value,
-          PRESETS.map((p) => p.value),
-        );
-      }
-      reader.check();
-      const body: PlanCreate = { patient_id: patient.input.value, knee };
-      const plan = await unwrap(api.POST("/api/v1/plans", { body, signal }));
-      setFlash(
-        "Knee planning started: the co-simulation, the sensitivity and the optimisation run in the background.",
-      );
-      navigate(`/plans/${plan.id}`);
-    } catch (error) {
-      if (signal.aborted) return;
-      if (error instanceof ApiProblem) {
-        const unclaimed = showFieldErrors(error, fields);
-        replaceChildren(feedback, errorNotice(["The plan was not started.", ...unclaimed].join(" ")));
-      } else {
-        replaceChildren(feedback, errorNotice(`The plan was not started. ${describeError(error)}`));
-      }
-    } finally {
-      submit.disabled = false;
-    }
+/** The plan's body from the form; throws (nothing sent) when a box cannot be read or the patient is missing. */
+function readKneePlan(fields: KneeFields): PlanCreate {
+  const { patient, targets, weights, preset, calibration } = fields;
+  // An empty box is left out (the API's default); text in a number box stops here, unsent.
+  const reader = FormReader.start();
+  if (!patient.input.value) reader.note("patient_id", "Choose the patient this plan is for.");
+  const inKnee = reader.within("knee");
+  const inTargets = inKnee.within("targets");
+  const inWeights = inKnee.within("weights");
+  const knee: KneePlanPart = {
+    targets: {
+      I_LD: inTargets.optionalNumber("I_LD", targets.I_LD.input),
+      I_LB: inTargets.optionalNumber("I_LB", targets.I_LB.input),
+      alpha_VV_deg: inTargets.optionalNumber("alpha_VV_deg", targets.alpha_VV_deg.input),
+    },
+    bounds_mm: inKnee.optionalNumber("bounds_mm", fields.boundsMm.input),
+    bounds_deg: inKnee.optionalNumber("bounds_deg", fields.boundsDeg.input),
+    max_iterations: inKnee.optionalNumber("max_iterations", fields.iterations.input),
+  };
+  if (fields.implant.input.value) knee.knee_implant_id = fields.implant.input.value;
+  if (!calibration.element.hidden && calibration.input.value) {
+    knee.calibration_upload_id = calibration.input.value;
   }
+  if (preset.input.value === CUSTOM_WEIGHTS) {
+    knee.weights = {
+      w_LD: inWeights.number("w_LD", weights.w_LD.input),
+      w_LB: inWeights.number("w_LB", weights.w_LB.input),
+      w_VV: inWeights.number("w_VV", weights.w_VV.input),
+    };
+  } else {
+    knee.preset = inKnee.choice(
+      "preset",
+      preset.input.value,
+      PRESETS.map((p) => p.value),
+    );
+  }
+  reader.check();
+  return { patient_id: patient.input.value, knee };
+}
 
-  return h(
-    "section",
-    { class: "knee-plan-page" },
-    pageHeading("New knee plan (TKA)"),
-    h(
-      "form",
-      { class: "knee-plan-form", novalidate: true, onsubmit: (e: Event) => void onSubmit(e) },
-      feedback,
-      patient.element,
-      implant.element,
-      calibration.element,
-      h(
-        "fieldset",
-        {},
-        h("legend", {}, "Targets (what the optimised placement aims at)"),
-        Object.values(targets).map((t) => t.element),
-      ),
-      preset.element,
-      custom,
-      h(
-        "fieldset",
-        {},
-        h("legend", {}, "Limits of the search (each move from the reference placement)"),
-        boundsMm.element,
-        boundsDeg.element,
-        iterations.element,
-      ),
-      h("div", { class: "form-actions" }, submit),
-    ),
-  );
+/** POST the plan and open its page; a refusal is shown at the fields it names and in `feedback`. */
+async function submitKneePlan(
+  event: Event,
+  fields: KneeFields,
+  feedback: HTMLElement,
+  submit: HTMLButtonElement,
+  signal: AbortSignal,
+): Promise<void> {
+  event.preventDefault();
+  clearFieldErrors(fields.all.values());
+  replaceChildren(feedback);
+  submit.disabled = true;
+  try {
+    const body = readKneePlan(fields);
+    const plan = await unwrap(api.POST("/api/v1/plans", { body, signal }));
+    setFlash(
+      "Knee planning started: the co-simulation, the sensitivity and the optimisation run in the background.",
+    );
+    navigate(`/plans/${plan.id}`);
+  } catch (error) {
+    if (signal.aborted) return;
+    if (error instanceof ApiProblem) {
+      const unclaimed = showFieldErrors(error, fields.all);
+      replaceChildren(feedback, errorNotice(["The plan was not started.", ...unclaimed].join(" ")));
+    } else {
+      replaceChildren(feedback, errorNotice(`The plan was not started. ${describeError(error)}`));
+    }
+  } finally {
+    submit.disabled = false;
+  }
 }
