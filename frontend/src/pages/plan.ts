@@ -47,6 +47,24 @@ export function stepTitle(step: string | null | undefined, kind: string): string
   return step;
 }
 
+/** The plan page's parts that follow the plan, and the plan as last read. */
+interface PlanView {
+  planId: string;
+  plan: PlanPublic;
+  signal: AbortSignal;
+  overallBar: HTMLProgressElement;
+  overallPercent: HTMLElement;
+  overallMessage: HTMLElement;
+  overallBadge: HTMLElement;
+  cancel: HTMLButtonElement;
+  steps: HTMLDetailsElement;
+  jobList: HTMLElement;
+  outcome: HTMLElement;
+  results: HTMLElement;
+  cards: Map<string, ProgressCard>;
+  patientLink: HTMLAnchorElement;
+}
+
 export async function planPage(context: RouteContext): Promise<Page> {
   const [planId] = context.params;
   let plan: PlanPublic;
@@ -61,169 +79,190 @@ export async function planPage(context: RouteContext): Promise<Page> {
       content: h("section", {}, pageHeading("Plan not available"), errorNotice(describeError(error))),
     };
   }
+  const view = planView(planId, plan, context.signal);
+  wireCancel(view);
+  renderPlan(view, plan);
+  void followPlan(view);
+  return { title: plan.name ? `Plan ${plan.name}` : "Plan", content: planLayout(view, plan) };
+}
 
-  const overallBar = h("progress", {
-    max: "1",
-    value: "0",
-    "aria-label": "Overall progress",
-    "data-testid": "plan-progress",
-  });
-  const overallPercent = h("span", { class: "progress-percent", "data-testid": "plan-percent" });
-  const overallMessage = h("p", { class: "progress-message" });
-  const overallBadge = h("span", { "data-testid": "plan-status" });
-  const cancel = h("button", { type: "button", class: "button danger" }, "Cancel plan");
+/** The page's parts for `plan`, before its first rendering. */
+function planView(planId: string, plan: PlanPublic, signal: AbortSignal): PlanView {
   const jobList = h("div", { class: "plan-jobs" });
-  const outcome = h("div", { class: "plan-outcome" });
-  const results = h("div", { class: "plan-results" });
-  const cards = new Map<string, ProgressCard>();
-  const patientLink = h("a", { href: `/patients/${plan.patient_id}` }, "the patient's page");
-  // the link reads the patient's MRN once it is known (the plan carries only the patient's id)
+  return {
+    planId,
+    plan,
+    signal,
+    overallBar: h("progress", {
+      max: "1",
+      value: "0",
+      "aria-label": "Overall progress",
+      "data-testid": "plan-progress",
+    }),
+    overallPercent: h("span", { class: "progress-percent", "data-testid": "plan-percent" }),
+    overallMessage: h("p", { class: "progress-message" }),
+    overallBadge: h("span", { "data-testid": "plan-status" }),
+    cancel: h("button", { type: "button", class: "button danger" }, "Cancel plan"),
+    jobList,
+    outcome: h("div", { class: "plan-outcome" }),
+    results: h("div", { class: "plan-results" }),
+    cards: new Map(),
+    patientLink: patientLink(plan),
+    steps: h(
+      "details",
+      { class: "plan-steps", open: !RESULT_PLAN_STATUSES.includes(plan.status) },
+      h("summary", {}, "Calculation steps"),
+      jobList,
+    ),
+  };
+}
+
+/** A link to the plan's patient, reading the patient's MRN once it is known (the plan carries only the id). */
+function patientLink(plan: PlanPublic): HTMLAnchorElement {
+  const link = h("a", { href: `/patients/${plan.patient_id}` }, "the patient's page");
   void unwrap(api.GET("/api/v1/patients/{patient_id}", { params: { path: { patient_id: plan.patient_id } } }))
     .then((patient) => {
-      patientLink.textContent = `patient ${patient.external_id}`;
+      link.textContent = `patient ${patient.external_id}`;
     })
     .catch(() => undefined);
+  return link;
+}
 
+/** The page: heading, the patient, the overall progress with its cancel button, the steps, the outcome. */
+function planLayout(view: PlanView, plan: PlanPublic): HTMLElement {
+  return h(
+    "section",
+    { class: "plan-page" },
+    pageHeading(
+      plan.name ? `Plan ${plan.name}` : "Plan",
+      h("a", { class: "button secondary", href: `/patients/${plan.patient_id}` }, "Back to patient"),
+    ),
+    h(
+      "p",
+      { class: "muted" },
+      `Created ${formatDateTime(plan.created_at)}. `,
+      "Patient: ",
+      view.patientLink,
+      ".",
+    ),
+    h(
+      "div",
+      { class: "job-card plan-overall" },
+      h("p", { class: "job-title" }, h("span", {}, "Overall progress"), view.overallBadge),
+      h("div", { class: "progress-row" }, view.overallBar, view.overallPercent),
+      view.overallMessage,
+      view.cancel,
+    ),
+    view.steps,
+    view.outcome,
+    view.results,
+  );
+}
+
+/** Cancel the plan once confirmed; the answer is rendered as the plan's new state. */
+function wireCancel(view: PlanView): void {
+  const { cancel } = view;
   cancel.addEventListener("click", async () => {
     if (!window.confirm("Cancel this plan? Running calculations stop and no result is stored.")) return;
     cancel.disabled = true;
     try {
-      render(
-        await unwrap(api.POST("/api/v1/plans/{plan_id}/cancel", { params: { path: { plan_id: planId } } })),
+      renderPlan(
+        view,
+        await unwrap(
+          api.POST("/api/v1/plans/{plan_id}/cancel", { params: { path: { plan_id: view.planId } } }),
+        ),
       );
     } catch (error) {
-      replaceChildren(outcome, errorNotice(`The plan could not be cancelled. ${describeError(error)}`));
+      replaceChildren(view.outcome, errorNotice(`The plan could not be cancelled. ${describeError(error)}`));
       cancel.disabled = false;
     }
   });
+}
 
-  const steps = h(
-    "details",
-    { class: "plan-steps", open: !RESULT_PLAN_STATUSES.includes(plan.status) },
-    h("summary", {}, "Calculation steps"),
-    jobList,
-  );
-
-  function render(current: PlanPublic): void {
-    // Once the result is in, the steps fold away: the maps are what the surgeon came for.
-    if (RESULT_PLAN_STATUSES.includes(current.status) && !RESULT_PLAN_STATUSES.includes(plan.status))
-      steps.open = false;
-    plan = current;
-    replaceChildren(overallBadge, statusBadge(current.status));
-    const fraction = Math.min(1, Math.max(0, current.progress));
-    overallBar.value = fraction;
-    overallPercent.textContent = `${Math.round(fraction * 100)} %`;
-    overallMessage.textContent = current.status === "running" ? current.progress_message : "";
-    overallMessage.hidden = overallMessage.textContent === "";
-    cancel.hidden = TERMINAL_PLAN_STATUSES.includes(current.status);
-    for (const job of current.jobs) {
-      let card = cards.get(job.id);
-      if (!card) {
-        const title = stepTitle(job.plan_step, job.kind);
-        card = progressCard({ title, succeeded: "Done.", failed: `${title} failed` });
-        card.element.dataset.planStep = job.plan_step ?? "";
-        cards.set(job.id, card);
-        jobList.append(card.element);
-      }
-      card.update(job);
+/** Show `current`: status, overall progress, the cancel button while it runs, and a card per job. */
+function renderPlan(view: PlanView, current: PlanPublic): void {
+  // Once the result is in, the steps fold away: the maps are what the surgeon came for.
+  if (RESULT_PLAN_STATUSES.includes(current.status) && !RESULT_PLAN_STATUSES.includes(view.plan.status))
+    view.steps.open = false;
+  view.plan = current;
+  replaceChildren(view.overallBadge, statusBadge(current.status));
+  const fraction = Math.min(1, Math.max(0, current.progress));
+  view.overallBar.value = fraction;
+  view.overallPercent.textContent = `${Math.round(fraction * 100)} %`;
+  view.overallMessage.textContent = current.status === "running" ? current.progress_message : "";
+  view.overallMessage.hidden = view.overallMessage.textContent === "";
+  view.cancel.hidden = TERMINAL_PLAN_STATUSES.includes(current.status);
+  for (const job of current.jobs) {
+    let card = view.cards.get(job.id);
+    if (!card) {
+      const title = stepTitle(job.plan_step, job.kind);
+      card = progressCard({ title, succeeded: "Done.", failed: `${title} failed` });
+      card.element.dataset.planStep = job.plan_step ?? "";
+      view.cards.set(job.id, card);
+      view.jobList.append(card.element);
     }
+    card.update(job);
   }
+}
 
-  function explainFailure(current: PlanPublic): void {
-    const failed = current.jobs.filter((job: JobPublic) => job.status === "failed");
-    if (current.status === "cancelled") {
-      replaceChildren(
-        outcome,
-        h("p", { class: "notice info", role: "status" }, "■ This plan was cancelled; it has no result."),
-      );
-      return;
-    }
+/** Why a plan has no result: cancelled, or the failed step and its reason. */
+function explainFailure(view: PlanView, current: PlanPublic): void {
+  const failed = current.jobs.filter((job: JobPublic) => job.status === "failed");
+  if (current.status === "cancelled") {
     replaceChildren(
-      outcome,
-      errorNotice(
-        failed.length > 0
-          ? `The plan failed at the step “${stepTitle(failed[0].plan_step, failed[0].kind)}”: ${plainWorkerError(failed[0].error)}`
-          : `The plan failed: ${current.progress_message || "no step reported a reason."}`,
-        h("p", {}, "You can start a new plan with changed settings from ", patientLink, "."),
-      ),
+      view.outcome,
+      h("p", { class: "notice info", role: "status" }, "■ This plan was cancelled; it has no result."),
     );
+    return;
   }
+  replaceChildren(
+    view.outcome,
+    errorNotice(
+      failed.length > 0
+        ? `The plan failed at the step “${stepTitle(failed[0].plan_step, failed[0].kind)}”: ${plainWorkerError(failed[0].error)}`
+        : `The plan failed: ${current.progress_message || "no step reported a reason."}`,
+      h("p", {}, "You can start a new plan with changed settings from ", view.patientLink, "."),
+    ),
+  );
+}
 
-  async function follow(): Promise<void> {
-    let failures = 0;
-    while (!TERMINAL_PLAN_STATUSES.includes(plan.status)) {
-      await sleep(PLAN_POLL_INTERVAL_MS, context.signal);
-      if (context.signal.aborted) return;
-      try {
-        render(
-          await unwrap(
-            api.GET("/api/v1/plans/{plan_id}", {
-              params: { path: { plan_id: planId } },
-              signal: context.signal,
-            }),
-          ),
-        );
-        if (failures >= MAX_POLL_FAILURES) replaceChildren(outcome); // contact is back: the notice goes
-        failures = 0;
-      } catch (error) {
-        if (context.signal.aborted) return;
-        failures += 1;
-        if (failures >= MAX_POLL_FAILURES) {
-          // the server may be restarting (its supervisor brings it back): say so, and keep trying,
-          // less often, so the page picks the plan up again without a reload
-          replaceChildren(
-            outcome,
-            errorNotice(
-              `Lost contact with the server while following the plan; still trying. ${describeError(error)}`,
-              h(
-                "button",
-                { type: "button", class: "button secondary", onclick: () => location.reload() },
-                "Reload",
-              ),
-            ),
-          );
-          await sleep(Math.min(failures, 10) * PLAN_POLL_INTERVAL_MS, context.signal);
-        }
+/** Poll the plan every second until it ends (or the page is left), then show its results or why it has none. */
+async function followPlan(view: PlanView): Promise<void> {
+  const { signal } = view;
+  let failures = 0;
+  while (!TERMINAL_PLAN_STATUSES.includes(view.plan.status)) {
+    await sleep(PLAN_POLL_INTERVAL_MS, signal);
+    if (signal.aborted) return;
+    try {
+      renderPlan(
+        view,
+        await unwrap(
+          api.GET("/api/v1/plans/{plan_id}", { params: { path: { plan_id: view.planId } }, signal }),
+        ),
+      );
+      if (failures >= MAX_POLL_FAILURES) replaceChildren(view.outcome); // contact is back: the notice goes
+      failures = 0;
+    } catch (error) {
+      if (signal.aborted) return;
+      failures += 1;
+      if (failures >= MAX_POLL_FAILURES) {
+        // the server may be restarting (its supervisor brings it back): say so, and keep trying,
+        // less often, so the page picks the plan up again without a reload
+        replaceChildren(view.outcome, lostContactNotice(error));
+        await sleep(Math.min(failures, 10) * PLAN_POLL_INTERVAL_MS, signal);
       }
     }
-    clearShownFlash(); // "Planning started…" no longer holds
-    if (RESULT_PLAN_STATUSES.includes(plan.status)) await showResults(planId, results, context.signal);
-    else explainFailure(plan);
   }
+  clearShownFlash(); // "Planning started…" no longer holds
+  if (RESULT_PLAN_STATUSES.includes(view.plan.status)) await showResults(view.planId, view.results, signal);
+  else explainFailure(view, view.plan);
+}
 
-  render(plan);
-  void follow();
-
-  return {
-    title: plan.name ? `Plan ${plan.name}` : "Plan",
-    content: h(
-      "section",
-      { class: "plan-page" },
-      pageHeading(
-        plan.name ? `Plan ${plan.name}` : "Plan",
-        h("a", { class: "button secondary", href: `/patients/${plan.patient_id}` }, "Back to patient"),
-      ),
-      h(
-        "p",
-        { class: "muted" },
-        `Created ${formatDateTime(plan.created_at)}. `,
-        "Patient: ",
-        patientLink,
-        ".",
-      ),
-      h(
-        "div",
-        { class: "job-card plan-overall" },
-        h("p", { class: "job-title" }, h("span", {}, "Overall progress"), overallBadge),
-        h("div", { class: "progress-row" }, overallBar, overallPercent),
-        overallMessage,
-        cancel,
-      ),
-      steps,
-      outcome,
-      results,
-    ),
-  };
+function lostContactNotice(error: unknown): HTMLElement {
+  return errorNotice(
+    `Lost contact with the server while following the plan; still trying. ${describeError(error)}`,
+    h("button", { type: "button", class: "button secondary", onclick: () => location.reload() }, "Reload"),
+  );
 }
 
 async function showResults(planId: string, container: HTMLElement, signal: AbortSignal): Promise<void> {
@@ -260,14 +299,21 @@ async function showResults(planId: string, container: HTMLElement, signal: Abort
           `⚠ Needs review before use: ${result.review_reason}`,
         )
       : null,
-    result.cup ? recommendationCard(result.recommendation, result.cup.combined, result.cup.mobility_effect) : null,
+    result.cup
+      ? recommendationCard(result.recommendation, result.cup.combined, result.cup.mobility_effect)
+      : null,
     h("div", { class: "report-actions" }, report, reportStatus),
     result.cup ? hipResults(Plotly, result, result.cup, signal) : null,
     result.knee ? kneeResultView(Plotly, result.knee, signal) : null,
   );
 }
 
-function hipResults(Plotly: PlotlyStatic, result: PlanResult, cup: PlanCupResult, signal: AbortSignal): HTMLElement[] {
+function hipResults(
+  Plotly: PlotlyStatic,
+  result: PlanResult,
+  cup: PlanCupResult,
+  signal: AbortSignal,
+): HTMLElement[] {
   const rows = result.optima_table;
   const motions = result.predicted_motions;
   const recorded = result.recorded_motions ?? {};
