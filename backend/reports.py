@@ -79,8 +79,6 @@ def _durations(motion) -> str:  # noqa: ANN001
     if motion is None:
         return "duration ?"
     done = "back upright" if motion.activity == "stoop" else "risen"
-    if motion.movement_end_s is None:
-        return f"{done} by {_fmt(motion.duration_s, ' s')}"
     return f"movement 0–{motion.movement_end_s:.2f} s ({done} by {motion.duration_s:.2f} s)"
 
 
@@ -234,13 +232,12 @@ def _hip_section(plan: Plan, result: PlanResult, images: dict[str, bytes], style
         name = activity.get("name") or activity.get("activity")
         if activity["type"] == "predicted":
             motion = result.predicted_motions.get(name)
-            condition = (getattr(motion, "condition", None) or {}).get("name", "?") if motion else "?"
+            condition = motion.condition.get("name", "?") if motion else "?"
             details = (f"predicted {activity['activity']}, condition {condition}, "
                        f"{_durations(motion)}, peak hip flexion "
                        f"{_fmt(motion.peak_hip_flexion_deg if motion else None)}, "
                        f"{'the simulation converged' if motion and motion.converged else 'the simulation did NOT converge'}")
-            for sentence in (getattr(motion, "hip_load_limitation", None) if motion else None,
-                             getattr(motion, "motion_comparison", None) if motion else None):
+            for sentence in (motion.hip_load_limitation, motion.motion_comparison) if motion else ():
                 if sentence:
                     details += ". " + sentence
         elif activity["type"] == "recorded":

@@ -20,17 +20,12 @@ class JobParameters(BaseModel):
 
 
 class JobResultModel(BaseModel):
-    """Base of every kind's result: the runner's output is validated against it before it is
-    stored, so the stored JSON is what the OpenAPI spec says. Units are in the field names."""
+    """Base of every kind's result and of each block in it (those the engine's ``to_json`` writes
+    too: every key declared, unknown ones refused): the runner's output is validated against it
+    before it is stored, so the stored JSON is what the OpenAPI spec says. Units are in the field
+    names."""
 
     model_config = ConfigDict(extra="forbid")
-
-
-class EngineBlock(BaseModel):
-    """A block of a result written by the engine's own ``to_json`` (its keys are the engine's CLI
-    schema): the fields the service and the UI read are typed, the rest pass through."""
-
-    model_config = ConfigDict(extra="allow")
 
 
 @dataclass(frozen=True)

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from backend.jobs.contract import EngineBlock
+from backend.jobs.contract import JobResultModel
 
 
-class HipLoadCheck(EngineBlock):
+class HipLoadCheck(JobResultModel):
     """The peak hip contact force (predicted, or computed from a recorded motion) against the range
     measured in vivo (``engine.predictive.plausibility``)."""
 

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, Field, model_validator
 
 from backend.db.models import PlanStatus
-from backend.jobs.contract import EngineBlock
+from backend.jobs.hip_load import HipLoadCheck
 from backend.jobs.kinds.cup_optimisation import (
     CupOptimisationResult,
     CupSettings,
@@ -33,12 +33,9 @@ from backend.jobs.kinds.knee_placement import KneePlacementResult, KneeTargetFie
 from backend.jobs.kinds.knee_sensitivity import KneeSensitivityResult
 from backend.jobs.kinds.predictive_simulation import (
     ConditionName,
-    PelvicTiltsUsed,
     PredictedActivityFields,
-    PredictedSeries,
-    StickFigure,
+    PredictedMotionFields,
 )
-from backend.jobs.hip_load import HipLoadCheck
 from backend.jobs.motions import MotionInput
 from backend.schemas.common import Line, ORMModel
 from backend.schemas.jobs import JobPublic
@@ -130,29 +127,11 @@ class PlanCupResult(CupOptimisationResult):
     job_id: uuid.UUID
 
 
-class PredictedMotion(EngineBlock):
+class PredictedMotion(PredictedMotionFields):
     """A predicted activity's result without its frames (those are the cup job's input)."""
 
     job_id: uuid.UUID
-    activity: str
     converged: bool
-    ipopt_status: str
-    iterations: int
-    duration_s: float
-    lift_off_s: float | None = None
-    peak_hip_flexion_deg: float
-    peak_hip_contact_force_bw: float
-    pelvic_tilts: PelvicTiltsUsed | None = None
-    start_hip_flexion_deg: float | None = None
-    # None in results stored before these fields existed
-    movement_end_s: float | None = None
-    simulated_until_s: float | None = None
-    series_until_s: float | None = None
-    hip_load_check: HipLoadCheck | None = None
-    hip_load_limitation: str | None = None
-    motion_comparison: str | None = Field(None, description="The predicted motion against a measured one, in words")
-    series: PredictedSeries
-    stick_figure: StickFigure
 
 
 class RecordedMotion(BaseModel):
@@ -166,12 +145,10 @@ class RecordedMotion(BaseModel):
     peak_hip_force_bw: float = Field(description="Peak hip contact force, body weights")
     peak_time_s: float = Field(description="When the peak occurs, s from the recording's start")
     static_optimisation_converged: bool
-    # None in results stored before these fields existed
-    reactions: str | None = Field(None, description="Which reactions were measured and how that was validated, "
-                                                    "in words")
-    hip_load_check: HipLoadCheck | None = None
-    hip_load_limitation: str | None = Field(None, description="In words, when the peak is above the in vivo "
-                                                              "range; null otherwise")
+    reactions: str = Field(description="Which reactions were measured and how that was validated, in words")
+    hip_load_check: HipLoadCheck
+    hip_load_limitation: str | None = Field(description="In words, when the peak is above the in vivo range; "
+                                                        "null otherwise")
 
 
 class _ComponentMove(BaseModel):

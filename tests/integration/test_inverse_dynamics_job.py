@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from backend.jobs.kinds.hip_inverse_dynamics import HipInverseDynamicsResult
+from tests.backfill import refilled
 from tests.conftest import wait_for
 from tests.factories import patient_body, pdf_words
 from tests.integration.conftest import job_when
@@ -31,6 +33,11 @@ def test_inverse_dynamics_job_with_measured_grfs(live, tenant, shared_data):
     check = result["hip_load_check"]
     assert check["peak_bw"] == result["summary"]["peak_hip_force_bw"] and check["in_vivo_range_bw"] == [1.72, 3.90]
     assert (result["hip_load_limitation"] is not None) == check["above_measured"]
+    # migration 0011 gives a result stored before these fields existed what the runner writes now
+    added = ("reactions", "hip_load_check", "hip_load_limitation")
+    filled = refilled("hip_inverse_dynamics", result, added)
+    assert {k: filled[k] for k in added} == {k: result[k] for k in added}
+    HipInverseDynamicsResult.model_validate(filled)
     csv = live.get(f"/api/v1/jobs/{job['id']}/artifacts/frames.csv", headers=tenant.surgeon)
     assert csv.text.startswith("time,hip_flexion,hip_adduction,hip_rotation,force_x,force_y,force_z")
 

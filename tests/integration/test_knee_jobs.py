@@ -13,6 +13,7 @@ from datetime import UTC, datetime, timedelta
 import numpy as np
 import pytest
 
+from tests.backfill import refilled
 from tests.conftest import start_worker, stop_worker, wait_for
 from tests.factories import patient_body
 from tests.integration.conftest import job_when
@@ -79,6 +80,10 @@ def test_knee_evaluation_job_reports_frames_bands_and_provenance(live, tenant):
     assert 1.0 < total.max() / weight_N < 8.0  # loads of a chair rise, body weights
     for band in ("low", "mid", "high"):
         assert all(np.isfinite(result["bands"][band][k]) for k in ("I_LD", "I_LB", "alpha_VV_deg"))
+    # migration 0011 gives a result stored before these fields existed what the runner writes now
+    added = ("solver_converged", "undefined_frames", "band_frames")
+    filled = refilled("knee_evaluation", result, added)
+    assert {k: filled[k] for k in added} == {k: result[k] for k in added}
     _scene_matches_the_result(live, tenant, job_id, frames, result["placement"])
 
 
@@ -270,6 +275,10 @@ def test_knee_placement_job_moves_the_components_within_bounds(live, tenant):
         assert result["optimiser_status"].startswith("stopped at its iteration limit")
         assert not result["converged"]
     assert result["optimiser_status"] and not any(c.isupper() for c in result["optimiser_status"])
+    # migration 0011 gives a result stored before these fields existed what the runner writes now
+    added = ("indices_defined", "at_bounds")
+    filled = refilled("knee_placement", result, added)
+    assert {k: filled[k] for k in added} == {k: result[k] for k in added}
     # the 3D scene shows the optimised placement
     _scene_matches_the_result(live, tenant, job_id, result["frames_after"], result["displacement"])
 

@@ -8,6 +8,7 @@ import uuid
 import pytest
 
 from backend.jobs.kinds.predictive_simulation import PredictiveSimulationParameters, PredictiveSimulationResult
+from tests.backfill import refilled
 
 pytestmark = pytest.mark.slow
 
@@ -58,3 +59,9 @@ def test_a_fresh_build_reports_its_own_progress_and_the_result_ends_with_the_mov
     # the stoop's peak hip load is above the in vivo range (docs/validation.md): stated, with its source
     assert result["hip_load_check"]["above_measured"] is True
     assert "Bergmann et al. 2016" in result["hip_load_limitation"]
+    # migration 0011 gives a result stored before these fields existed what the runner writes now
+    exact = ("movement_end_s", "hip_muscle_count", "hip_load_check", "hip_load_limitation", "motion_comparison")
+    angles = ("start_hip_flexion_deg", "start_pelvic_tilt_deg")
+    filled = refilled("predictive_simulation", result, exact + angles)
+    assert {k: filled[k] for k in exact} == {k: result[k] for k in exact}
+    assert {k: filled[k] for k in angles} == pytest.approx({k: result[k] for k in angles}, abs=1e-9)

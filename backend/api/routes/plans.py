@@ -234,7 +234,7 @@ def recorded_motion(job: Job) -> RecordedMotion:
     return RecordedMotion(job_id=job.id, grf_source=result["grf_source"], **{
         k: result["summary"][k] for k in ("n_frames", "peak_hip_force_bw", "peak_time_s",
                                           "static_optimisation_converged")},
-        **{k: result.get(k) for k in ("reactions", "hip_load_check", "hip_load_limitation")})
+        **{k: result[k] for k in ("reactions", "hip_load_check", "hip_load_limitation")})
 
 
 def knee_result(jobs: dict[str, Job], side: str) -> PlanKneeResult | None:

@@ -13,7 +13,7 @@ from pydantic import Field, model_validator
 
 from backend.core.errors import FieldError
 from backend.db.models import Patient, Upload
-from backend.jobs.contract import CheckContext, EngineBlock, JobKind, JobParameters
+from backend.jobs.contract import CheckContext, JobKind, JobParameters, JobResultModel
 from backend.jobs.frames import FramesColumns
 from backend.jobs.hip_load import HipLoadCheck
 from backend.jobs.queues import DEFAULT_QUEUE
@@ -40,25 +40,45 @@ class HipInverseDynamicsParameters(JobParameters):
         return self
 
 
-class InverseDynamicsSummary(EngineBlock):
+#: the one case an old result cannot fill (migration 0011 fills the rest)
+_SEAT_OFF_UNKNOWN = ("null only in a result with estimated reactions stored before seat-off was reported "
+                     "(2026-12-24): the estimate found it but did not store it")
+
+
+class InverseDynamicsSummary(JobResultModel):
     n_frames: int
     peak_hip_force_bw: float = Field(description="Peak |hip contact force|, body weights")
     peak_time_s: float
     max_reserve_torque_Nm: float
-    frames_with_reserves: int
+    frames_with_reserves: int = Field(description="Frames where a reserve actuator gave 1 N·m or more")
     static_optimisation_converged: bool
+    max_pelvis_residual_force_N: float
+    max_pelvis_residual_moment_Nm: float
+    seat_off_s: list[float] | None = Field(description="Seat-off times, s; " + _SEAT_OFF_UNKNOWN)
+    peak_after_seat_off_bw: list[float] | None = Field(description="Each rise's peak hip force, body weights; "
+                                                                   + _SEAT_OFF_UNKNOWN)
 
 
-class HipInverseDynamicsResult(EngineBlock):
+class HipInverseDynamicsResult(JobResultModel):
     """The engine's inverse-dynamics record (``InverseDynamicsResult.to_dict``) plus the frames
-    columns the cup optimisation reads."""
+    columns the cup optimisation reads. Per-frame arrays are lists over frames."""
 
     source: str
     side: Literal["left", "right"]
+    model: str = Field(description="The musculoskeletal model's name")
     mass_kg: float
     body_weight_N: float
     cutoff_hz: float
     grf_source: str
+    static_optimisation_balance: str = Field(description="Which joints' moments the muscles balanced "
+                                             "(``engine.inverse.settings.Balance``; migration 0011 gave results "
+                                             "from before it was reported the only balance then, eq. 3.14's hip)")
+    static_optimisation_strengths: str = Field(description="Where the muscle strengths came from "
+                                               "(``engine.inverse.settings.StrengthSource``; results from before it "
+                                               "was reported: generic, the only source then)")
+    muscle_geometry: str = Field(description="How the muscle paths were found "
+                                 "(``engine.inverse.settings.GeometrySource``)")
+    frame: str = Field(description="The frames of the forces, in words")
     summary: InverseDynamicsSummary
     notes: list[str]
     time_s: list[float]
@@ -66,15 +86,28 @@ class HipInverseDynamicsResult(EngineBlock):
     hip_adduction_deg: list[float]
     hip_rotation_deg: list[float]
     hip_force_on_head_femur_N: list[list[float]] = Field(description="Per frame (x, y, z), femur frame, N")
+    hip_moment_Nm: list[list[float]] = Field(description="Per frame, the net hip moment, N·m")
+    reserve_torques_Nm: list[list[float]] = Field(description="Per frame, each reserve actuator's torque, N·m")
+    muscle_names: list[str]
+    muscle_forces_N: list[list[float]] = Field(description="Per frame, each muscle's force (muscle_names), N")
+    grf_force_N: dict[str, list[list[float]]] = Field(description="Per side r/l: per frame (x, y, z), ground "
+                                                                  "frame (Y up), N")
+    grf_cop_m: dict[str, list[list[float]]] = Field(description="Per side r/l: centre of pressure per frame, m")
+    support: list[list[int]] | None = Field(description="Per frame (right, left) contact flags when the ground "
+                                                        "reactions were estimated; null when measured")
+    seat_off_s: list[float] | None = Field(description="Seat-off times, s (as in the summary); " + _SEAT_OFF_UNKNOWN)
+    phase: list[str] | None = Field(description="Per frame (``engine.inverse.seat.PHASES``), from measured plates "
+                                                "with a seated phase; otherwise null")
+    joint_torques: dict[str, list[float]] = Field(description="Per coordinate: generalised force per frame, N·m "
+                                                              "(N for translations)")
+    pelvis_residuals: dict[str, list[float]] = Field(description="Per pelvis coordinate: residual per frame, N or "
+                                                                 "N·m")
     frames: FramesColumns
-    # None in results stored before these fields existed
-    reactions: str | None = Field(None, description="Which ground reactions these hip forces rest on (measured "
-                                  "by force plates or estimated from the motion) and how that was validated, in words")
-    hip_load_check: HipLoadCheck | None = Field(None, description="The peak hip force against the range measured "
-                                                "in vivo")
-    hip_load_limitation: str | None = Field(None, description="In words, when the peak is above the range measured "
-                                            "in vivo; null otherwise")
-
+    reactions: str = Field(description="Which ground reactions these hip forces rest on (measured by force "
+                                       "plates or estimated from the motion) and how that was validated, in words")
+    hip_load_check: HipLoadCheck = Field(description="The peak hip force against the range measured in vivo")
+    hip_load_limitation: str | None = Field(description="In words, when the peak is above the range measured in "
+                                                        "vivo; null otherwise")
 
 def check(params: HipInverseDynamicsParameters, ctx: CheckContext) -> None:
     expected = {"motion_upload_id": MOTION_FORMATS, "grf_mot_upload_id": ("mot", "sto"),

@@ -16,7 +16,7 @@ from pydantic import Field
 
 from backend.core.errors import FieldError
 from backend.db.models import Job, JobStatus, KneeImplant, KneeLoadCase, Patient, Upload
-from backend.jobs.contract import CheckContext, EngineBlock, JobKind, JobParameters, JobResultModel
+from backend.jobs.contract import CheckContext, JobKind, JobParameters, JobResultModel
 from backend.jobs.kinds.predictive_simulation import ConditionName, check_chair_height
 from backend.jobs.queues import SIMULATION_QUEUE
 
@@ -141,10 +141,9 @@ class KneeFrame(JobResultModel):
     time_s: float
     knee_flexion_deg: float
     converged: bool
-    band: Literal["low", "mid", "high"] | None = Field(None, description="Flexion band: low < 30°, mid 30–60°, "
-                                                                         "high > 60° (null in older results)")
-    in_movement: bool | None = Field(None, description="Inside the movement (seat-off to the end of the rise) "
-                                                       "that the band means and the cost use (null in older results)")
+    band: Literal["low", "mid", "high"] = Field(description="Flexion band: low < 30°, mid 30–60°, high > 60°")
+    in_movement: bool = Field(description="Inside the movement (seat-off to the end of the rise) that the band "
+                                          "means and the cost use")
     I_LD: float | None = Field(description="Eq. 5.11; null where a compartment is unloaded (undefined)")
     I_LB: float | None = Field(description="Eq. 5.13 over Table 5.1's ligaments; null where one side's "
                                            "ligaments are slack (undefined)")
@@ -232,8 +231,7 @@ class KneeResultProvenance(JobResultModel):
 
     co_simulation: CoSimulationSummary
     implant: str = Field(description="The implant geometry used")
-    implant_geometry: ImplantProvenance | None = Field(None, description="Which geometry (null in results "
-                                                                         "from before uploads existed)")
+    implant_geometry: ImplantProvenance = Field(description="Which geometry")
     ligaments: LigamentSetName
     calibration: KneeCalibrationSummary | None = Field(None, description="The ligaments' calibration to measured "
                                                                          "knee forces (for a sensitivity or a "
@@ -241,12 +239,36 @@ class KneeResultProvenance(JobResultModel):
                                                                          "loads it used); null without one")
 
 
-class KneeEvaluationResult(KneeResultProvenance, EngineBlock):
+class BandFrames(JobResultModel):
+    n_frames: int = Field(description="Converged frames of the movement in the band (those its means use)")
+    undefined: dict[str, int] = Field(description="Per index: of those frames, how many leave it undefined")
+
+
+class KneeBandFrames(JobResultModel):
+    low: BandFrames
+    mid: BandFrames
+    high: BandFrames
+
+
+class UndefinedFrames(JobResultModel):
+    """Converged movement frames where an index is undefined (a compartment unloaded, a side slack)."""
+
+    I_LD: list[int]
+    I_LB: list[int]
+
+
+class KneeEvaluationResult(KneeResultProvenance):
     """``KneeEvaluation.to_json``: frames and band means at the requested placement."""
 
     converged: bool = Field(description="The co-simulation and every 12-DoF frame converged (band means use "
                                         "converged frames only)")
+    solver_converged: bool = Field(description="Every frame of the movement converged in the 12-DoF solve")
     unconverged_frames: list[int]
+    undefined_frames: UndefinedFrames
+    movement_window_s: list[float] | None = Field(description="Seat-off to the end of the rise, s: the frames "
+                                                              "the band means use; null: every frame (loads "
+                                                              "without a window)")
+    band_frames: KneeBandFrames
     solve_time_s: float
     placement: dict[str, dict[str, float]] = Field(description="{femoral|tibial: {dof: mm or deg}}")
     frames: list[KneeFrame]

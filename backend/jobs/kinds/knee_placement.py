@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from backend.jobs.contract import EngineBlock, JobKind, JobParameters
+from backend.jobs.contract import JobKind, JobParameters, JobResultModel
 from backend.jobs.kinds.knee_evaluation import (
     KneeBands,
     KneeCaseFields,
@@ -79,7 +79,11 @@ class PlacementFanOut(FanOutSummary):
     batches: int = Field(description="Gradients whose solves were fanned out")
 
 
-class RecosimulationRound(EngineBlock):
+#: why a field is null in some results stored before it was reported (migration 0011 fills the rest)
+_BEFORE = "null only in a result stored before it was reported (2026-12-24) {}, which does not say"
+
+
+class RecosimulationRound(JobResultModel):
     """One optimisation round (§5.7): its optimum, priced on the loads it was optimised on and on loads
     re-co-simulated at it."""
 
@@ -92,20 +96,28 @@ class RecosimulationRound(EngineBlock):
                                                   "frames-not-converged)")
 
 
-class Recosimulation(EngineBlock):
+class Recosimulation(JobResultModel):
     """The rounds of re-co-simulation (§5.7; ``optimise_recosimulated``)."""
 
     settled: bool = Field(description="The placement moved less than the tolerance in the last round")
     tolerance: float = Field(description="mm for translations, deg for rotations")
     rounds: list[RecosimulationRound] = Field(description="Each round, then the final placement's record")
     co_simulation_statuses: list[str] = Field(description="Every re-co-simulation's status, in order")
-    max_recosimulations: int | None = None
-    wall_time_s: float | None = Field(None, description="Wall time of the re-co-simulations, s")
-    base: str | None = Field(None, description="What the re-co-simulations started from: this job's "
-                                               "co-simulation, or (stored loads) the prediction re-run here")
+    window_s: list[float] | None = Field(description="The reference loads' movement window (seat-off to the end "
+                                                     "of the rise), s; null: every frame")
+    max_recosimulations: int = Field(description="The job's limit on re-co-simulations")
+    wall_time_s: float = Field(description="Wall time of the re-co-simulations, s")
+    base: str = Field(description="What the re-co-simulations started from: this job's co-simulation, or "
+                                  "(stored loads) the prediction re-run here")
 
 
-class KneePlacementResult(KneeResultProvenance, EngineBlock):
+class AtBound(JobResultModel):
+    component: Literal["femoral", "tibial"]
+    dof: str
+    value: float = Field(description="mm or deg: the bound the placement reached")
+
+
+class KneePlacementResult(KneeResultProvenance):
     """``OptimisationResult.to_json`` plus the frames before and after (for the index plots)."""
 
     displacement: dict[str, dict[str, float]] = Field(description="{femoral|tibial: {dof: mm or deg}}, "
@@ -113,17 +125,32 @@ class KneePlacementResult(KneeResultProvenance, EngineBlock):
     cost_before: float = Field(description="J (eq. 5.16, dimensionless) at the reference placement")
     cost_after: float = Field(description="J at the placement found, on loads re-co-simulated there (results "
                                           "from before re-co-simulation: on the reference placement's loads)")
-    fixed_load_cost_after: float | None = Field(None, description="J at the first round's optimum on the reference "
-                                                                  "placement's loads (what cost_after was before "
-                                                                  "re-co-simulation; null in older results)")
-    recosimulation: Recosimulation | None = Field(None, description="null in results from before re-co-simulation")
+    fixed_load_cost_after: float = Field(description="J at the first round's optimum on the reference placement's "
+                                                     "loads (what cost_after was before re-co-simulation)")
+    recosimulation: Recosimulation | None = Field(None, description="null: the loads were not re-co-simulated "
+                                                                    "(results stored before 2026-12-25)")
+    index_cost_before: float = Field(description="J's index terms (no regulariser) at the reference placement")
+    index_cost_after: float = Field(description="J's index terms at the placement found")
+    regularisation_scale: float | None = Field(None, description="λ of eq. 5.16's regulariser ‖X‖²_w (derived from "
+                                                                 "the reference costs); null in results stored "
+                                                                 "before it (2026-12-24), whose regulariser was the "
+                                                                 "unweighted ‖X‖² (λ = 1)")
     bands_before: KneeBands
     bands_after: KneeBands = Field(description="Band means at the placement found, on loads re-co-simulated there")
+    indices_defined: bool = Field(description="Every index is defined at the placement found (no converged frame "
+                                              "of the movement has I_LD or I_LB undefined)")
+    status: str | None = Field(None, description="The engine's account of the outcome in words; "
+                                                 + _BEFORE.format("that did not converge"))
+    trial_solves_converged: bool | None = Field(None, description="Every 12-DoF solve at a trial placement "
+                                                                  "converged; " + _BEFORE.format("that did not "
+                                                                                                 "converge"))
+    at_bounds: list[AtBound] = Field(description="Degrees of freedom whose displacement reached its bound")
     converged: bool = Field(description="Every round's L-BFGS-B reported success, every 12-DoF solve it used "
                                         "converged, every re-co-simulation converged and the placement settled")
     optimiser_message: str = Field(description="L-BFGS-B's own message")
-    optimiser_status: str | None = Field(None, description="The optimiser's outcome in plain words (null in "
-                                                           "results from before it was reported)")
+    optimiser_status: str | None = Field(None, description="The optimiser's outcome in plain words; null in results "
+                                                           "stored before it was reported (2026-12-17), which the "
+                                                           "rest of the result cannot give")
     iterations: int
     evaluations: int
     solve_time_s: float

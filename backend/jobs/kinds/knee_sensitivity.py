@@ -10,7 +10,7 @@ from typing import Literal
 from pydantic import Field
 
 from backend.core.errors import FieldError
-from backend.jobs.contract import EngineBlock, JobKind, JobResultModel
+from backend.jobs.contract import JobKind, JobResultModel
 from backend.jobs.kinds.knee_evaluation import (
     KneeBands,
     KneeEvaluationParameters,
@@ -57,7 +57,7 @@ class FanOutSummary(JobResultModel):
     wall_time_s: float
 
 
-class KneeSensitivityResult(KneeResultProvenance, EngineBlock):
+class KneeSensitivityResult(KneeResultProvenance):
     """``Sensitivity.to_json``: 24 perturbations × 3 bands."""
 
     converged: bool

@@ -8,13 +8,13 @@ Thesis: *Predictive Dynamic Simulation of Human Movement Following Hip and Knee 
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
 from backend.core.errors import FieldError
 from backend.db.models import Patient
-from backend.jobs.contract import CheckContext, EngineBlock, JobKind, JobParameters, JobResultModel
+from backend.jobs.contract import CheckContext, JobKind, JobParameters, JobResultModel
 from backend.jobs.frames import FramesColumns
 from backend.jobs.hip_load import HipLoadCheck
 from backend.jobs.queues import SIMULATION_QUEUE
@@ -69,13 +69,19 @@ class PredictiveSimulationParameters(PredictedActivityFields):
         return self
 
 
-class PredictedSeries(EngineBlock):
-    """Time series of the predicted motion (``Solution.to_json``)."""
+class PredictedSeries(JobResultModel):
+    """Time series of the predicted motion (``Solution.to_json``), per mesh node until ``series_until_s``."""
 
     time_s: list[float]
     joint_angles_deg: dict[str, list[float]]
     joint_velocities_deg_s: dict[str, list[float]]
+    activations: dict[str, list[float]] = Field(description="Per actuator: activation per node, 0–1")
+    chair_force_N: list[list[float]] = Field(description="Per node (anterior, up): the chair's force on the "
+                                                         "buttocks, N")
+    foot_force_N: list[list[float]] = Field(description="Per node (anterior, up): the ground's force on both "
+                                                        "feet, N")
     hip_force_on_head_femur_N: list[list[float]] = Field(description="Per frame (x, y, z), femur frame, N")
+    torques_Nm: dict[str, list[float]] = Field(description="Per joint: actuator torque per node, both sides, N·m")
 
 
 class StickFigure(JobResultModel):
@@ -95,33 +101,69 @@ class PelvicTiltsUsed(JobResultModel):
     sitting_pelvic_tilt_deg: float | None = Field(description="null for a stoop, which does not sit")
 
 
-class PredictiveSimulationResult(EngineBlock):
-    """The converged solution's summary (``Solution.summary``), series, frames and stick figure."""
+class BodyUsed(JobResultModel):
+    height_m: float
+    mass_kg: float
+    sex: Literal["female", "male"] | None
+
+
+class PredictedMotionFields(JobResultModel):
+    """What a predicted motion's result holds besides its frames: ``Solution.summary`` (the engine
+    CLI's keys), the series and the stick figure, the runner's sentences. Results stored before a
+    field existed were back-filled by migration 0011 where the rest of the result gives the value."""
 
     activity: str = Field(description="The engine's name of the motion, e.g. sit_to_stand")
-    condition: dict
-    converged: Literal[True]
+    condition: dict[str, Any] = Field(description="The combined condition the problem was built with "
+                                                  "(``Condition.to_json``: its parameters and schema version)")
+    body: BodyUsed
     ipopt_status: str
     iterations: int
     solve_time_s: float
-    duration_s: float
-    lift_off_s: float | None = None
-    peak_hip_flexion_deg: float
-    peak_hip_contact_force_bw: float
+    build_time_s: float = Field(description="Building the solver (0 when this worker had built it), s")
+    solve_cpu_time_s: float
+    initial_guess: str = Field(description="Where the initial guess came from, in words")
+    hip_muscle_count: int = Field(description="Hip muscles driving the contact force (0: a torque generator, so the "
+                                              "force lacks muscles)")
+    model_version: str
+    code_version: str
+    chair_friction_coefficient: float | None = Field(None, description="The seat's Coulomb friction coefficient the "
+                                                                       "problem enforced; null: no friction cone")
     pelvic_tilts: PelvicTiltsUsed | None = Field(None, description="The patient's tilts used; null: the model's "
                                                                    "own pelvis (seated -13 deg, standing 0 deg)")
-    start_pelvic_tilt_deg: float | None = Field(None, description="Solved pelvis tilt at the start, deg")
-    end_pelvic_tilt_deg: float | None = Field(None, description="Solved pelvis tilt at the end, deg")
-    start_hip_flexion_deg: float | None = Field(None, description="Hip flexion at the start (seated), deg")
-    hip_load_limitation: str | None = Field(None, description="When the peak hip force is above what instrumented "
-                                                                "implants measured: the sentence saying so, with its "
-                                                                "source (the page and the report show it)")
-    motion_comparison: str | None = Field(None, description="How the model's predicted motion of this activity "
-                                                              "compares with a measured one, in words with the "
-                                                              "figures")
+    duration_s: float
+    settling_time_s: float = Field(description="After it every joint speed stays below 5 deg/s, s")
+    lift_off_s: float | None = Field(None, description="End of the seated phase, s; null: the motion has no "
+                                                       "lift-off phase")
+    peak_hip_flexion_deg: float
+    peak_knee_flexion_deg: float
+    peak_lumbar_flexion_deg: float
+    peak_trunk_lean_deg: float
+    peak_hip_contact_force_bw: float
+    movement_end_s: float = Field(description="End of the movement: the first node at or after settling_time_s, s")
+    simulated_until_s: float = Field(description="End of the problem's horizon, s")
+    hip_load_check: HipLoadCheck
+    chair_force_start_bw: float = Field(description="Vertical chair force at the start, body weights")
+    start_hip_flexion_deg: float = Field(description="Hip flexion at the start (seated), deg")
+    start_pelvic_tilt_deg: float = Field(description="Solved pelvis tilt at the start, deg")
+    end_pelvic_tilt_deg: float = Field(description="Solved pelvis tilt at the end of the horizon, deg")
+    objective: float
+    costs_by_term: dict[str, float] = Field(description="Integral of each cost term over the motion, dimensionless")
+    series_until_s: float = Field(description="The series end here (the movement; the quiet standing after it "
+                                              "is left out), s")
+    hip_load_limitation: str | None = Field(description="When the peak hip force is above what instrumented "
+                                                        "implants measured: the sentence saying so, with its "
+                                                        "source (the page and the report show it)")
+    motion_comparison: str | None = Field(description="How the model's predicted motion of this activity "
+                                                      "compares with a measured one, in words with the figures")
     series: PredictedSeries
-    frames: FramesColumns
     stick_figure: StickFigure
+
+
+class PredictiveSimulationResult(PredictedMotionFields):
+    """The converged solution's summary (``Solution.summary``), series, frames and stick figure."""
+
+    converged: Literal[True]
+    frames: FramesColumns
 
 
 def check(params: PredictiveSimulationParameters, ctx: CheckContext) -> None:

@@ -1135,6 +1135,21 @@ export interface components {
             /** Revoked At */
             revoked_at: string | null;
         };
+        /** AtBound */
+        AtBound: {
+            /**
+             * Component
+             * @enum {string}
+             */
+            component: "femoral" | "tibial";
+            /** Dof */
+            dof: string;
+            /**
+             * Value
+             * @description mm or deg: the bound the placement reached
+             */
+            value: number;
+        };
         /** AuditEventPublic */
         AuditEventPublic: {
             /** Action */
@@ -1178,6 +1193,21 @@ export interface components {
             /** Next Cursor */
             next_cursor?: string | null;
         };
+        /** BandFrames */
+        BandFrames: {
+            /**
+             * N Frames
+             * @description Converged frames of the movement in the band (those its means use)
+             */
+            n_frames: number;
+            /**
+             * Undefined
+             * @description Per index: of those frames, how many leave it undefined
+             */
+            undefined: {
+                [key: string]: number;
+            };
+        };
         /**
          * BandIndices
          * @description Band means over converged frames; null when the band has none.
@@ -1198,6 +1228,15 @@ export interface components {
              * @description Varus/valgus angle, eq. 5.15, deg, varus positive
              */
             alpha_VV_deg: number | null;
+        };
+        /** BodyUsed */
+        BodyUsed: {
+            /** Height M */
+            height_m: number;
+            /** Mass Kg */
+            mass_kg: number;
+            /** Sex */
+            sex: ("female" | "male") | null;
         };
         /** Body_auth-token */
         "Body_auth-token": {
@@ -1952,14 +1991,33 @@ export interface components {
         /**
          * HipInverseDynamicsResult
          * @description The engine's inverse-dynamics record (``InverseDynamicsResult.to_dict``) plus the frames
-         *     columns the cup optimisation reads.
+         *     columns the cup optimisation reads. Per-frame arrays are lists over frames.
          */
         HipInverseDynamicsResult: {
             /** Body Weight N */
             body_weight_N: number;
             /** Cutoff Hz */
             cutoff_hz: number;
+            /**
+             * Frame
+             * @description The frames of the forces, in words
+             */
+            frame: string;
             frames: components["schemas"]["FramesColumns"];
+            /**
+             * Grf Cop M
+             * @description Per side r/l: centre of pressure per frame, m
+             */
+            grf_cop_m: {
+                [key: string]: number[][];
+            };
+            /**
+             * Grf Force N
+             * @description Per side r/l: per frame (x, y, z), ground frame (Y up), N
+             */
+            grf_force_N: {
+                [key: string]: number[][];
+            };
             /** Grf Source */
             grf_source: string;
             /** Hip Adduction Deg */
@@ -1972,23 +2030,74 @@ export interface components {
              */
             hip_force_on_head_femur_N: number[][];
             /** @description The peak hip force against the range measured in vivo */
-            hip_load_check?: components["schemas"]["HipLoadCheck"] | null;
+            hip_load_check: components["schemas"]["HipLoadCheck"];
             /**
              * Hip Load Limitation
              * @description In words, when the peak is above the range measured in vivo; null otherwise
              */
-            hip_load_limitation?: string | null;
+            hip_load_limitation: string | null;
+            /**
+             * Hip Moment Nm
+             * @description Per frame, the net hip moment, N·m
+             */
+            hip_moment_Nm: number[][];
             /** Hip Rotation Deg */
             hip_rotation_deg: number[];
+            /**
+             * Joint Torques
+             * @description Per coordinate: generalised force per frame, N·m (N for translations)
+             */
+            joint_torques: {
+                [key: string]: number[];
+            };
             /** Mass Kg */
             mass_kg: number;
+            /**
+             * Model
+             * @description The musculoskeletal model's name
+             */
+            model: string;
+            /**
+             * Muscle Forces N
+             * @description Per frame, each muscle's force (muscle_names), N
+             */
+            muscle_forces_N: number[][];
+            /**
+             * Muscle Geometry
+             * @description How the muscle paths were found (``engine.inverse.settings.GeometrySource``)
+             */
+            muscle_geometry: string;
+            /** Muscle Names */
+            muscle_names: string[];
             /** Notes */
             notes: string[];
+            /**
+             * Pelvis Residuals
+             * @description Per pelvis coordinate: residual per frame, N or N·m
+             */
+            pelvis_residuals: {
+                [key: string]: number[];
+            };
+            /**
+             * Phase
+             * @description Per frame (``engine.inverse.seat.PHASES``), from measured plates with a seated phase; otherwise null
+             */
+            phase: string[] | null;
             /**
              * Reactions
              * @description Which ground reactions these hip forces rest on (measured by force plates or estimated from the motion) and how that was validated, in words
              */
-            reactions?: string | null;
+            reactions: string;
+            /**
+             * Reserve Torques Nm
+             * @description Per frame, each reserve actuator's torque, N·m
+             */
+            reserve_torques_Nm: number[][];
+            /**
+             * Seat Off S
+             * @description Seat-off times, s (as in the summary); null only in a result with estimated reactions stored before seat-off was reported (2026-12-24): the estimate found it but did not store it
+             */
+            seat_off_s: number[] | null;
             /**
              * Side
              * @enum {string}
@@ -1996,11 +2105,24 @@ export interface components {
             side: "left" | "right";
             /** Source */
             source: string;
+            /**
+             * Static Optimisation Balance
+             * @description Which joints' moments the muscles balanced (``engine.inverse.settings.Balance``; migration 0011 gave results from before it was reported the only balance then, eq. 3.14's hip)
+             */
+            static_optimisation_balance: string;
+            /**
+             * Static Optimisation Strengths
+             * @description Where the muscle strengths came from (``engine.inverse.settings.StrengthSource``; results from before it was reported: generic, the only source then)
+             */
+            static_optimisation_strengths: string;
             summary: components["schemas"]["InverseDynamicsSummary"];
+            /**
+             * Support
+             * @description Per frame (right, left) contact flags when the ground reactions were estimated; null when measured
+             */
+            support: number[][] | null;
             /** Time S */
             time_s: number[];
-        } & {
-            [key: string]: unknown;
         };
         /**
          * HipLoadCheck
@@ -2022,8 +2144,6 @@ export interface components {
              * @description The publication the range comes from
              */
             source: string;
-        } & {
-            [key: string]: unknown;
         };
         /**
          * ImplantProvenance
@@ -2104,12 +2224,24 @@ export interface components {
         };
         /** InverseDynamicsSummary */
         InverseDynamicsSummary: {
-            /** Frames With Reserves */
+            /**
+             * Frames With Reserves
+             * @description Frames where a reserve actuator gave 1 N·m or more
+             */
             frames_with_reserves: number;
+            /** Max Pelvis Residual Force N */
+            max_pelvis_residual_force_N: number;
+            /** Max Pelvis Residual Moment Nm */
+            max_pelvis_residual_moment_Nm: number;
             /** Max Reserve Torque Nm */
             max_reserve_torque_Nm: number;
             /** N Frames */
             n_frames: number;
+            /**
+             * Peak After Seat Off Bw
+             * @description Each rise's peak hip force, body weights; null only in a result with estimated reactions stored before seat-off was reported (2026-12-24): the estimate found it but did not store it
+             */
+            peak_after_seat_off_bw: number[] | null;
             /**
              * Peak Hip Force Bw
              * @description Peak |hip contact force|, body weights
@@ -2117,10 +2249,13 @@ export interface components {
             peak_hip_force_bw: number;
             /** Peak Time S */
             peak_time_s: number;
+            /**
+             * Seat Off S
+             * @description Seat-off times, s; null only in a result with estimated reactions stored before seat-off was reported (2026-12-24): the estimate found it but did not store it
+             */
+            seat_off_s: number[] | null;
             /** Static Optimisation Converged */
             static_optimisation_converged: boolean;
-        } & {
-            [key: string]: unknown;
         };
         /** JobCreate */
         JobCreate: {
@@ -2226,6 +2361,12 @@ export interface components {
          * @enum {string}
          */
         JobStatus: "queued" | "running" | "succeeded" | "failed" | "cancelled";
+        /** KneeBandFrames */
+        KneeBandFrames: {
+            high: components["schemas"]["BandFrames"];
+            low: components["schemas"]["BandFrames"];
+            mid: components["schemas"]["BandFrames"];
+        };
         /**
          * KneeBands
          * @description Low < 30°, mid 30–60°, high > 60° knee flexion.
@@ -2356,6 +2497,7 @@ export interface components {
          * @description ``KneeEvaluation.to_json``: frames and band means at the requested placement.
          */
         KneeEvaluationResult: {
+            band_frames: components["schemas"]["KneeBandFrames"];
             bands: components["schemas"]["KneeBands"];
             /** @description The ligaments' calibration to measured knee forces (for a sensitivity or a placement: that of the evaluation whose loads it used); null without one */
             calibration?: components["schemas"]["KneeCalibrationSummary"] | null;
@@ -2372,13 +2514,18 @@ export interface components {
              * @description The implant geometry used
              */
             implant: string;
-            /** @description Which geometry (null in results from before uploads existed) */
-            implant_geometry?: components["schemas"]["ImplantProvenance"] | null;
+            /** @description Which geometry */
+            implant_geometry: components["schemas"]["ImplantProvenance"];
             /**
              * Ligaments
              * @enum {string}
              */
             ligaments: "dm" | "thesis";
+            /**
+             * Movement Window S
+             * @description Seat-off to the end of the rise, s: the frames the band means use; null: every frame (loads without a window)
+             */
+            movement_window_s: number[] | null;
             /**
              * Placement
              * @description {femoral|tibial: {dof: mm or deg}}
@@ -2390,10 +2537,14 @@ export interface components {
             };
             /** Solve Time S */
             solve_time_s: number;
+            /**
+             * Solver Converged
+             * @description Every frame of the movement converged in the 12-DoF solve
+             */
+            solver_converged: boolean;
             /** Unconverged Frames */
             unconverged_frames: number[];
-        } & {
-            [key: string]: unknown;
+            undefined_frames: components["schemas"]["UndefinedFrames"];
         };
         /**
          * KneeFoldedMove
@@ -2445,16 +2596,17 @@ export interface components {
             alpha_VV_deg: number;
             /**
              * Band
-             * @description Flexion band: low < 30°, mid 30–60°, high > 60° (null in older results)
+             * @description Flexion band: low < 30°, mid 30–60°, high > 60°
+             * @enum {string}
              */
-            band?: ("low" | "mid" | "high") | null;
+            band: "low" | "mid" | "high";
             /** Converged */
             converged: boolean;
             /**
              * In Movement
-             * @description Inside the movement (seat-off to the end of the rise) that the band means and the cost use (null in older results)
+             * @description Inside the movement (seat-off to the end of the rise) that the band means and the cost use
              */
-            in_movement?: boolean | null;
+            in_movement: boolean;
             /**
              * Itb Moment Nm
              * @description The iliotibial band's moment about the tibial AP axis, N·m (not part of I_LB); null without one
@@ -2670,6 +2822,11 @@ export interface components {
          * @description ``OptimisationResult.to_json`` plus the frames before and after (for the index plots).
          */
         KneePlacementResult: {
+            /**
+             * At Bounds
+             * @description Degrees of freedom whose displacement reached its bound
+             */
+            at_bounds: components["schemas"]["AtBound"][];
             /** @description Band means at the placement found, on loads re-co-simulated there */
             bands_after: components["schemas"]["KneeBands"];
             bands_before: components["schemas"]["KneeBands"];
@@ -2710,9 +2867,9 @@ export interface components {
             fan_out?: components["schemas"]["PlacementFanOut"] | null;
             /**
              * Fixed Load Cost After
-             * @description J at the first round's optimum on the reference placement's loads (what cost_after was before re-co-simulation; null in older results)
+             * @description J at the first round's optimum on the reference placement's loads (what cost_after was before re-co-simulation)
              */
-            fixed_load_cost_after?: number | null;
+            fixed_load_cost_after: number;
             /** Frames After */
             frames_after: components["schemas"]["KneeFrame"][];
             /** Frames Before */
@@ -2722,8 +2879,23 @@ export interface components {
              * @description The implant geometry used
              */
             implant: string;
-            /** @description Which geometry (null in results from before uploads existed) */
-            implant_geometry?: components["schemas"]["ImplantProvenance"] | null;
+            /** @description Which geometry */
+            implant_geometry: components["schemas"]["ImplantProvenance"];
+            /**
+             * Index Cost After
+             * @description J's index terms at the placement found
+             */
+            index_cost_after: number;
+            /**
+             * Index Cost Before
+             * @description J's index terms (no regulariser) at the reference placement
+             */
+            index_cost_before: number;
+            /**
+             * Indices Defined
+             * @description Every index is defined at the placement found (no converged frame of the movement has I_LD or I_LB undefined)
+             */
+            indices_defined: boolean;
             /** Iterations */
             iterations: number;
             /**
@@ -2738,17 +2910,30 @@ export interface components {
             optimiser_message: string;
             /**
              * Optimiser Status
-             * @description The optimiser's outcome in plain words (null in results from before it was reported)
+             * @description The optimiser's outcome in plain words; null in results stored before it was reported (2026-12-17), which the rest of the result cannot give
              */
             optimiser_status?: string | null;
-            /** @description null in results from before re-co-simulation */
+            /** @description null: the loads were not re-co-simulated (results stored before 2026-12-25) */
             recosimulation?: components["schemas"]["Recosimulation"] | null;
+            /**
+             * Regularisation Scale
+             * @description λ of eq. 5.16's regulariser ‖X‖²_w (derived from the reference costs); null in results stored before it (2026-12-24), whose regulariser was the unweighted ‖X‖² (λ = 1)
+             */
+            regularisation_scale?: number | null;
             /** Solve Time S */
             solve_time_s: number;
+            /**
+             * Status
+             * @description The engine's account of the outcome in words; null only in a result stored before it was reported (2026-12-24) that did not converge, which does not say
+             */
+            status?: string | null;
             targets: components["schemas"]["KneeTargets"];
+            /**
+             * Trial Solves Converged
+             * @description Every 12-DoF solve at a trial placement converged; null only in a result stored before it was reported (2026-12-24) that did not converge, which does not say
+             */
+            trial_solves_converged?: boolean | null;
             weights: components["schemas"]["KneeWeights"];
-        } & {
-            [key: string]: unknown;
         };
         /**
          * KneePlanPart
@@ -2992,8 +3177,8 @@ export interface components {
              * @description The implant geometry used
              */
             implant: string;
-            /** @description Which geometry (null in results from before uploads existed) */
-            implant_geometry?: components["schemas"]["ImplantProvenance"] | null;
+            /** @description Which geometry */
+            implant_geometry: components["schemas"]["ImplantProvenance"];
             /**
              * Ligaments
              * @enum {string}
@@ -3010,8 +3195,6 @@ export interface components {
             };
             /** Solve Time S */
             solve_time_s: number;
-        } & {
-            [key: string]: unknown;
         };
         /**
          * KneeSummary
@@ -3875,15 +4058,68 @@ export interface components {
          * @description A predicted activity's result without its frames (those are the cup job's input).
          */
         PredictedMotion: {
-            /** Activity */
+            /**
+             * Activity
+             * @description The engine's name of the motion, e.g. sit_to_stand
+             */
             activity: string;
+            body: components["schemas"]["BodyUsed"];
+            /**
+             * Build Time S
+             * @description Building the solver (0 when this worker had built it), s
+             */
+            build_time_s: number;
+            /**
+             * Chair Force Start Bw
+             * @description Vertical chair force at the start, body weights
+             */
+            chair_force_start_bw: number;
+            /**
+             * Chair Friction Coefficient
+             * @description The seat's Coulomb friction coefficient the problem enforced; null: no friction cone
+             */
+            chair_friction_coefficient?: number | null;
+            /** Code Version */
+            code_version: string;
+            /**
+             * Condition
+             * @description The combined condition the problem was built with (``Condition.to_json``: its parameters and schema version)
+             */
+            condition: {
+                [key: string]: unknown;
+            };
             /** Converged */
             converged: boolean;
+            /**
+             * Costs By Term
+             * @description Integral of each cost term over the motion, dimensionless
+             */
+            costs_by_term: {
+                [key: string]: number;
+            };
             /** Duration S */
             duration_s: number;
-            hip_load_check?: components["schemas"]["HipLoadCheck"] | null;
-            /** Hip Load Limitation */
-            hip_load_limitation?: string | null;
+            /**
+             * End Pelvic Tilt Deg
+             * @description Solved pelvis tilt at the end of the horizon, deg
+             */
+            end_pelvic_tilt_deg: number;
+            hip_load_check: components["schemas"]["HipLoadCheck"];
+            /**
+             * Hip Load Limitation
+             * @description When the peak hip force is above what instrumented implants measured: the sentence saying so, with its source (the page and the report show it)
+             */
+            hip_load_limitation: string | null;
+            /**
+             * Hip Muscle Count
+             * @description Hip muscles driving the contact force (0: a torque generator, so the force lacks muscles)
+             */
+            hip_muscle_count: number;
+            /**
+             * Initial Guess
+             * @description Where the initial guess came from, in words
+             */
+            initial_guess: string;
             /** Ipopt Status */
             ipopt_status: string;
             /** Iterations */
@@ -3893,30 +4129,68 @@ export interface components {
              * Format: uuid
              */
             job_id: string;
-            /** Lift Off S */
+            /**
+             * Lift Off S
+             * @description End of the seated phase, s; null: the motion has no lift-off phase
+             */
             lift_off_s?: number | null;
+            /** Model Version */
+            model_version: string;
             /**
              * Motion Comparison
-             * @description The predicted motion against a measured one, in words
+             * @description How the model's predicted motion of this activity compares with a measured one, in words with the figures
              */
-            motion_comparison?: string | null;
-            /** Movement End S */
-            movement_end_s?: number | null;
+            motion_comparison: string | null;
+            /**
+             * Movement End S
+             * @description End of the movement: the first node at or after settling_time_s, s
+             */
+            movement_end_s: number;
+            /** Objective */
+            objective: number;
             /** Peak Hip Contact Force Bw */
             peak_hip_contact_force_bw: number;
             /** Peak Hip Flexion Deg */
             peak_hip_flexion_deg: number;
+            /** Peak Knee Flexion Deg */
+            peak_knee_flexion_deg: number;
+            /** Peak Lumbar Flexion Deg */
+            peak_lumbar_flexion_deg: number;
+            /** Peak Trunk Lean Deg */
+            peak_trunk_lean_deg: number;
+            /** @description The patient's tilts used; null: the model's own pelvis (seated -13 deg, standing 0 deg) */
             pelvic_tilts?: components["schemas"]["PelvicTiltsUsed"] | null;
             series: components["schemas"]["PredictedSeries"];
-            /** Series Until S */
-            series_until_s?: number | null;
-            /** Simulated Until S */
-            simulated_until_s?: number | null;
-            /** Start Hip Flexion Deg */
-            start_hip_flexion_deg?: number | null;
+            /**
+             * Series Until S
+             * @description The series end here (the movement; the quiet standing after it is left out), s
+             */
+            series_until_s: number;
+            /**
+             * Settling Time S
+             * @description After it every joint speed stays below 5 deg/s, s
+             */
+            settling_time_s: number;
+            /**
+             * Simulated Until S
+             * @description End of the problem's horizon, s
+             */
+            simulated_until_s: number;
+            /** Solve Cpu Time S */
+            solve_cpu_time_s: number;
+            /** Solve Time S */
+            solve_time_s: number;
+            /**
+             * Start Hip Flexion Deg
+             * @description Hip flexion at the start (seated), deg
+             */
+            start_hip_flexion_deg: number;
+            /**
+             * Start Pelvic Tilt Deg
+             * @description Solved pelvis tilt at the start, deg
+             */
+            start_pelvic_tilt_deg: number;
             stick_figure: components["schemas"]["StickFigure"];
-        } & {
-            [key: string]: unknown;
         };
         /**
          * PredictedMotionSummary
@@ -3939,9 +4213,26 @@ export interface components {
         };
         /**
          * PredictedSeries
-         * @description Time series of the predicted motion (``Solution.to_json``).
+         * @description Time series of the predicted motion (``Solution.to_json``), per mesh node until ``series_until_s``.
          */
         PredictedSeries: {
+            /**
+             * Activations
+             * @description Per actuator: activation per node, 0–1
+             */
+            activations: {
+                [key: string]: number[];
+            };
+            /**
+             * Chair Force N
+             * @description Per node (anterior, up): the chair's force on the buttocks, N
+             */
+            chair_force_N: number[][];
+            /**
+             * Foot Force N
+             * @description Per node (anterior, up): the ground's force on both feet, N
+             */
+            foot_force_N: number[][];
             /**
              * Hip Force On Head Femur N
              * @description Per frame (x, y, z), femur frame, N
@@ -3957,8 +4248,13 @@ export interface components {
             };
             /** Time S */
             time_s: number[];
-        } & {
-            [key: string]: unknown;
+            /**
+             * Torques Nm
+             * @description Per joint: actuator torque per node, both sides, N·m
+             */
+            torques_Nm: {
+                [key: string]: number[];
+            };
         };
         /** PredictiveSimulationJobResult */
         PredictiveSimulationJobResult: {
@@ -3984,7 +4280,28 @@ export interface components {
              * @description The engine's name of the motion, e.g. sit_to_stand
              */
             activity: string;
-            /** Condition */
+            body: components["schemas"]["BodyUsed"];
+            /**
+             * Build Time S
+             * @description Building the solver (0 when this worker had built it), s
+             */
+            build_time_s: number;
+            /**
+             * Chair Force Start Bw
+             * @description Vertical chair force at the start, body weights
+             */
+            chair_force_start_bw: number;
+            /**
+             * Chair Friction Coefficient
+             * @description The seat's Coulomb friction coefficient the problem enforced; null: no friction cone
+             */
+            chair_friction_coefficient?: number | null;
+            /** Code Version */
+            code_version: string;
+            /**
+             * Condition
+             * @description The combined condition the problem was built with (``Condition.to_json``: its parameters and schema version)
+             */
             condition: {
                 [key: string]: unknown;
             };
@@ -3993,52 +4310,103 @@ export interface components {
              * @constant
              */
             converged: true;
+            /**
+             * Costs By Term
+             * @description Integral of each cost term over the motion, dimensionless
+             */
+            costs_by_term: {
+                [key: string]: number;
+            };
             /** Duration S */
             duration_s: number;
             /**
              * End Pelvic Tilt Deg
-             * @description Solved pelvis tilt at the end, deg
+             * @description Solved pelvis tilt at the end of the horizon, deg
              */
-            end_pelvic_tilt_deg?: number | null;
+            end_pelvic_tilt_deg: number;
             frames: components["schemas"]["FramesColumns"];
+            hip_load_check: components["schemas"]["HipLoadCheck"];
             /**
              * Hip Load Limitation
              * @description When the peak hip force is above what instrumented implants measured: the sentence saying so, with its source (the page and the report show it)
              */
-            hip_load_limitation?: string | null;
+            hip_load_limitation: string | null;
+            /**
+             * Hip Muscle Count
+             * @description Hip muscles driving the contact force (0: a torque generator, so the force lacks muscles)
+             */
+            hip_muscle_count: number;
+            /**
+             * Initial Guess
+             * @description Where the initial guess came from, in words
+             */
+            initial_guess: string;
             /** Ipopt Status */
             ipopt_status: string;
             /** Iterations */
             iterations: number;
-            /** Lift Off S */
+            /**
+             * Lift Off S
+             * @description End of the seated phase, s; null: the motion has no lift-off phase
+             */
             lift_off_s?: number | null;
+            /** Model Version */
+            model_version: string;
             /**
              * Motion Comparison
              * @description How the model's predicted motion of this activity compares with a measured one, in words with the figures
              */
-            motion_comparison?: string | null;
+            motion_comparison: string | null;
+            /**
+             * Movement End S
+             * @description End of the movement: the first node at or after settling_time_s, s
+             */
+            movement_end_s: number;
+            /** Objective */
+            objective: number;
             /** Peak Hip Contact Force Bw */
             peak_hip_contact_force_bw: number;
             /** Peak Hip Flexion Deg */
             peak_hip_flexion_deg: number;
+            /** Peak Knee Flexion Deg */
+            peak_knee_flexion_deg: number;
+            /** Peak Lumbar Flexion Deg */
+            peak_lumbar_flexion_deg: number;
+            /** Peak Trunk Lean Deg */
+            peak_trunk_lean_deg: number;
             /** @description The patient's tilts used; null: the model's own pelvis (seated -13 deg, standing 0 deg) */
             pelvic_tilts?: components["schemas"]["PelvicTiltsUsed"] | null;
             series: components["schemas"]["PredictedSeries"];
+            /**
+             * Series Until S
+             * @description The series end here (the movement; the quiet standing after it is left out), s
+             */
+            series_until_s: number;
+            /**
+             * Settling Time S
+             * @description After it every joint speed stays below 5 deg/s, s
+             */
+            settling_time_s: number;
+            /**
+             * Simulated Until S
+             * @description End of the problem's horizon, s
+             */
+            simulated_until_s: number;
+            /** Solve Cpu Time S */
+            solve_cpu_time_s: number;
             /** Solve Time S */
             solve_time_s: number;
             /**
              * Start Hip Flexion Deg
              * @description Hip flexion at the start (seated), deg
              */
-            start_hip_flexion_deg?: number | null;
+            start_hip_flexion_deg: number;
             /**
              * Start Pelvic Tilt Deg
              * @description Solved pelvis tilt at the start, deg
              */
-            start_pelvic_tilt_deg?: number | null;
+            start_pelvic_tilt_deg: number;
             stick_figure: components["schemas"]["StickFigure"];
-        } & {
-            [key: string]: unknown;
         };
         /**
          * Recommendation
@@ -4145,12 +4513,12 @@ export interface components {
              * @enum {string}
              */
             grf_source: "measured" | "estimated";
-            hip_load_check?: components["schemas"]["HipLoadCheck"] | null;
+            hip_load_check: components["schemas"]["HipLoadCheck"];
             /**
              * Hip Load Limitation
              * @description In words, when the peak is above the in vivo range; null otherwise
              */
-            hip_load_limitation?: string | null;
+            hip_load_limitation: string | null;
             /**
              * Job Id
              * Format: uuid
@@ -4172,7 +4540,7 @@ export interface components {
              * Reactions
              * @description Which reactions were measured and how that was validated, in words
              */
-            reactions?: string | null;
+            reactions: string;
             /** Static Optimisation Converged */
             static_optimisation_converged: boolean;
         };
@@ -4185,14 +4553,17 @@ export interface components {
              * Base
              * @description What the re-co-simulations started from: this job's co-simulation, or (stored loads) the prediction re-run here
              */
-            base?: string | null;
+            base: string;
             /**
              * Co Simulation Statuses
              * @description Every re-co-simulation's status, in order
              */
             co_simulation_statuses: string[];
-            /** Max Recosimulations */
-            max_recosimulations?: number | null;
+            /**
+             * Max Recosimulations
+             * @description The job's limit on re-co-simulations
+             */
+            max_recosimulations: number;
             /**
              * Rounds
              * @description Each round, then the final placement's record
@@ -4212,9 +4583,12 @@ export interface components {
              * Wall Time S
              * @description Wall time of the re-co-simulations, s
              */
-            wall_time_s?: number | null;
-        } & {
-            [key: string]: unknown;
+            wall_time_s: number;
+            /**
+             * Window S
+             * @description The reference loads' movement window (seat-off to the end of the rise), s; null: every frame
+             */
+            window_s: number[] | null;
         };
         /**
          * RecosimulationRound
@@ -4250,8 +4624,6 @@ export interface components {
             optimiser_converged: boolean;
             /** Optimiser Message */
             optimiser_message: string;
-        } & {
-            [key: string]: unknown;
         };
         /** Reference */
         Reference: {
@@ -4728,6 +5100,16 @@ export interface components {
              * @default bearer
              */
             token_type?: string;
+        };
+        /**
+         * UndefinedFrames
+         * @description Converged movement frames where an index is undefined (a compartment unloaded, a side slack).
+         */
+        UndefinedFrames: {
+            /** I Lb */
+            I_LB: number[];
+            /** I Ld */
+            I_LD: number[];
         };
         /** UploadPublic */
         UploadPublic: {

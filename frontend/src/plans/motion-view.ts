@@ -72,30 +72,20 @@ export function motionView(
   const times = motion.series.time_s;
   const figure = motion.stick_figure;
   const seriesEnd = times.length > 0 ? times[times.length - 1] : 0;
-  const hipLoadAbove = motion.hip_load_check?.above_measured === true;
+  const hipLoadAbove = motion.hip_load_check.above_measured;
   const status = h(
     "p",
     { class: motion.converged === false ? "notice error" : "muted", "data-testid": "motion-summary" },
     motion.converged === false
-      ? `⚠ The prediction of ${name} did not converge (${motion.ipopt_status ?? "solver stopped"}); treat this motion with caution.`
+      ? `⚠ The prediction of ${name} did not converge (${motion.ipopt_status}); treat this motion with caution.`
       : [
-          motion.movement_end_s != null
-            ? `Movement from 0 to ${motion.movement_end_s.toFixed(2)} s (joints at rest from then on)` +
-              (motion.duration_s != null
-                ? `; ${motion.activity === "stoop" ? "the body is back upright" : "the body has risen to its final height"} by ${motion.duration_s.toFixed(2)} s. `
-                : ". ")
-            : motion.duration_s != null
-              ? `Duration ${motion.duration_s.toFixed(2)} s. `
-              : "",
+          `Movement from 0 to ${motion.movement_end_s.toFixed(2)} s (joints at rest from then on)` +
+            `; ${motion.activity === "stoop" ? "the body is back upright" : "the body has risen to its final height"} by ${motion.duration_s.toFixed(2)} s. `,
           motion.lift_off_s != null ? `Seat-off at ${motion.lift_off_s.toFixed(2)} s. ` : "",
-          motion.peak_hip_flexion_deg != null
-            ? `Peak hip flexion ${motion.peak_hip_flexion_deg.toFixed(0)}°. `
-            : "",
-          motion.peak_hip_contact_force_bw != null
-            ? `Peak hip contact force ${motion.peak_hip_contact_force_bw.toFixed(2)} × body weight` +
-              (hipLoadAbove ? " (above the range measured in vivo: see below)." : ".")
-            : "",
-          motion.simulated_until_s != null && motion.simulated_until_s > seriesEnd + 1e-6
+          `Peak hip flexion ${motion.peak_hip_flexion_deg.toFixed(0)}°. `,
+          `Peak hip contact force ${motion.peak_hip_contact_force_bw.toFixed(2)} × body weight` +
+            (hipLoadAbove ? " (above the range measured in vivo: see below)." : "."),
+          motion.simulated_until_s > seriesEnd + 1e-6
             ? ` Shown until the end of the movement; the simulation then holds quiet standing until ${motion.simulated_until_s.toFixed(1)} s.`
             : "",
         ].join(""),

@@ -9,7 +9,7 @@ export function recordedView(name: string, motion: RecordedMotion): HTMLElement 
   const summary =
     `Hip forces by inverse dynamics over ${motion.n_frames} frames: peak hip contact force ` +
     `${motion.peak_hip_force_bw.toFixed(2)} × body weight at ${motion.peak_time_s.toFixed(2)} s` +
-    (motion.hip_load_check?.above_measured === true ? " (above the range measured in vivo: see below)." : ".");
+    (motion.hip_load_check.above_measured ? " (above the range measured in vivo: see below)." : ".");
   return h(
     "section",
     { class: "motion-view", "data-recorded": name },
@@ -22,7 +22,7 @@ export function recordedView(name: string, motion: RecordedMotion): HTMLElement 
           { class: "notice error", "data-testid": "recorded-not-converged" },
           "⚠ The muscle forces did not converge on every frame; treat these hip forces with caution.",
         ),
-    motion.reactions ? h("p", { class: "muted", "data-testid": "recorded-reactions" }, motion.reactions) : null,
+    h("p", { class: "muted", "data-testid": "recorded-reactions" }, motion.reactions),
     motion.hip_load_limitation
       ? h(
           "p",
