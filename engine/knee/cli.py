@@ -212,7 +212,7 @@ def _run_optimise(args: argparse.Namespace) -> int:
         raise UsageError("--weights must be >= 0")
     case, co_simulation, placement = _case(args)
     if co_simulation is not None and co_simulation["recosimulate"] is not None:
-        if not placement.is_reference():
+        if not placement.is_reference:
             raise UsageError("--placement: the re-co-simulated optimisation starts from the reference placement")
         # §5.7: the loads re-co-simulated at the optimum until the placement settles (issue 22)
         result = optimise_recosimulated(case, co_simulation["recosimulate"], weights, tuple(args.targets),

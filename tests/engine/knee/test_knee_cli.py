@@ -79,3 +79,12 @@ def test_invalid_input_exits_2(loads_file, tmp_path, argv):
     if "--loads" not in argv:
         args += ["--loads", str(loads_file)]
     assert main(args + argv) == 2
+
+
+def test_co_simulated_optimise_refuses_a_start_other_than_the_reference(tmp_path):
+    """The re-co-simulated optimisation starts from the reference placement: another --placement is a usage
+    error (exit 2), found after the co-simulation (``Placement.is_reference`` is a property; calling it
+    raised TypeError before)."""
+    argv = ["knee", "optimise", "--height", "1.68", "--mass", "66.7", "--age", "88", "--preset", "1",
+            "--placement", "femoral.anterior=1", "--max-iterations", "1", "--json", str(tmp_path / "opt.json")]
+    assert main(argv) == 2
