@@ -23,6 +23,7 @@ from backend.jobs.kinds.cup_optimisation import CRITERION_WORDS
 from backend.jobs.kinds.knee_placement import INDEX_PLOTS as KNEE_INDEX_PLOTS
 from backend.schemas.plans import PlanResult
 from backend.version import code_version
+from engine.knee.constants import CALIBRATED_LIGAMENT_SETS
 from engine.knee.validation_statements import limitations as knee_limitations
 
 # The PDF's standard fonts cover Latin-1 only (° yes; θ, ≥, ▲ no), so the labels spell them out.
@@ -300,8 +301,12 @@ KNEE_DOFS = ("anterior", "superior", "lateral", "abduction", "internal", "flexio
 #: the indices with their units, as the page's tables and axes write them
 KNEE_INDICES = (("I_LD", "I_LD (no unit, medial +)"), ("I_LB", "I_LB (no unit, medial tighter +)"),
                 ("alpha_VV_deg", "α_VV (°, varus +)"))
-#: the ligament sets in words (the engine's names ``dm`` / ``thesis``)
-LIGAMENT_SET_WORDS = {"dm": "the Grand Challenge DM knee model's 149 strands (OpenSim JAM)",
+#: the ligament sets in words (the engine's names ``jw_calibrated`` / ``dm`` / ``thesis``; a test checks every
+#: set has its words)
+LIGAMENT_SET_WORDS = {"jw_calibrated": "the Grand Challenge DM knee model's 149 strands, their slack lengths "
+                                       "calibrated on the measured knee forces of a knee-replacement patient "
+                                       "walking (a calibration on gait, used for a chair rise)",
+                      "dm": "the Grand Challenge DM knee model's 149 strands (OpenSim JAM)",
                       "thesis": "the thesis's ligament bundles on the DM knee's bones"}
 #: the knee model's limitations, with the validation figures behind them (one source with the page's:
 #: engine.knee.validation_statements, each figure checked by the test that measures it)
@@ -349,7 +354,7 @@ def knee_section(knee, images: dict[str, bytes], styles, new_page: bool = True) 
                        f"(weighted, lower is closer) {knee.cost_before:.2f} before, {knee.cost_after:.2f} after "
                        f"({placement.iterations} iterations, {placement.evaluations} solves; "
                        f"{'every solve converged' if knee.converged else 'needs review: not every solve converged, see the status on page 1'}).", body),
-             *calibration_paragraphs(knee.evaluation.calibration, body),
+             *calibration_paragraphs(knee.evaluation.calibration, body, knee.evaluation.ligaments),
              Paragraph("Recommended displacement from the reference placement (+ anterior, "
                        "superior, lateral, abduction raises the medial side; * at its bound)", body)]
     values = {(r.component, r.dof): r for r in knee.recommended_displacement}
@@ -388,11 +393,15 @@ def knee_limitations_paragraphs(styles) -> list:  # noqa: ANN001
             *(Paragraph("• " + text, styles["BodyText"]) for text in KNEE_LIMITATIONS)]
 
 
-def calibration_paragraphs(calibration, body) -> list:
+def calibration_paragraphs(calibration, body, ligaments: str) -> list:
     """What the ligaments were calibrated to (thesis eq. 5.10, not named in the text), the fit, and the
-    factors per bundle."""
+    factors per bundle; without a calibration, whether the set's slack lengths are nominal."""
     if calibration is None:
-        return [Paragraph("Ligaments: nominal slack lengths (not calibrated to measured knee forces).", body)]
+        if ligaments in CALIBRATED_LIGAMENT_SETS:
+            return [Paragraph("Ligaments: slack lengths calibrated on another patient's measured knee forces in "
+                              "walking (not on this patient's).", body)]
+        return [Paragraph("Ligaments: nominal slack lengths (not calibrated to this patient's measured knee "
+                          "forces).", body)]
     c = calibration
     rows = [["ligament bundle", "slack length (× nominal)"]] + [
         [b.name, f"{b.slack_length_factor:.3f}{' (at the ±10 % limit)' if b.at_limit else ''}"]

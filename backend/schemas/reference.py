@@ -9,7 +9,7 @@ from backend.jobs.hip_implant import HIP_DEFAULTS
 from backend.jobs.kinds.knee_placement import DEFAULT_PRESET
 from engine.hip.grid import LEWINNEK_ANTEVERSION_DEG, LEWINNEK_INCLINATION_DEG, TIE_TOLERANCE_DEG
 from engine.knee import validation_statements
-from engine.knee.constants import BAND_EDGES_DEG, PRESETS
+from engine.knee.constants import BAND_EDGES_DEG, CALIBRATED_LIGAMENT_SETS, PRESETS
 from engine.spinopelvic import PELVIC_TILT_LIMIT_DEG
 
 
@@ -50,6 +50,9 @@ class Reference(BaseModel):
     knee_default_preset: int
     knee_flexion_band_edges_deg: tuple[float, float] = Field(
         description="low < first <= mid <= second < high, degrees of knee flexion")
+    knee_calibrated_ligament_sets: list[str] = Field(
+        description="The knee ligament sets whose slack lengths were calibrated on another patient's measured "
+                    "knee forces (not nominal, not this patient's)")
     pelvic_tilt_limit_deg: float = Field(description="Standing and sitting pelvic tilts, and the cup's tilt "
                                                      "offsets, lie within ± this, deg")
     lewinnek_zone: LewinnekZone
@@ -69,6 +72,7 @@ def reference() -> Reference:
         knee_presets=[KneePreset(preset=n, w_LD=w[0], w_LB=w[1], w_VV=w[2]) for n, w in PRESETS.items()],
         knee_default_preset=DEFAULT_PRESET,
         knee_flexion_band_edges_deg=BAND_EDGES_DEG,
+        knee_calibrated_ligament_sets=list(CALIBRATED_LIGAMENT_SETS),
         pelvic_tilt_limit_deg=PELVIC_TILT_LIMIT_DEG,
         lewinnek_zone=LewinnekZone(anteversion=ZoneRange(centre_deg=ra0, half_width_deg=dra),
                                    inclination=ZoneRange(centre_deg=ri0, half_width_deg=dri)),

@@ -4,7 +4,7 @@
     arthroplan knee sensitivity --loads loads.json --json sens.json
     arthroplan knee optimise --preset 4 --json opt.json
     arthroplan knee fit-implant --femoral F.stl --tibial T.stl --patellar P.stl [--frames dm-mesh|body]
-    arthroplan knee validate-gait --json gait.json [--ligaments dm|thesis] [--calibrate-on og1,og2,og3]
+    arthroplan knee validate-gait --json gait.json [--ligaments dm|thesis|jw_calibrated] [--calibrate-on og1,og2,og3]
 
 Loads: a co-simulated sit-to-stand for --height/--mass/--age/--condition (``cosimulation``), or a
 serialised ``KneeLoads`` (--loads FILE.json). JSON shapes: ``engine/knee/README.md``.
@@ -21,9 +21,12 @@ from pathlib import Path
 
 from engine.cli import UsageError
 
+from .constants import DEFAULT_LIGAMENT_SET, LIGAMENT_SETS
 from .placement import parse_placement
 
-LIGAMENT_SETS = ("dm", "thesis")
+LIGAMENT_SETS_HELP = ("jw_calibrated: DM.osim's strands with slack lengths calibrated on measured gait forces "
+                      "(eq. 5.10 on the Knee Grand Challenge patient's og1-og3); dm: DM.osim's 149 strands; "
+                      "thesis: Table 5.1's 20 bundles")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -38,8 +41,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--implant", type=Path, default=None, metavar="DIR|FILE.json",
                    help="a fitted implant JSON, or a folder with femoral/tibial/patellar STL files "
                         "(metres, in DM's body frames); default: the DM implant")
-    p.add_argument("--ligaments", choices=LIGAMENT_SETS, default="dm",
-                   help="dm: DM.osim's 149 strands (default); thesis: Table 5.1's 20 bundles")
+    p.add_argument("--ligaments", choices=LIGAMENT_SETS, default=DEFAULT_LIGAMENT_SET,
+                   help=f"{LIGAMENT_SETS_HELP} (default {DEFAULT_LIGAMENT_SET})")
     p.add_argument("--placement", default="", metavar="COMPONENT.DOF=VALUE,...",
                    help="e.g. femoral.anterior=1,tibial.abduction=-2 (mm, deg; signs of Fig. 5.14)")
     p.add_argument("--json", required=True, type=Path, metavar="OUT.json")
@@ -74,8 +77,9 @@ def register(subparsers) -> None:
     fit.set_defaults(func=_run_fit_implant)
     gait = subparsers.add_parser("validate-gait", help="predict JW's measured medial/lateral knee forces in his six "
                                                        "gait cycles (Knee Grand Challenge), eq. 5.10 calibration")
+    # dm, not the product default: jw_calibrated is what calibrating dm here produced
     gait.add_argument("--ligaments", choices=LIGAMENT_SETS, default="dm",
-                      help="dm: DM.osim's 149 strands (default); thesis: Table 5.1's 20 bundles")
+                      help=f"{LIGAMENT_SETS_HELP} (default dm: the set --calibrate-on calibrates)")
     gait.add_argument("--calibrate-on", default="og1,og2,og3", metavar="CYCLES",
                       help="comma-separated cycles for eq. 5.10 (default og1,og2,og3); 'none': no calibration")
     gait.add_argument("--cycles", default="og1,og2,og3,og4,og5,og7", metavar="CYCLES",

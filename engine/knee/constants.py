@@ -1,5 +1,6 @@
 """Plain numbers and names of the knee engine (a leaf module, no imports): the flexion bands of the indices,
-and Table 5.3's weightings of the placement cost. The API serves them (``GET /api/v1/reference``)
+Table 5.3's weightings of the placement cost, the scene artifact's name and the names of the ligament sets.
+The API serves them (``GET /api/v1/reference``)
 without loading the knee solvers; ``indices`` and ``optimise`` take them from here.
 
 Thesis: *Predictive Dynamic Simulation of Human Movement Following Hip and Knee Replacement*, PhD thesis,
@@ -17,3 +18,16 @@ PRESETS = {1: (4.0, 0.0, 0.0), 2: (0.0, 4.0, 0.0), 3: (0.0, 0.0, 1.0), 4: (4.0, 
 DEFAULT_PRESET = 4
 #: the artifact a knee job stores its 3D scene under (``scene.knee_scene``)
 SCENE_FILE = "knee-scene.json"
+#: the ligament sets ``ligaments.load_ligaments`` accepts: ``jw_calibrated`` (DM's strands with slack lengths
+#: calibrated by eq. 5.10 on a TKA patient's measured gait forces), ``dm`` (DM's 149 strands), ``thesis``
+#: (Table 5.1's bundles)
+LIGAMENT_SETS = ("jw_calibrated", "dm", "thesis")
+#: those of them whose slack lengths were calibrated on another patient's measured knee forces (shipped
+#: files: ``ligaments.CALIBRATED_SETS``)
+CALIBRATED_LIGAMENT_SETS = ("jw_calibrated",)
+#: the set of a patient without measured knee forces (the CLI's, the co-simulation's and the knee jobs'
+#: default). Not ``jw_calibrated`` (measured 2026-12-25): for a JW-like patient (male body table) its
+#: co-simulated rise does not settle, the seated frames before seat-off (98-101°) cycling with period 3
+#: (docs/validation.md, "The product's default ligament set"; the strict xfail
+#: ``test_cosimulation.py::test_jw_calibrated_co_simulation_converges_like_dm``)
+DEFAULT_LIGAMENT_SET = "dm"

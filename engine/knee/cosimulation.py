@@ -64,7 +64,7 @@ from .dm_model import DMKnee, load_dm_model
 from .equilibrium import KneeFrames, KneeModel, solve_frames
 from .frontal import Stance
 from .implant import Implant, default_implant
-from .ligaments import LigamentSet, load_ligaments
+from .ligaments import DEFAULT_LIGAMENT_SET, LigamentSet, load_ligaments
 from .loads import KneeLoads
 from .motion_loads import DEFAULT_STANCE, MotionKneeLoads, knee_loads_from_solution
 from .placement import Placement
@@ -178,7 +178,7 @@ class CoSimulationResult:
 
 
 def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years: float | None = None,
-                implant: Implant | None = None, ligaments: LigamentSet | str = "dm",
+                implant: Implant | None = None, ligaments: LigamentSet | str = DEFAULT_LIGAMENT_SET,
                 placement: Placement | None = None, sek: SEKJoint | None = None,
                 tolerance_mm: float = TOLERANCE_MM, tolerance_deg: float = TOLERANCE_DEG,
                 max_iterations: int = MAX_ITERATIONS, solution: Solution | None = None,
@@ -290,7 +290,7 @@ def _flexion_balance(motion_loads: MotionKneeLoads, frames: KneeFrames, model: K
 
 def recosimulator(base: CoSimulationResult, body: PatientBody, condition: Condition = HEALTHY, *,
                   age_years: float | None = None, implant: Implant | None = None,
-                  ligaments: LigamentSet | str = "dm", dm: DMKnee | None = None,
+                  ligaments: LigamentSet | str = DEFAULT_LIGAMENT_SET, dm: DMKnee | None = None,
                   stance: Stance | None = DEFAULT_STANCE, max_iterations: int = RECOSIMULATION_MAX_ITERATIONS,
                   on_progress: CoSimulationProgressFn | None = None, should_cancel: Callable[[], bool] | None = None):
     """``optimise.Recosimulator`` for ``base``'s patient: Fig. 5.5's loop re-run with the implant at

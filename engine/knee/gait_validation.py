@@ -162,27 +162,14 @@ def gait_model(dm, implant, ligaments, placement=None) -> KneeModel:
     return dataclasses.replace(model, muscles=muscles)
 
 
-#: calibrated ligament sets shipped with the engine: name -> file in engine/knee/data
-CALIBRATED_SETS = {"jw_calibrated": Path(__file__).resolve().parent / "data" / "ligaments_jw_calibrated.json"}
-
-
 def load_calibrated_ligaments(name: str = "jw_calibrated", dm=None):
-    """A shipped calibrated ligament set: its base set (``ligaments.load_ligaments``) with the slack-length
-    factors per bundle that eq. 5.10 fitted (``write_calibrated_ligaments``). Engine data only (no ../shared)."""
-    import json
-
+    """A shipped calibrated ligament set (``ligaments.CALIBRATED_SETS``), as ``ligaments.load_ligaments(name)``."""
     from .dm_model import load_dm_model
-    from .ligaments import load_ligaments
+    from .ligaments import CALIBRATED_SETS, load_ligaments
 
     if name not in CALIBRATED_SETS:
         raise ValueError(f"unknown calibrated ligament set {name!r}: one of {', '.join(CALIBRATED_SETS)}")
-    data = json.loads(CALIBRATED_SETS[name].read_text())
-    base = load_ligaments(data["base"], dm=load_dm_model() if dm is None else dm)
-    factors = data["slack_factors"]
-    unknown = set(factors) - set(base.bundle)
-    if unknown:
-        raise ValueError(f"{name}: bundles {sorted(unknown)} are not in the {data['base']} set")
-    return base.with_slack_scale([factors.get(b, 1.0) for b in base.bundle])
+    return load_ligaments(name, dm=load_dm_model() if dm is None else dm)
 
 
 def write_calibrated_ligaments(payload: dict, path: str | Path) -> Path:

@@ -47,6 +47,11 @@ straight-line length at DM's default pose is nearest Table 5.1's slack length we
 follows the anatomy (the deep MCL is the medial capsular ligament) although DM's deep MCL is longer
 than Table 5.1's CAPm slack length (docs/validation.md).
 
+``jw_calibrated`` — ``dm`` with one slack-length factor per bundle
+fitted by eq. 5.10 to the measured medial/lateral contact forces of the Knee Grand Challenge's patient
+JW in three gait cycles (``gait_validation``; ``data/ligaments_jw_calibrated.json``). The default set is
+``constants.DEFAULT_LIGAMENT_SET``; a patient's own measured forces calibrate their plan starting from it.
+
 Left out of ``thesis``: ITB_r (the iliotibial band, a pelvis-to-tibia path; Table 5.1 has no
 bundle for it). In ``dm`` every strand keeps its DM stiffness and slack length; its ``bundle`` is the
 Table 5.1 bundle it maps to ("ITB" for the band, lateral) and its side follows the table.
@@ -54,9 +59,19 @@ Table 5.1 bundle it maps to ("ITB" for the band, lateral) and its side follows t
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
+
+from .constants import CALIBRATED_LIGAMENT_SETS, DEFAULT_LIGAMENT_SET, LIGAMENT_SETS
+
+#: calibrated ligament sets shipped with the engine: name -> file in engine/knee/data (its base set and
+#: slack-length factor per bundle, ``gait_validation.write_calibrated_ligaments``)
+CALIBRATED_SETS = {name: Path(__file__).resolve().parent / "data" / f"ligaments_{name}.json"
+                   for name in CALIBRATED_LIGAMENT_SETS}
+__all__ = ["CALIBRATED_SETS", "DEFAULT_LIGAMENT_SET", "LIGAMENT_SETS", "LigamentSet", "load_ligaments"]
 
 EPS_L = 0.03  # ε_L of eq. 5.1 (OpenSim's transition_strain is 2 ε_L)
 
@@ -180,7 +195,8 @@ class LigamentSet:
 
 
 def load_ligaments(which: str = "thesis", dm=None, slack: str = "dm_reference") -> LigamentSet:
-    """``"thesis"`` (Table 5.1's 20 bundles, DM attachments) or ``"dm"`` (DM's 149 strands).
+    """``"thesis"`` (Table 5.1's 20 bundles, DM attachments), ``"dm"`` (DM's 149 strands) or a calibrated
+    set of ``CALIBRATED_SETS`` (``"jw_calibrated"``: ``dm`` calibrated on measured gait forces).
 
     ``slack`` (thesis set only): ``"dm_reference"`` (the default, issue 22) = each bundle's slack
     length set so that, at DM's default pose, its strain is the mean strain of its DM strands
@@ -193,6 +209,8 @@ def load_ligaments(which: str = "thesis", dm=None, slack: str = "dm_reference") 
     from .dm_model import load_dm_model
 
     dm = load_dm_model() if dm is None else dm
+    if which in CALIBRATED_SETS:
+        return _calibrated(which, dm)
     groups = strand_bundles(dm.ligaments)
     if which == "dm":
         strands = dm.ligaments
@@ -211,7 +229,7 @@ def load_ligaments(which: str = "thesis", dm=None, slack: str = "dm_reference") 
             slack_length_m=np.array([s.slack_length_m - fixed for s, (_, _, fixed) in zip(strands, spans)]),
         )
     if which != "thesis":
-        raise ValueError(f"unknown ligament set {which!r} (expected 'thesis' or 'dm')")
+        raise ValueError(f"unknown ligament set {which!r} (expected one of {', '.join(LIGAMENT_SETS)})")
     by_name = {s.name: s for s in dm.ligaments}
     origin_body, origin, insertion_body, insertion = [], [], [], []
     for bundle in TABLE_5_1:
@@ -331,3 +349,16 @@ def strand_bundles(strands) -> dict[str, str]:
         both_lateral = s.points[0].location_m[2] > 0 and s.points[-1].location_m[2] > 0
         out[s.name] = "CAPa" if both_lateral else "CAPo"
     return out
+
+
+def _calibrated(name: str, dm) -> LigamentSet:
+    """A shipped calibrated set: its base set with the slack-length factors per bundle that eq. 5.10 fitted."""
+    data = json.loads(CALIBRATED_SETS[name].read_text())
+    if data["base"] in CALIBRATED_SETS:
+        raise ValueError(f"{name}: its base {data['base']!r} must be a nominal set")
+    base = load_ligaments(data["base"], dm=dm)
+    factors = data["slack_factors"]
+    unknown = set(factors) - set(base.bundle)
+    if unknown:
+        raise ValueError(f"{name}: bundles {sorted(unknown)} are not in the {data['base']} set")
+    return replace(base.with_slack_scale([factors.get(b, 1.0) for b in base.bundle]), name=name)

@@ -11,6 +11,9 @@ Each measured figure is checked against what the model gives now by the test tha
   test_stated_gait_validation_is_measured``;
 - the per-millimetre stiffness of each side: ``tests/engine/knee/test_ligaments.py::
   test_per_millimetre_the_lateral_ligaments_are_the_stiffer_on_dms_attachments``;
+- that the set calibrated on JW's gait does not settle in the co-simulated rise of a patient like his:
+  ``tests/engine/knee/test_cosimulation.py::test_jw_calibrated_co_simulation_converges_like_dm`` (a strict
+  xfail carrying the measured passes) and ``::test_jw_calibrated_movement_converges``;
 - how many of the thesis's stated directions hold: ``tests/engine/knee/test_knee_placement_directions.py::
   test_stated_count_of_directions_that_hold`` (with the strict xfails of the cases that do not).
 
@@ -104,7 +107,12 @@ def limitations() -> list[str]:
         "left knee is its mirror image (medial, lateral, internal and abduction keep their anatomical meaning, so "
         "every index and displacement holds as it is); ligament attachments are DM's for either."),
         ("Ligaments: straight-line, tension-only springs as in the thesis (matching OpenSim 4.6's "
-        "ligament model to 4e-12 N); attachments and slack lengths of the DM knee model, not of this patient."),
+        "ligament model to 4e-12 N); attachments and slack lengths of the DM knee model, not of this patient. "
+        "By default the DM model's ligaments at their nominal slack lengths; the patient's own measured knee "
+        "forces, when given, calibrate them for the plan. The set calibrated on the measured knee forces of the "
+        "thesis's patient walking can be chosen instead: its calibration is on gait, not on rising from a chair "
+        "(a use across activities), and for a patient like the thesis's its co-simulated rise does not settle "
+        "in the seated frames before seat-off, which is why it is not the default."),
         ("Loads: a predicted sit-to-stand of a sagittal, symmetric model (thesis chapter 4) co-simulated with a "
         "knee model free in 12 directions (tibia and kneecap, 6 each), with the frontal-plane knee load of a "
         "symmetric stance added and the muscle tensions scaled so that this knee carries the knee moment. For a "
@@ -116,7 +124,8 @@ def limitations() -> list[str]:
         f"{SEAT_OFF_KNEE_MOMENT_NM_PER_KG:.2f} N·m/kg, is above that of measured elderly rises "
         f"({TURCOT_KNEE_MOMENT_NM_PER_KG:.2f} N·m/kg, Turcot 2012)."),
         ("Checked against measurement: on the gait of the thesis's own patient (Knee Grand Challenge, six cycles, "
-        "ligaments calibrated on three), the predicted medial and lateral contact forces of the other three cycles "
+        "the DM model's ligaments calibrated on three: the selectable calibrated set), the predicted medial and "
+        "lateral contact forces of the other three cycles "
         f"are within {GAIT_RMS_MEDIAL_N} N and {GAIT_RMS_LATERAL_N} N RMS of the instrumented implant's "
         f"(R² {GAIT_R2_MEDIAL:.2f} medial, {GAIT_R2_LATERAL:.2f} lateral; the best challenge entries: "
         f"{gc['rms_medial_N'][0]:.0f} N and {gc['rms_lateral_N'][0]:.0f} N, R² {gc['best_r2_medial']:.2f} and "

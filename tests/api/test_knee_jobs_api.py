@@ -97,6 +97,26 @@ def test_presets_are_the_engines_table_5_3():
     assert KneePlacementParameters(preset=2).weight_vector() == PRESETS[2]
 
 
+@pytest.mark.parametrize("kind", KNEE_KINDS)
+def test_every_engine_ligament_set_is_a_job_parameter_and_the_default_is_the_engines(client, tenant, kind):
+    """The API accepts each set ``engine.knee.ligaments.load_ligaments`` loads, stores the one it ran with,
+    and the PDF has words for each (no engine name on the page)."""
+    from backend.reports import LIGAMENT_SET_WORDS
+    from engine.knee.constants import DEFAULT_LIGAMENT_SET, LIGAMENT_SETS
+
+    kinds = {k["name"]: k for k in client.get(f"{URL}/kinds", headers=tenant.surgeon).json()}
+    schema = kinds[kind]["parameters_schema"]["properties"]["ligaments"]
+    assert schema["enum"] == list(LIGAMENT_SETS) and schema["default"] == DEFAULT_LIGAMENT_SET
+    assert "jw_calibrated" in LIGAMENT_SETS and set(LIGAMENT_SET_WORDS) == set(LIGAMENT_SETS)
+    assert not any(name in words for words in LIGAMENT_SET_WORDS.values() for name in ("JW", "jw_", "dm"))
+    for name in LIGAMENT_SETS:
+        created = _post(client, tenant, kind, {"height_m": 1.7, "mass_kg": 70, "ligaments": name})
+        assert created.status_code == 202, created.text
+        assert created.json()["parameters"]["ligaments"] == name
+    default = _post(client, tenant, kind, {"height_m": 1.7, "mass_kg": 70})
+    assert default.json()["parameters"]["ligaments"] == DEFAULT_LIGAMENT_SET
+
+
 def test_placement_parameters_are_the_engines_dofs():
     from backend.jobs.kinds.knee_evaluation import ROTATION_DOFS, TRANSLATION_DOFS, KneePlacement
     from engine.knee import placement as engine

@@ -25,6 +25,10 @@ def test_the_reference_is_the_engines_and_the_uis(client, tenant):
     assert (ante["centre_deg"], ante["half_width_deg"]) == LEWINNEK_ANTEVERSION_DEG
     assert (incl["centre_deg"], incl["half_width_deg"]) == LEWINNEK_INCLINATION_DEG
     assert body["cup_tie_tolerance_deg"] == TIE_TOLERANCE_DEG
+    from engine.knee.ligaments import CALIBRATED_SETS  # the shipped calibrated sets, each a file
+
+    assert body["knee_calibrated_ligament_sets"] == list(CALIBRATED_SETS)
+    assert all(path.is_file() for path in CALIBRATED_SETS.values())
     assert body["hip_implant_defaults"] == {k: HIP_DEFAULTS[k] for k in body["hip_implant_defaults"]}
     # the knee model's limitations and the sensitivity note: the PDF's sentences, from their one source
     from backend.reports import KNEE_LIMITATIONS

@@ -32,7 +32,7 @@ def _subtask_matches_calibrated_engine(stack, sensitivity_id, calibration):
     from engine.knee.dm_model import load_dm_model
     from engine.knee.evaluate import KneeCase, evaluate_case
     from engine.knee.implant import default_implant
-    from engine.knee.ligaments import load_ligaments
+    from engine.knee.ligaments import DEFAULT_LIGAMENT_SET, load_ligaments
     from engine.knee.loads import KneeLoads
     from engine.knee.placement import Placement
     from worker.runners.knee.jobs import calibrated_ligaments
@@ -45,7 +45,7 @@ def _subtask_matches_calibrated_engine(stack, sensitivity_id, calibration):
         loads, initial = KneeLoads.from_dict(load_case.loads), np.asarray(load_case.initial_unknowns["values"])
         placement, stored = Placement(**row.placement), np.asarray(row.result["I_LD"])
     dm = load_dm_model()
-    nominal = load_ligaments("dm", dm=dm)
+    nominal = load_ligaments(DEFAULT_LIGAMENT_SET, dm=dm)  # the plan's set: the calibration starts from it
     for ligaments, same in ((calibrated_ligaments(nominal, calibration), True), (nominal, False)):
         mine = evaluate_case(KneeCase(loads, default_implant(), ligaments, dm), placement, initial=initial)
         assert np.allclose(stored, mine.I_LD, atol=1e-9) is same

@@ -19,9 +19,13 @@ from backend.db.models import Job, JobStatus, KneeImplant, KneeLoadCase, Patient
 from backend.jobs.contract import CheckContext, EngineBlock, JobKind, JobParameters, JobResultModel
 from backend.jobs.kinds.predictive_simulation import ConditionName, check_chair_height
 from backend.jobs.queues import SIMULATION_QUEUE
+from engine.knee.constants import DEFAULT_LIGAMENT_SET, LIGAMENT_SETS
 
 #: the ligament sets of the engine (``knee.ligaments.load_ligaments``)
-LigamentSetName = Literal["dm", "thesis"]
+LigamentSetName = Literal[LIGAMENT_SETS]
+LIGAMENT_SETS_DESCRIPTION = ("jw_calibrated: DM.osim's strands with slack lengths calibrated (eq. 5.10) on the "
+                             "measured knee forces of a TKA patient walking (the Knee Grand Challenge's); dm: "
+                             "DM.osim's 149 strands; thesis: Table 5.1's bundles")
 TranslationMm = Field(0.0, ge=-10, le=10, description="mm")
 RotationDeg = Field(0.0, ge=-15, le=15, description="deg")
 AGE_RANGE_YEARS = (18, 110)
@@ -70,7 +74,7 @@ class KneeCaseFields(JobParameters):
                                                                  "uploaded geometry (the spheres fitted to its STL "
                                                                  "files) or, for a spec without, the Grand "
                                                                  "Challenge DM implant. Default: the DM implant")
-    ligaments: LigamentSetName = Field("dm", description="dm: DM.osim's 149 strands; thesis: Table 5.1's bundles")
+    ligaments: LigamentSetName = Field(DEFAULT_LIGAMENT_SET, description=LIGAMENT_SETS_DESCRIPTION)
 
 
 class KneeLoadsReference(JobParameters):
@@ -309,7 +313,7 @@ def check_loads_job(params: KneeCaseFields, ctx: CheckContext) -> None:
         raise FieldError("loads_job_id", f"the knee_evaluation job is {job.status.value}, not succeeded")
     if ctx.session.scalar(select(KneeLoadCase.id).where(KneeLoadCase.job_id == job.id)) is None:
         raise FieldError("loads_job_id", "the knee_evaluation job stored no loads")
-    if job.parameters.get("ligaments", "dm") != params.ligaments:
+    if job.parameters.get("ligaments", "dm") != params.ligaments:  # jobs stored without the field ran with dm
         raise FieldError("ligaments", f"the loads job used the {job.parameters.get('ligaments')!r} ligament set")
     used = job.parameters.get("knee_implant_id")
     if used != (None if params.knee_implant_id is None else str(params.knee_implant_id)):

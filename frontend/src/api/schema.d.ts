@@ -2378,7 +2378,7 @@ export interface components {
              * Ligaments
              * @enum {string}
              */
-            ligaments: "dm" | "thesis";
+            ligaments: "jw_calibrated" | "dm" | "thesis";
             /**
              * Placement
              * @description {femoral|tibial: {dof: mm or deg}}
@@ -2730,7 +2730,7 @@ export interface components {
              * Ligaments
              * @enum {string}
              */
-            ligaments: "dm" | "thesis";
+            ligaments: "jw_calibrated" | "dm" | "thesis";
             /**
              * Optimiser Message
              * @description L-BFGS-B's own message
@@ -2808,11 +2808,11 @@ export interface components {
             knee_implant_id?: string | null;
             /**
              * Ligaments
-             * @description dm: DM.osim's 149 strands; thesis: Table 5.1's bundles
+             * @description jw_calibrated: DM.osim's strands with slack lengths calibrated (eq. 5.10) on the measured knee forces of a TKA patient walking (the Knee Grand Challenge's); dm: DM.osim's 149 strands; thesis: Table 5.1's bundles
              * @default dm
              * @enum {string}
              */
-            ligaments?: "dm" | "thesis";
+            ligaments?: "jw_calibrated" | "dm" | "thesis";
             /**
              * Mass Kg
              * @description Default: the patient's mass
@@ -2998,7 +2998,7 @@ export interface components {
              * Ligaments
              * @enum {string}
              */
-            ligaments: "dm" | "thesis";
+            ligaments: "jw_calibrated" | "dm" | "thesis";
             /**
              * Placement
              * @description The base placement, mm / deg
@@ -4261,6 +4261,11 @@ export interface components {
              */
             cup_tie_tolerance_deg: number;
             hip_implant_defaults: components["schemas"]["HipImplantDefaults"];
+            /**
+             * Knee Calibrated Ligament Sets
+             * @description The knee ligament sets whose slack lengths were calibrated on another patient's measured knee forces (not nominal, not this patient's)
+             */
+            knee_calibrated_ligament_sets: string[];
             /** Knee Default Preset */
             knee_default_preset: number;
             /**

@@ -386,10 +386,13 @@ type Calibration = NonNullable<PlanKneeResult["evaluation"]["calibration"]>;
 function calibrationView(knee: PlanKneeResult): HTMLElement {
   const c: Calibration | null | undefined = knee.evaluation.calibration;
   if (!c) {
+    const preCalibrated = REFERENCE.knee_calibrated_ligament_sets.includes(knee.evaluation.ligaments);
     return h(
       "p",
       { class: "muted", "data-testid": "knee-calibration" },
-      "Ligaments: nominal slack lengths (not calibrated to measured knee forces).",
+      preCalibrated
+        ? "Ligaments: slack lengths calibrated on another patient's measured knee forces in walking (not on this patient's)."
+        : "Ligaments: nominal slack lengths (not calibrated to this patient's measured knee forces).",
     );
   }
   const changed = c.bundles.filter((b) => Math.abs(b.slack_length_factor - 1) >= 5e-4);

@@ -54,7 +54,7 @@ def jw_prediction():
 @pytest.fixture(scope="module")
 def jw(dm):
     stages = []
-    result = co_simulate(JW, age_years=JW_AGE, dm=dm, on_progress=lambda *a: stages.append(a))
+    result = co_simulate(JW, age_years=JW_AGE, dm=dm, ligaments="dm", on_progress=lambda *a: stages.append(a))
     return result, stages
 
 
@@ -65,6 +65,13 @@ def jw_thesis(jw, dm):
     (0.48 s, the knee nearly unloaded at 100 deg) does not converge, every frame of the movement does."""
     return co_simulate(JW, age_years=JW_AGE, dm=dm, solution=jw[0].prediction, ligaments="thesis",
                        max_iterations=16)
+
+
+@pytest.fixture(scope="module")
+def jw_calibrated(jw, dm):
+    """DM's strands with the slack lengths eq. 5.10 fitted on JW's gait (``jw_calibrated``), on the same
+    prediction, the product's pass limit (docs/validation.md, "The product's default ligament set")."""
+    return co_simulate(JW, age_years=JW_AGE, dm=dm, solution=jw[0].prediction, ligaments="jw_calibrated")
 
 
 def movement_converged(result) -> bool:
@@ -212,6 +219,38 @@ def test_jw_both_compartments_carry_load_in_standing(jw, jw_thesis, ligaments):
     extended = result.frames.knee_flexion_deg < 10.0
     assert extended.sum() >= 5
     share = result.medial_fraction()[extended]
+    assert np.all((share > 0.5) & (share < 0.8)), share
+
+
+@pytest.mark.xfail(strict=True, reason="measured 2026-12-25: sek-not-converged after 10 passes (5 for dm); from "
+                   "pass 4 the seated frames before seat-off (0.57-0.80 s, 98-101 deg) cycle with period 3: the "
+                   "frame at 0.735 s (100.1 deg) fails in 4 of 10 passes (residual 0.2), the unbalanced flexion "
+                   "moment returns to 43 N m, the flexion balance's tension scale reaches 8.3 and the frame at "
+                   "0.568 s keeps -120 N m and 3.71 BW; 30 passes repeat the cycle. Why dm stays "
+                   "DEFAULT_LIGAMENT_SET (docs/validation.md, 'The product's default ligament set')")
+def test_jw_calibrated_co_simulation_converges_like_dm(jw, jw_calibrated):
+    """Issue 22 asks for the calibrated set as the product's default: it would have to converge as dm does
+    for the thesis's patient (the loop settled, every frame converged, no more passes than dm's)."""
+    from engine.knee.constants import DEFAULT_LIGAMENT_SET
+
+    assert DEFAULT_LIGAMENT_SET == "dm"
+    assert jw_calibrated.converged, jw_calibrated.status
+    assert jw_calibrated.iterations <= jw[0].iterations
+
+
+def test_jw_calibrated_movement_converges(jw, jw_calibrated):
+    """What does hold with ``jw_calibrated`` (measured 2026-12-25), although Psi does not settle: every
+    frame of the last pass converged, the seat-off peak 3.12 BW at 95 deg (dm 3.06) and the medial share near
+    extension 0.65-0.72 (dm 0.69-0.74): both compartments loaded."""
+    result = jw_calibrated
+    moving = movement_mask(result.loads)
+    assert result.frames.converged[moving].all() and result.frames.converged.all()
+    total = result.total_force_bw()
+    peak = int(np.flatnonzero(moving)[np.argmax(total[moving])])
+    low, high = stated.CHAIR_RISE_PEAK_FORCE_BW
+    assert low <= total[peak] <= high, total[peak]
+    assert abs(result.frames.knee_flexion_deg[peak] - stated.PEAK_FORCE_FLEXION_DEG) <= 1.0
+    share = result.medial_fraction()[result.frames.knee_flexion_deg < 10.0]
     assert np.all((share > 0.5) & (share < 0.8)), share
 
 

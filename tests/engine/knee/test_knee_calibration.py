@@ -16,10 +16,13 @@ from engine.knee.ligaments import load_ligaments
 from engine.knee.synthetic_loads import synthetic_sit_to_stand
 
 
-def test_recovers_known_slack_factors():
+@pytest.mark.parametrize("start", ["dm", "jw_calibrated"])
+def test_recovers_known_slack_factors(start):
+    """From DM's nominal strands, and from the calibrated set (a patient's own measured forces calibrate
+    their plan starting from whichever set the plan uses): factors relative to the starting set."""
     dm = load_dm_model()
     implant = default_implant()
-    ligaments = load_ligaments("dm", dm=dm)
+    ligaments = load_ligaments(start, dm=dm)
     loads = synthetic_sit_to_stand(n_frames=13)
     bundles = ("aPCL", "CAPl")  # DM strands of two bundles that are taut over much of the synthetic rise
     truth = {"aPCL": 0.98, "CAPl": 1.03}

@@ -12,6 +12,8 @@ import pytest
 from engine.knee import validation_statements as stated
 from engine.knee.dm_model import load_dm_model
 from engine.knee.ligaments import (
+    CALIBRATED_SETS,
+    LIGAMENT_SETS,
     TABLE_5_1,
     ligament_force_N,
     ligament_stiffness_N_per_m,
@@ -150,6 +152,21 @@ def test_slack_scale_and_unknown_set(dm):
         load_ligaments("acl", dm)
     forces = lig.forces_N(np.tile(lig.slack_length_m * 1.1, (4, 1)))
     assert forces.shape == (4, 20) and np.all(forces > 0)
+
+
+def test_jw_calibrated_is_dm_with_its_shipped_slack_factors(dm):
+    """``jw_calibrated``: DM's strands, each bundle's slack length times the factor eq. 5.10 fitted on JW's
+    gait (the shipped file); nothing else changes. Every name of ``LIGAMENT_SETS`` loads."""
+    shipped = json.loads(CALIBRATED_SETS["jw_calibrated"].read_text())
+    nominal, calibrated = load_ligaments("dm", dm), load_ligaments("jw_calibrated", dm)
+    assert shipped["base"] == "dm" and calibrated.name == "jw_calibrated"
+    assert calibrated.names == nominal.names and calibrated.bundle == nominal.bundle
+    np.testing.assert_array_equal(calibrated.stiffness_N, nominal.stiffness_N)
+    np.testing.assert_array_equal(calibrated.origin_m, nominal.origin_m)
+    factors = np.array([shipped["slack_factors"][b] for b in nominal.bundle])
+    np.testing.assert_allclose(calibrated.slack_length_m, nominal.slack_length_m * factors, rtol=1e-15)
+    assert np.any(factors != 1.0) and np.all(np.abs(factors - 1.0) <= 0.1)
+    assert {load_ligaments(name, dm).name for name in LIGAMENT_SETS} == set(LIGAMENT_SETS)
 
 
 def _side_stiffness(lig):
