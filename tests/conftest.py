@@ -109,18 +109,35 @@ def flush_redis(url: str) -> None:
 
 #: fixtures whose tests kill a worker process and wait for the recovery (tests/hardening/test_faults.py)
 WORKER_KILLING_FIXTURES = frozenset({"fault_env"})
+#: folders of tests/ whose every test is ``slow``: the fault and attack suite (outages, fuzzing, hostile
+#: input against real workers) and the jobs end to end through worker processes. With the modules below
+#: they took 640 of the 840 s the quick tier (``make test-fast``) spent on 2026-12-25 (load 5).
+SLOW_FOLDERS = frozenset({"hardening", "integration"})
+#: modules of numerical solves (co-simulations, predictive builds, 12-DoF sweeps), subprocesses (the CLI,
+#: the implant fit's child) and real-data pipelines, each 7–56 s in that run
+SLOW_MODULES = frozenset({
+    "engine/knee/test_knee_placement_directions.py", "engine/knee/test_cosimulation.py",
+    "engine/knee/test_gait_validation.py", "engine/knee/test_knee_calibration.py", "engine/knee/test_knee_cost.py",
+    "engine/knee/test_knee_optimise_batch.py", "engine/predictive/test_predict_shared_build.py",
+    "engine/predictive/test_predict_chair_friction.py", "engine/inverse/test_plates_knee.py",
+    "engine/hip/test_hip_cli.py", "engine/hip/test_hip_worst_frame.py", "api/test_knee_implant_stl.py",
+})
 
 
 @pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects: a marker added later selects nothing
 def pytest_collection_modifyitems(config, items) -> None:
     """Tier markers known at collection: a test on the ``postgresql`` stack needs the PostgreSQL
-    server and Redis (its broker); a test that kills a worker is ``slow``."""
+    server and Redis (its broker); a test that kills a worker, or in ``SLOW_FOLDERS`` /
+    ``SLOW_MODULES``, is ``slow``."""
     for item in items:
         callspec = getattr(item, "callspec", None)
         if callspec is not None and callspec.params.get("stack") == "postgresql":
             item.add_marker(pytest.mark.postgres)
             item.add_marker(pytest.mark.redis)
         if WORKER_KILLING_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+        where = Path(item.path).resolve().relative_to(REPO / "tests")
+        if where.parts[0] in SLOW_FOLDERS or where.as_posix() in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)
 
 
