@@ -60,7 +60,8 @@ export async function jobResult(
   }
 }
 
-function sleep(milliseconds: number, signal: AbortSignal): Promise<void> {
+/** Resolves after ``milliseconds``, or at once when ``signal`` aborts (never rejects). */
+export function sleep(milliseconds: number, signal: AbortSignal): Promise<void> {
   return new Promise((resolve) => {
     const timer = setTimeout(resolve, milliseconds);
     signal.addEventListener(

@@ -4,9 +4,10 @@
  */
 import { api, unwrap } from "../api/client";
 import { describeError } from "../api/errors";
-import type { AuditEventPublic, OrganisationPublic } from "../api/types";
+import type { AuditEventPublic } from "../api/types";
 import { h } from "../dom";
 import { field } from "../forms";
+import { loadOrganisations, organisationNames, organisationSelect } from "../organisations";
 import { type Page, type RouteContext, navigate } from "../router";
 import { errorNotice, formatDateTime, pageHeading } from "../ui";
 import { type Column, dataTable } from "../table";
@@ -20,24 +21,15 @@ const TEXT_FILTERS = [
 
 export async function adminAuditPage(context: RouteContext): Promise<Page> {
   const query = context.query;
-  const organisations = await unwrap(api.GET("/api/v1/organisations", { signal: context.signal }))
-    .then((p) => p.data)
-    .catch(() => [] as OrganisationPublic[]);
-  const organisationName = new Map(organisations.map((o) => [o.id, o.name]));
+  const organisations = await loadOrganisations(context.signal);
+  const organisationName = organisationNames(organisations);
 
   const texts = TEXT_FILTERS.map(([name, label]) =>
     field(label, h("input", { type: "search", name, value: query.get(name) ?? "", autocomplete: "off" })),
   );
   const organisation = field(
     "Organisation",
-    h(
-      "select",
-      { name: "organisation_id" },
-      h("option", { value: "" }, "All organisations"),
-      organisations.map((o) =>
-        h("option", { value: o.id, selected: query.get("organisation_id") === o.id }, o.name),
-      ),
-    ),
+    organisationSelect(organisations, "All organisations", query.get("organisation_id")),
   );
   const all = [...texts, organisation];
   const filters = h(
@@ -124,7 +116,9 @@ function auditTable(events: AuditEventPublic[], organisationName: Map<string, st
         cell: (e) => [
           `${e.entity_type} `,
           h("code", {}, e.entity_id.slice(0, 8)),
-          e.patient_mrn ? h("span", { class: "block", "data-mrn": e.patient_mrn }, `patient ${e.patient_mrn}`) : null,
+          e.patient_mrn
+            ? h("span", { class: "block", "data-mrn": e.patient_mrn }, `patient ${e.patient_mrn}`)
+            : null,
         ],
       },
       { label: "Organisation", cell: (e) => organisationName.get(e.organisation_id) ?? "—" },

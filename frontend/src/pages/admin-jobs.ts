@@ -18,6 +18,7 @@ import type {
 } from "../api/types";
 import { type Attributes, type Child, h, replaceChildren } from "../dom";
 import { field } from "../forms";
+import { loadOrganisations, organisationNames } from "../organisations";
 import { type Page, type RouteContext, navigate } from "../router";
 import { errorNotice, formatDateTime, pageHeading, statusBadge } from "../ui";
 import { stepTitle } from "./plan";
@@ -51,7 +52,7 @@ export async function adminJobsPage(context: RouteContext): Promise<Page> {
   const state: JobsPageState = {
     query: context.query,
     signal: context.signal,
-    organisationName: new Map(organisations.map((o) => [o.id, o.name])),
+    organisationName: organisationNames(organisations),
     jobsArea: h("div", { class: "jobs-area", "data-testid": "admin-jobs" }),
     workersArea: h("div", { class: "workers-area", "data-testid": "workers" }),
     feedback: h("div", { class: "form-feedback" }),
@@ -82,9 +83,7 @@ async function loadFilterChoices(
   signal: AbortSignal,
 ): Promise<{ organisations: OrganisationPublic[]; kinds: string[] }> {
   const [organisations, kinds] = await Promise.all([
-    unwrap(api.GET("/api/v1/organisations", { signal }))
-      .then((p) => p.data)
-      .catch(() => [] as OrganisationPublic[]),
+    loadOrganisations(signal),
     unwrap(api.GET("/api/v1/jobs/kinds", { signal }))
       .then((k) => k.map((kind) => kind.name))
       .catch(() => [] as string[]),

@@ -7,6 +7,7 @@ import { describeError } from "../api/errors";
 import type { ApiKeyCreated, ApiKeyPublic, OrganisationPublic } from "../api/types";
 import { h, replaceChildren } from "../dom";
 import { type Field, failureNotice, field } from "../forms";
+import { loadOrganisations, organisationNames, organisationSelect } from "../organisations";
 import type { Page, RouteContext } from "../router";
 import { errorNotice, formatDateTime, pageHeading } from "../ui";
 import { type Column, dataTable } from "../table";
@@ -21,12 +22,10 @@ interface KeysPageState {
 }
 
 export async function apiKeysPage(context: RouteContext): Promise<Page> {
-  const organisations = await unwrap(api.GET("/api/v1/organisations", { signal: context.signal }))
-    .then((p) => p.data)
-    .catch(() => [] as OrganisationPublic[]);
+  const organisations = await loadOrganisations(context.signal);
   const state: KeysPageState = {
     signal: context.signal,
-    organisationName: new Map(organisations.map((o) => [o.id, o.name])),
+    organisationName: organisationNames(organisations),
     listArea: h("div", {}),
     feedback: h("div", { class: "form-feedback" }),
     revealed: h("div", { class: "key-reveal" }),
@@ -179,15 +178,7 @@ function newKeyForm(state: KeysPageState, organisations: OrganisationPublic[]): 
     "Name (which system uses it)",
     h("input", { type: "text", maxlength: 200, name: "name" }),
   );
-  const organisation = field(
-    "Organisation",
-    h(
-      "select",
-      { name: "organisation_id" },
-      h("option", { value: "" }, "My organisation"),
-      organisations.map((o) => h("option", { value: o.id }, o.name)),
-    ),
-  );
+  const organisation = field("Organisation", organisationSelect(organisations, "My organisation"));
   const fields = new Map<string, Field>([
     ["name", name],
     ["organisation_id", organisation],

@@ -8,6 +8,7 @@ import type { OrganisationPublic, Role, UserCreate, UserPublic } from "../api/ty
 import { h, replaceChildren } from "../dom";
 import { type Field, failureNotice, field } from "../forms";
 import type { Page, RouteContext } from "../router";
+import { loadOrganisations, organisationNames, organisationSelect } from "../organisations";
 import { roleLabel } from "../shell";
 import { errorNotice, pageHeading } from "../ui";
 import { type Column, dataTable } from "../table";
@@ -15,10 +16,8 @@ import { type Column, dataTable } from "../table";
 const ROLES: Role[] = ["surgeon", "admin"];
 
 export async function usersPage(context: RouteContext): Promise<Page> {
-  const organisations = await unwrap(api.GET("/api/v1/organisations", { signal: context.signal }))
-    .then((p) => p.data)
-    .catch(() => [] as OrganisationPublic[]);
-  const organisationName = new Map(organisations.map((o) => [o.id, o.name]));
+  const organisations = await loadOrganisations(context.signal);
+  const organisationName = organisationNames(organisations);
   const listArea = h("div", {});
   const feedback = h("div", { class: "form-feedback" });
 
@@ -149,15 +148,7 @@ function createUserForm(
       ROLES.map((r) => h("option", { value: r }, roleLabel(r))),
     ),
   );
-  const organisation = field(
-    "Organisation",
-    h(
-      "select",
-      { name: "organisation_id" },
-      h("option", { value: "" }, "My organisation"),
-      organisations.map((o) => h("option", { value: o.id }, o.name)),
-    ),
-  );
+  const organisation = field("Organisation", organisationSelect(organisations, "My organisation"));
   const fields = new Map<string, Field>([
     ["email", email],
     ["full_name", fullName],

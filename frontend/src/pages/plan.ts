@@ -19,6 +19,7 @@ import {
 import { h, replaceChildren } from "../dom";
 import { clearShownFlash } from "../flash";
 import { progressCard, type ProgressCard } from "../jobs/progress-card";
+import { sleep } from "../jobs/watch";
 import { contourMaps } from "../plans/contour-maps";
 import { kneeResultView } from "../plans/knee-views";
 import { limitingInstants, motionView } from "../plans/motion-view";
@@ -368,18 +369,4 @@ async function downloadReport(planId: string, button: HTMLButtonElement, status:
   } finally {
     button.disabled = false;
   }
-}
-
-function sleep(milliseconds: number, signal: AbortSignal): Promise<void> {
-  return new Promise((resolve) => {
-    const timer = setTimeout(resolve, milliseconds);
-    signal.addEventListener(
-      "abort",
-      () => {
-        clearTimeout(timer);
-        resolve();
-      },
-      { once: true },
-    );
-  });
 }
