@@ -104,6 +104,15 @@ def failure_message(exc: Exception) -> str:
             "Please retry, and contact support if it happens again.")
 
 
+def stored_result(kind_name: str, output: object) -> dict:
+    """The JSON stored for a runner's ``output``, which must be an instance of its kind's result
+    model (a runner returning anything else is a bug of ours, not the user's input)."""
+    model = JOB_KINDS[kind_name].result
+    if not isinstance(output, model):
+        raise TypeError(f"the {kind_name} runner returned {type(output).__name__}, not {model.__name__}")
+    return output.model_dump(mode="json")
+
+
 @app.task(name=RUN_JOB_TASK, bind=True, Request="worker.lease:LeaseReleasingRequest")
 def run_job(self, job_id: str) -> str:  # noqa: ANN001
     job = claim(uuid.UUID(job_id), self.request.hostname or "unknown")
@@ -116,8 +125,8 @@ def run_job(self, job_id: str) -> str:  # noqa: ANN001
         params = kind.parameters.model_validate(job.parameters)
         with lease.held(job.id):
             output = RUNNERS[job.kind](params, ctx)
-        # the stored result is what the kind's result model (and so the OpenAPI spec) says
-        result = kind.result.model_validate(output).model_dump(mode="json")
+        # the stored result is the kind's result model (and so what the OpenAPI spec says)
+        result = stored_result(job.kind, output)
     except JobCancelled:
         outcome = finish(job.id, JobStatus.cancelled, started=started, attempt=job.attempts, message="Cancelled")
     except SoftTimeLimitExceeded:

@@ -1,6 +1,7 @@
 """Job runners: one module per job kind, named as the kind (``backend.jobs.kinds``), whose ``run``
 turns validated parameters into the kind's result by calling the engine. A runner reports progress
-through its ``JobContext`` and returns a JSON-able dict that the kind's result model validates.
+through its ``JobContext`` and returns an instance of the kind's result model (``JobKind.result``),
+which ``worker.tasks.run_job`` stores as ``model_dump(mode="json")``.
 
 Adding a kind: docs/job-kinds.md.
 """
@@ -9,13 +10,12 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from typing import Any
 
-from backend.jobs.contract import JobParameters
+from backend.jobs.contract import JobParameters, JobResultModel
 from backend.jobs.kinds import JOB_KINDS
 from worker.runners.context import JobCancelled, JobContext, JobFailed
 
-Runner = Callable[[JobParameters, JobContext], dict[str, Any]]
+Runner = Callable[[JobParameters, JobContext], JobResultModel]
 
 #: the runner of each registered kind, from the module of the same name
 RUNNERS: dict[str, Runner] = {name: importlib.import_module(f"worker.runners.{name}").run for name in JOB_KINDS}

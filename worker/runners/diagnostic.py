@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import time
-from typing import Any
 
-from backend.jobs.kinds.diagnostic import DiagnosticParameters
+from backend.jobs.kinds.diagnostic import DiagnosticParameters, DiagnosticResult
 from worker.runners.context import JobContext, JobFailed
 
 
-def run(params: DiagnosticParameters, ctx: JobContext) -> dict[str, Any]:
+def run(params: DiagnosticParameters, ctx: JobContext) -> DiagnosticResult:
     import casadi
     import numpy as np
 
@@ -37,11 +36,6 @@ def run(params: DiagnosticParameters, ctx: JobContext) -> dict[str, Any]:
     converged = bool(stats["success"]) and max(abs(z_opt[0] - 1), abs(z_opt[1] - 1)) < 1e-6
     if not converged:
         raise JobFailed(f"IPOPT did not solve the Rosenbrock check: {stats['return_status']}")
-    return {
-        "numpy_version": np.__version__,
-        "casadi_version": casadi.__version__,
-        "linear_solve_residual": residual,
-        "ipopt_status": stats["return_status"],
-        "ipopt_iterations": int(stats["iter_count"]),
-        "rosenbrock_minimum": z_opt,
-    }
+    return DiagnosticResult(numpy_version=np.__version__, casadi_version=casadi.__version__,
+                            linear_solve_residual=residual, ipopt_status=stats["return_status"],
+                            ipopt_iterations=int(stats["iter_count"]), rosenbrock_minimum=z_opt)

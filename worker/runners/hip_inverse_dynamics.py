@@ -6,13 +6,12 @@ import json
 import re
 import tempfile
 from pathlib import Path
-from typing import Any
 
-from backend.jobs.kinds.hip_inverse_dynamics import HipInverseDynamicsParameters
+from backend.jobs.kinds.hip_inverse_dynamics import HipInverseDynamicsParameters, HipInverseDynamicsResult
 from worker.runners.context import JobContext
 
 
-def run(params: HipInverseDynamicsParameters, ctx: JobContext) -> dict[str, Any]:
+def run(params: HipInverseDynamicsParameters, ctx: JobContext) -> HipInverseDynamicsResult:
     from engine.frames import frames_lists
     from engine.inverse import HipForcesSettings, hip_forces
     from engine.inverse.reactions import reactions_statement
@@ -52,4 +51,4 @@ def run(params: HipInverseDynamicsParameters, ctx: JobContext) -> dict[str, Any]
     check = HipLoadCheck(data["summary"]["peak_hip_force_bw"])
     data["hip_load_check"] = check.to_json()
     data["hip_load_limitation"] = check.limitation("motion", recorded=True)
-    return data
+    return HipInverseDynamicsResult.model_validate(data)

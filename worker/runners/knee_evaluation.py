@@ -6,13 +6,11 @@ eq. 5.10, ``worker.runners.knee.calibration``) and the evaluation uses the calib
 
 from __future__ import annotations
 
-from typing import Any
-
-from backend.jobs.kinds.knee_evaluation import KneeEvaluationParameters
+from backend.jobs.kinds.knee_evaluation import KneeEvaluationParameters, KneeEvaluationResult
 from worker.runners.context import JobContext
 
 
-def run(params: KneeEvaluationParameters, ctx: JobContext) -> dict[str, Any]:
+def run(params: KneeEvaluationParameters, ctx: JobContext) -> KneeEvaluationResult:
     from engine.knee.evaluate import evaluate_case
     from worker.runners.knee.jobs import (add_knee_scene, evaluation_json, placement_of, prepare_case, provenance,
                                           store_case)
@@ -29,4 +27,4 @@ def run(params: KneeEvaluationParameters, ctx: JobContext) -> dict[str, Any]:
     evaluation = evaluate_case(prepared.case, placement, initial=prepared.initial_unknowns)
     store_case(ctx, prepared, evaluation.frames.unknowns)
     add_knee_scene(ctx, prepared.case, evaluation, prepared.implant_geometry)
-    return evaluation_json(evaluation, prepared) | provenance(prepared)
+    return KneeEvaluationResult.model_validate(evaluation_json(evaluation, prepared) | dict(provenance(prepared)))

@@ -18,9 +18,13 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
 
-from backend.jobs.kinds.knee_placement import INDEX_PLOTS, KneePlacementParameters
+from backend.jobs.kinds.knee_placement import (
+    INDEX_PLOTS,
+    KneePlacementParameters,
+    KneePlacementResult,
+    PlacementFanOut,
+)
 from worker.runners.context import JobCancelled, JobContext
 
 #: progress: co-simulation (or, on stored loads, the prediction re-run), then the rounds up to
@@ -29,7 +33,7 @@ SPANS = ((0.02, 0.3), 0.98)
 RECOSIMULATION_SHARE = 0.3
 
 
-def run(params: KneePlacementParameters, ctx: JobContext) -> dict[str, Any]:
+def run(params: KneePlacementParameters, ctx: JobContext) -> KneePlacementResult:
     from engine.knee.cosimulation import RECOSIMULATION_MAX_ITERATIONS, recosimulator
     from engine.knee.optimise import optimise_recosimulated
     from worker.runners.knee.fanout import as_series, evaluate_placements
@@ -133,11 +137,11 @@ def run(params: KneePlacementParameters, ctx: JobContext) -> dict[str, Any]:
             results, summary = evaluate_placements(ctx, round_case, initial, params.ligaments, list(placements),
                                                    report, first_position=state["next_position"])
             state["next_position"] += len(placements)
-            fan_out["subtasks"] += summary["subtasks"]
+            fan_out["subtasks"] += summary.subtasks
             fan_out["batches"] += 1
-            fan_out["workers"].update(summary["workers"])
-            fan_out["retried"] += summary["retried"]
-            fan_out["wall_time_s"] += summary["wall_time_s"]
+            fan_out["workers"].update(summary.workers)
+            fan_out["retried"] += summary.retried
+            fan_out["wall_time_s"] += summary.wall_time_s
             return [as_series(round_case.loads.time_s, r) for r in results]
 
         return evaluate_batch
@@ -152,7 +156,7 @@ def run(params: KneePlacementParameters, ctx: JobContext) -> dict[str, Any]:
     ctx.add_artifact(INDEX_PLOTS, "image/png", index_plots_png(frames_before, frames_after, params.targets.model_dump()))
     add_knee_scene(ctx, prepared.case, best.after, prepared.implant_geometry)
     record = best.recosimulation
-    return best.to_json() | {
+    return KneePlacementResult.model_validate(best.to_json() | {
         "converged": best.converged and prepared.co_simulation["converged"],
         "optimiser_status": placement_status(best, max_rounds, CO_SIMULATION_WORDS),
         "fixed_load_cost_after": record["rounds"][0]["cost_fixed_loads"],
@@ -164,8 +168,8 @@ def run(params: KneePlacementParameters, ctx: JobContext) -> dict[str, Any]:
         "targets": params.targets.model_dump(),
         "bounds_mm": params.bounds_mm, "bounds_deg": params.bounds_deg,
         "frames_before": frames_before, "frames_after": frames_after,
-        "fan_out": fan_out | {"workers": sorted(fan_out["workers"])},
-    } | provenance(prepared)
+        "fan_out": PlacementFanOut.model_validate(fan_out | {"workers": sorted(fan_out["workers"])}),
+    } | dict(provenance(prepared)))
 
 
 def placement_status(best, max_rounds: int, co_simulation_words: dict) -> str:

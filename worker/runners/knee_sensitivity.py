@@ -4,16 +4,19 @@ over every live worker (``worker.runners.knee.fanout``), each warm-started from 
 
 from __future__ import annotations
 
-from typing import Any
-
-from backend.jobs.kinds.knee_sensitivity import KneeSensitivityParameters
+from backend.jobs.kinds.knee_sensitivity import (
+    KneeSensitivityParameters,
+    KneeSensitivityResult,
+    SensitivityBaseline,
+    SensitivityEffect,
+)
 from worker.runners.context import JobContext
 
 #: progress: co-simulation, baseline, the perturbations
 SPANS = ((0.02, 0.35), 0.4, (0.4, 0.98))
 
 
-def run(params: KneeSensitivityParameters, ctx: JobContext) -> dict[str, Any]:
+def run(params: KneeSensitivityParameters, ctx: JobContext) -> KneeSensitivityResult:
     import time
 
     from engine.knee import indices
@@ -38,16 +41,18 @@ def run(params: KneeSensitivityParameters, ctx: JobContext) -> dict[str, Any]:
     effects = []
     for (component, dof, step, _), result in zip(items, results):
         deltas = band_deltas(baseline, as_evaluation(baseline, result))
-        effects += [{"component": component, "dof": dof, "step": step, "band": band,
-                     "d_I_LD": deltas[band]["d_I_LD"], "d_I_LB": deltas[band]["d_I_LB"],
-                     "d_alpha_VV_deg": deltas[band]["d_alpha_VV_deg"], "n_frames": deltas[band]["n_frames"],
-                     "converged": result["converged"]} for band in indices.BANDS]
+        effects += [SensitivityEffect(component=component, dof=dof, step=step, band=band,
+                                      d_I_LD=deltas[band]["d_I_LD"], d_I_LB=deltas[band]["d_I_LB"],
+                                      d_alpha_VV_deg=deltas[band]["d_alpha_VV_deg"],
+                                      n_frames=deltas[band]["n_frames"], converged=result["converged"])
+                    for band in indices.BANDS]
     bands = {b: {k: baseline.bands[b][k] for k in indices.INDEX_NAMES} for b in indices.BANDS}
-    return {
-        "converged": prepared.co_simulation["converged"] and baseline.converged and all(r["converged"] for r in results),
-        "solve_time_s": time.perf_counter() - started,
-        "baseline": {"bands": bands, "converged": baseline.converged},
-        "effects": effects,
-        "placement": base.to_dict(),
-        "fan_out": fan_out,
-    } | provenance(prepared)
+    return KneeSensitivityResult(
+        converged=prepared.co_simulation["converged"] and baseline.converged and all(r["converged"] for r in results),
+        solve_time_s=time.perf_counter() - started,
+        baseline=SensitivityBaseline.model_validate({"bands": bands, "converged": baseline.converged}),
+        effects=effects,
+        placement=base.to_dict(),
+        fan_out=fan_out,
+        **dict(provenance(prepared)),
+    )

@@ -13,9 +13,13 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any
 
-from backend.jobs.kinds.predictive_simulation import PredictiveSimulationParameters, pelvic_tilts_deg
+from backend.jobs.kinds.predictive_simulation import (
+    PredictiveSimulationParameters,
+    PredictiveSimulationResult,
+    StickFigure,
+    pelvic_tilts_deg,
+)
 from worker.runners.context import JobCancelled, JobContext, JobFailed
 
 #: how often the solver's iteration callback may touch the database, s
@@ -28,7 +32,7 @@ PREPARING_TIME_CONSTANT_S = 8.0
 PREPARING_TICK_S = 0.5
 
 
-def stick_figure(solution, frames: int | None = None) -> dict[str, Any]:  # noqa: ANN001
+def stick_figure(solution, frames: int | None = None) -> StickFigure:  # noqa: ANN001
     """Joint positions per frame (sagittal plane, m; x anterior of the ankle, y up) for the UI's
     animation, from the engine's own kinematics, plus the foot and the seat; the first ``frames``
     frames (all by default)."""
@@ -45,11 +49,8 @@ def stick_figure(solution, frames: int | None = None) -> dict[str, Any]:  # noqa
     points = ca.Function("points", [q], [ca.vertcat(*kin.joints_m.values())])  # (2·joints, 1)
     angles = np.radians(np.vstack([solution.joint_angles_deg[j][:frames] for j in JOINTS]))
     xy = np.asarray(points.map(angles.shape[1])(angles)).reshape(len(names), 2, -1)
-    return {
-        "joints": names,
-        "points_m": {n: np.round(xy[i].T, 4).tolist() for i, n in enumerate(names)},
-        "heel_x_m": body.heel_x_m, "toe_x_m": body.toe_x_m, "ankle_height_m": body.ankle_height_m,
-    }
+    return StickFigure(joints=names, points_m={n: np.round(xy[i].T, 4).tolist() for i, n in enumerate(names)},
+                       heel_x_m=body.heel_x_m, toe_x_m=body.toe_x_m, ankle_height_m=body.ankle_height_m)
 
 
 def reference_seat_height_m(body) -> float:  # noqa: ANN001
@@ -88,7 +89,7 @@ def solve_prediction(params: PredictiveSimulationParameters, patient: dict, *, o
                  settings=SolverSettings(expand=True), pelvic_tilts=tilts)
 
 
-def run(params: PredictiveSimulationParameters, ctx: JobContext) -> dict[str, Any]:
+def run(params: PredictiveSimulationParameters, ctx: JobContext) -> PredictiveSimulationResult:
     # a worker process lives for many jobs: the expanded solver is built once per problem structure
     # and reused for every patient (engine.predictive.problems; timings: docs/validation.md)
     from engine.frames import frames_csv_text, frames_lists
@@ -144,12 +145,13 @@ def run(params: PredictiveSimulationParameters, ctx: JobContext) -> dict[str, An
     # the series, frames and animation end with the movement: the quiet standing after it (to the
     # problem's 6 s horizon) is the same posture at rest, and would put the cup's limiting instants
     # after the movement; the summary keeps the horizon (``simulated_until_s``)
-    result = json.loads(solution.to_json(movement_only=True))
+    data = json.loads(solution.to_json(movement_only=True))
     movement = solution.frames_columns(movement_only=True)
-    result["frames"] = frames_lists(movement)
-    result["stick_figure"] = stick_figure(solution, len(result["series"]["time_s"]))
-    result["hip_load_limitation"] = hip_load_limitation(solution.activity, result["peak_hip_contact_force_bw"])
-    result["motion_comparison"] = motion_comparison(solution.activity)
+    data["frames"] = frames_lists(movement)
+    data["stick_figure"] = stick_figure(solution, len(data["series"]["time_s"]))
+    data["hip_load_limitation"] = hip_load_limitation(solution.activity, data["peak_hip_contact_force_bw"])
+    data["motion_comparison"] = motion_comparison(solution.activity)
+    result = PredictiveSimulationResult.model_validate(data)
     with tempfile.TemporaryDirectory() as tmp:
         mot = Path(tmp) / "motion.mot"
         solution.to_mot(mot)

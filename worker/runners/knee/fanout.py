@@ -35,6 +35,7 @@ from sqlalchemy import delete, or_, select, update
 
 from backend.db.models import Job, JobStatus, KneeLoadCase, KneeSubtask
 from backend.db.session import session_scope
+from backend.jobs.kinds.knee_sensitivity import FanOutSummary
 from backend.jobs.queues import DEFAULT_QUEUE, KNEE_SUBTASK_TASK
 from worker.celery_app import app
 from worker.db_retry import retrying_database_writes
@@ -186,7 +187,7 @@ def cancel_subtasks(job_id: uuid.UUID) -> int:
 
 def evaluate_placements(ctx: JobContext, case, initial_unknowns: np.ndarray, ligaments: str,
                         placements: list, report: Callable[[int, int], None],
-                        first_position: int = 0) -> tuple[list[dict], dict]:
+                        first_position: int = 0) -> tuple[list[dict], FanOutSummary]:
     """Evaluate ``placements`` (engine ``Placement``s) under ``case``'s loads, each warm-started from
     ``initial_unknowns``, as sub-tasks spread over the live workers; ``report(done, total)`` after
     each poll (it may raise ``JobCancelled``). A job that fans out several batches (the optimiser:
@@ -217,8 +218,8 @@ def evaluate_placements(ctx: JobContext, case, initial_unknowns: np.ndarray, lig
     results, failed, workers = _outcomes(ids)
     if failed:
         raise JobFailed(f"{len(failed)} of {len(ids)} placement solves failed (first: {failed[0].error or failed[0].status.value})")
-    return results, {"subtasks": len(ids), "workers": workers, "retried": retried,
-                     "wall_time_s": time.perf_counter() - started}
+    return results, FanOutSummary(subtasks=len(ids), workers=workers, retried=retried,
+                                  wall_time_s=time.perf_counter() - started)
 
 
 @retrying_database_writes

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from backend.jobs.kinds.knee_evaluation import KneeCaseFields, KneePlacement, age_from_birth_year
+from backend.jobs.kinds.knee_evaluation import KneeCaseFields, KneePlacement, KneeResultProvenance, age_from_birth_year
 from backend.schemas.knee_scene import KneeScene
 from engine.condition_names import conditions_for_profile
 from engine.knee.evaluate import KneeCase, KneeEvaluation
@@ -296,11 +296,12 @@ def evaluation_json(evaluation: KneeEvaluation, prepared: PreparedCase) -> dict:
     return data
 
 
-def provenance(prepared: PreparedCase) -> dict:
-    """The fields every knee result carries about its loads and knee."""
-    return {"co_simulation": prepared.co_simulation, "implant": prepared.implant,
-            "implant_geometry": prepared.implant_geometry, "ligaments": prepared.ligaments,
-            "calibration": prepared.calibration}
+def provenance(prepared: PreparedCase) -> KneeResultProvenance:
+    """The fields every knee result carries about its loads and knee (``dict(provenance(...))``
+    gives them to a knee result model)."""
+    return KneeResultProvenance(co_simulation=prepared.co_simulation, implant=prepared.implant,
+                                implant_geometry=prepared.implant_geometry, ligaments=prepared.ligaments,
+                                calibration=prepared.calibration)
 
 
 def index_plots_png(frames_before: list[dict], frames_after: list[dict], targets: dict) -> bytes:
