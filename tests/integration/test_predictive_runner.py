@@ -45,14 +45,15 @@ def test_a_fresh_build_reports_its_own_progress_and_the_result_ends_with_the_mov
     problems.clear_build_cache()  # a fresh worker: the expanded solver is built in this job
     ctx = RecordingContext()
     params = PredictiveSimulationParameters(activity="stoop", height_m=1.75, mass_kg=75.0)
-    result = run(params, ctx)
+    output = run(params, ctx)
     preparing = [f for f, message in ctx.reports if message.startswith("Preparing the stoop solver")]
     solving = [f for f, message in ctx.reports if message.startswith("Solving the stoop")]
     assert len(preparing) >= 3 and preparing == sorted(preparing) and preparing[-1] > preparing[0]
     assert preparing[-1] < 0.3 and solving and min(solving) >= preparing[-1]
     fractions = [f for f, _ in ctx.reports]
     assert fractions == sorted(fractions)  # the bar never goes back
-    PredictiveSimulationResult.model_validate(result)
+    assert isinstance(output, PredictiveSimulationResult)
+    result = output.model_dump(mode="json")  # what run_job stores
     assert result["series"]["time_s"][-1] == result["movement_end_s"] < result["simulated_until_s"]
     assert len(result["frames"]["time"]) == len(result["series"]["time_s"])
     assert len(result["stick_figure"]["points_m"]["hip"]) == len(result["series"]["time_s"])
