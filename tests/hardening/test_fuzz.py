@@ -3,13 +3,21 @@ administrator, with a bounded number of examples per operation: no server error,
 (status code, content type, headers, body, and a 405 with the path's ``Allow``) conforms to the spec.
 ``ARTHROPLAN_FUZZ_EXAMPLES`` raises the bound (``make bench`` runs a longer pass);
 ``ARTHROPLAN_FUZZ_REPORT`` (a file) records every case's status and failed checks there as JSON
-lines instead of failing (``bench/bench_fuzz.py`` counts them)."""
+lines instead of failing (``bench/bench_fuzz.py`` counts them).
+
+The spec types each job kind's parameters (``POST /jobs`` is a union told apart by ``kind``), so the
+fuzz submits valid jobs of every kind, knee and predictive solves included, and plans that queue
+them. None of them runs: no worker consumes this stack's queues during the fuzz (the session's
+workers are started by tests/integration, after tests/hardening, and by the hardening tests that stop
+theirs), every operation's teardown checks that none of its jobs was started, and cancels them,
+so a worker started later in the session skips them (a worker claims only queued rows)."""
 
 from __future__ import annotations
 
 import json
 import os
 
+import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import not_a_server_error
@@ -52,10 +60,28 @@ CONTRACT = [not_a_server_error, status_code_conformance, content_type_conformanc
 schema.app = CURRENT
 
 
+@pytest.fixture
+def fuzz_jobs_never_run(client, tenant):
+    """After one operation's examples: the jobs of the fuzz's organisation were not started by any
+    worker, and those still queued (all of them) are cancelled, with their plans."""
+    yield
+    from sqlalchemy import select
+
+    from backend.db.models import Job
+    from backend.db.session import session_scope
+    from backend.jobs import state
+
+    with session_scope() as session:
+        jobs = session.scalars(select(Job).where(Job.organisation_id == tenant.organisation_id)).all()
+        started = [f"{job.kind} on {job.worker_host}" for job in jobs if job.started_at or job.worker_host]
+        state.cancel_and_follow(session, [job for job in jobs if not job.status.terminal], "the fuzz's teardown")
+    assert not started, f"a worker ran jobs the fuzz created: {started}"
+
+
 @schema.parametrize()
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True,
           database=None)
-def test_api_conforms_to_its_spec_under_fuzzing(case, client, tenant):
+def test_api_conforms_to_its_spec_under_fuzzing(case, client, tenant, fuzz_jobs_never_run):
     CURRENT.app = client.app
     if REPORT:
         _record(case, tenant.admin)
