@@ -29,3 +29,22 @@ def test_operation_ids_are_tag_prefixed_and_unique():
     for path in spec["paths"].values():
         for op in path.values():
             assert op["operationId"].startswith(op["tags"][0] + "-")
+
+
+def test_a_job_body_is_typed_per_kind_from_the_registry():
+    """``POST /jobs``'s body is one schema per registered kind, told apart by ``kind``, each with its
+    kind's parameters model, so the client and the fuzz see every kind's real parameters."""
+    from backend.jobs.kinds import JOB_KINDS
+
+    spec = json.loads(SPEC.read_text())
+    body = spec["paths"]["/api/v1/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    assert body["discriminator"]["propertyName"] == "kind"
+    mapping = body["discriminator"]["mapping"]
+    assert set(mapping) == set(JOB_KINDS)
+    assert sorted(member["$ref"] for member in body["oneOf"]) == sorted(mapping.values())
+    schemas = spec["components"]["schemas"]
+    for name, kind in JOB_KINDS.items():
+        member = schemas[mapping[name].rsplit("/", 1)[1]]
+        assert member["properties"]["kind"]["const"] == name and member["required"] == ["kind"]
+        assert member["properties"]["parameters"]["$ref"] == f"#/components/schemas/{kind.parameters.__name__}"
+        assert member["additionalProperties"] is False

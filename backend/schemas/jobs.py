@@ -14,10 +14,50 @@ from backend.jobs.kinds import JOB_KINDS
 from backend.schemas.common import ORMModel, RequestModel
 
 
-class JobCreate(RequestModel):
-    kind: str = Field(description="One of the kinds listed by GET /api/v1/jobs/kinds")
-    parameters: dict[str, Any] = Field(default_factory=dict)
-    patient_id: uuid.UUID | None = None
+def _create_body(name: str) -> type[RequestModel]:
+    """``POST /jobs``'s body for one kind: ``kind`` names it, ``parameters`` is its parameters model
+    (omitted: ``{}``, validated like any other value, so a required parameter is still named)."""
+    kind = JOB_KINDS[name]
+    title = "".join(part.title() for part in name.split("_")) + "JobCreate"
+    return create_model(
+        title, __base__=RequestModel, __doc__=f"A ``{name}`` job: {kind.description}",
+        kind=(Literal[name], Field(description="The job kind (GET /api/v1/jobs/kinds lists them)")),  # type: ignore[valid-type]
+        parameters=(kind.parameters, Field(default={}, validate_default=True)),
+        patient_id=(uuid.UUID | None, None))
+
+
+#: the ``POST /jobs`` body of each kind, built from the registry (a new kind needs no edit here)
+JOB_CREATE_TYPES = {name: _create_body(name) for name in JOB_KINDS}
+#: the body of ``POST /jobs``: one model per kind, told apart by ``kind``, so the spec (and the
+#: generated client) carries each kind's parameters schema. pydantic names the member in an error's
+#: ``loc`` (``body.diagnostic.parameters.steps``) and an unknown kind at the body;
+#: ``job_create_errors`` gives them the API's locs (``body.parameters.steps``, ``body.kind``).
+JobCreate = Annotated[Union[tuple(JOB_CREATE_TYPES.values())], Field(discriminator="kind")]  # noqa: UP007
+
+
+def unknown_kind_error(kind: Any) -> dict[str, Any]:
+    """The 422 error of a ``kind`` that names no job kind."""
+    return {"loc": ("body", "kind"), "type": "enum", "input": kind,
+            "msg": f"unknown job kind {kind!r}; known kinds: {', '.join(sorted(JOB_KINDS))}"}
+
+
+def job_create_errors(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The validation errors of a ``JobCreate`` body as the API words them: the kind's member dropped
+    from each ``loc``, a missing ``kind``, one that is not a string, or one that names no kind at
+    ``body.kind``. Errors of other bodies pass unchanged."""
+    out = []
+    for error in errors:
+        loc, body = tuple(error.get("loc", ())), error.get("input")
+        if loc == ("body",) and error.get("type") == "union_tag_not_found" and isinstance(body, dict):
+            error = {"loc": ("body", "kind"), "type": "missing", "msg": "Field required", "input": body}
+        elif loc == ("body",) and error.get("type") == "union_tag_invalid" and isinstance(body, dict):
+            kind = body.get("kind")
+            error = unknown_kind_error(kind) if isinstance(kind, str) else {
+                "loc": ("body", "kind"), "type": "string_type", "msg": "Input should be a valid string", "input": kind}
+        elif len(loc) >= 2 and loc[0] == "body" and loc[1] in JOB_CREATE_TYPES:
+            error = {**error, "loc": ("body", *loc[2:])}
+        out.append(error)
+    return out
 
 
 class JobPublic(ORMModel):

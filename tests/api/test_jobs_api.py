@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import uuid
 
+import pytest
+
 URL = "/api/v1/jobs"
 
 
@@ -27,6 +29,26 @@ def test_unknown_kind_and_bad_parameters_are_422_and_store_nothing(client, tenan
     nobody = client.post(URL, json={"kind": "diagnostic", "patient_id": str(uuid.uuid4())}, headers=tenant.surgeon)
     assert nobody.status_code == 404
     assert client.get(URL, headers=tenant.surgeon).json()["count"] == before
+
+
+@pytest.mark.parametrize(("body", "loc", "type_"), [
+    ({"parameters": {}}, ["body", "kind"], "missing"),
+    ({"kind": 5}, ["body", "kind"], "string_type"),
+    ({"kind": ""}, ["body", "kind"], "enum"),
+    ({"kind": "diagnostic", "priority": 1}, ["body", "priority"], "extra_forbidden"),
+    ({"kind": "diagnostic", "parameters": []}, ["body", "parameters"], "model_attributes_type"),
+    ({"kind": "diagnostic", "patient_id": "nobody"}, ["body", "patient_id"], "uuid_parsing"),
+    ({"kind": "cup_optimisation"}, ["body", "parameters", "motions"], "missing"),
+    ({"kind": "knee_placement", "parameters": {"preset": 5}}, ["body", "parameters", "preset"], "literal_error"),
+    ({"kind": "predictive_simulation", "parameters": {"activity": "fly"}}, ["body", "parameters", "activity"],
+     "literal_error"),
+])
+def test_the_typed_body_names_the_field_as_the_api_does(client, tenant, body, loc, type_):
+    """The body is a union told apart by ``kind`` (one model per kind); its errors still name the
+    field from the body (``body.parameters.preset``), not the union's member."""
+    response = client.post(URL, json=body, headers=tenant.surgeon)
+    assert response.status_code == 422, response.text
+    assert (response.json()["detail"][0]["loc"], response.json()["detail"][0]["type"]) == (loc, type_)
 
 
 def test_queued_job_can_be_cancelled_once_and_is_private(client, tenant, make_tenant):

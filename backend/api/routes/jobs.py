@@ -5,8 +5,12 @@ from __future__ import annotations
 import logging
 import uuid
 
+from collections.abc import Callable, Coroutine
+from typing import Any
+
 from fastapi import APIRouter, Request, Response
 from fastapi.exceptions import RequestValidationError
+from fastapi.routing import APIRoute
 from pydantic import ValidationError
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -31,11 +35,32 @@ from backend.schemas.jobs import (
     JobKindPublic,
     JobPublic,
     JobResult,
+    job_create_errors,
+    unknown_kind_error,
 )
 from engine.condition_names import CONDITION_NAMES, PROFILE_CONDITIONS
 from engine.knee.constants import SCENE_FILE
 
-router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+
+class _JobCreateRoute(APIRoute):
+    """A route whose body is ``JobCreate`` (a union told apart by ``kind``) answers its 422s with the
+    API's locs (``body.parameters.steps``, ``body.kind``), not pydantic's (``body.diagnostic.…``)."""
+
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        handler = super().get_route_handler()
+
+        async def route_handler(request: Request) -> Response:
+            try:
+                return await handler(request)
+            except RequestValidationError as exc:
+                raise RequestValidationError(job_create_errors(list(exc.errors())), body=exc.body,
+                                             endpoint_ctx=exc.endpoint_ctx) from exc
+
+        return route_handler
+
+
+router = APIRouter(prefix="/jobs", tags=["jobs"], route_class=_JobCreateRoute)
 log = logging.getLogger(__name__)
 
 
@@ -56,10 +81,7 @@ def validate_parameters(kind_name: str, parameters: dict) -> JobParameters:
     """The parameters validated against the kind's schema; 422 naming the field otherwise."""
     kind = JOB_KINDS.get(kind_name)
     if kind is None:
-        raise RequestValidationError([{
-            "loc": ("body", "kind"), "type": "enum", "input": kind_name,
-            "msg": f"unknown job kind {kind_name!r}; known kinds: {', '.join(sorted(JOB_KINDS))}",
-        }])
+        raise RequestValidationError([unknown_kind_error(kind_name)])
     try:
         return kind.parameters.model_validate(parameters)
     except ValidationError as exc:
@@ -80,10 +102,10 @@ def check_references(kind: str, params: JobParameters, session: Session, organis
         raise exc.within("body", "parameters") from exc
 
 
-def submit_job(session: SessionDep, principal: Principal, kind: str, parameters: dict,
+def submit_job(session: SessionDep, principal: Principal, kind: str, params: JobParameters,
                patient_id: uuid.UUID | None) -> Job:
-    """Store a validated job, commit it, then publish it; a broker failure marks it failed (503)."""
-    params = validate_parameters(kind, parameters)
+    """Store a job whose parameters are validated, commit it, then publish it; a broker failure marks
+    it failed (503)."""
     patient = None if patient_id is None else get_owned(session, Patient, patient_id, principal, "Patient")
     check_references(kind, params, session, principal.organisation_id, patient_id)
     job = Job(
@@ -158,7 +180,7 @@ def retry_job(*, session: SessionDep, principal: CurrentPrincipal, job_id: uuid.
     job = get_owned(session, Job, job_id, principal, "Job")
     if job.status not in (JobStatus.failed, JobStatus.cancelled):
         raise FieldError("status", f"only failed or cancelled jobs can be retried, not {job.status.value}", 409)
-    return submit_job(session, principal, job.kind, job.parameters, job.patient_id)
+    return submit_job(session, principal, job.kind, validate_parameters(job.kind, job.parameters), job.patient_id)
 
 
 @router.get("/{job_id}/result", response_model=JobResult, responses={304: {"description": "Not modified"}})

@@ -1375,6 +1375,49 @@ export interface components {
              */
             status: "converged" | "sek-not-converged" | "frames-not-converged";
         };
+        /**
+         * ComponentPlacement
+         * @description Displacement of one component from its reference position, in its bone's frame (thesis
+         *     Fig. 5.14): translations mm, rotations deg (``abduction`` raises the component's medial side).
+         */
+        ComponentPlacement: {
+            /**
+             * Abduction Deg
+             * @description deg
+             * @default 0
+             */
+            abduction_deg?: number;
+            /**
+             * Anterior Mm
+             * @description mm
+             * @default 0
+             */
+            anterior_mm?: number;
+            /**
+             * Flexion Deg
+             * @description deg
+             * @default 0
+             */
+            flexion_deg?: number;
+            /**
+             * Internal Deg
+             * @description deg
+             * @default 0
+             */
+            internal_deg?: number;
+            /**
+             * Lateral Mm
+             * @description mm
+             * @default 0
+             */
+            lateral_mm?: number;
+            /**
+             * Superior Mm
+             * @description mm
+             * @default 0
+             */
+            superior_mm?: number;
+        };
         /** ConditionPublic */
         ConditionPublic: {
             /**
@@ -1522,6 +1565,21 @@ export interface components {
             robust?: components["schemas"]["RobustZone"] | null;
             thresholds: components["schemas"]["Thresholds"];
         };
+        /**
+         * CupOptimisationJobCreate
+         * @description A ``cup_optimisation`` job: Optimal cup orientation for the patient's activities (uploaded frames or OpenSim files).
+         */
+        CupOptimisationJobCreate: {
+            /**
+             * @description The job kind (GET /api/v1/jobs/kinds lists them) (enum property replaced by openapi-typescript)
+             * @enum {string}
+             */
+            kind: "cup_optimisation";
+            /** @default {} */
+            parameters?: components["schemas"]["CupOptimisationParameters"];
+            /** Patient Id */
+            patient_id?: string | null;
+        };
         /** CupOptimisationJobResult */
         CupOptimisationJobResult: {
             /**
@@ -1535,6 +1593,65 @@ export interface components {
              */
             kind: "cup_optimisation";
             result: components["schemas"]["CupOptimisationResult"];
+        };
+        /**
+         * CupOptimisationParameters
+         * @description Optimal cup orientation for the patient's activities (uploaded frames or OpenSim files).
+         */
+        CupOptimisationParameters: {
+            /**
+             * Body Weight N
+             * @description Default: patient mass × g
+             */
+            body_weight_N?: number | null;
+            /**
+             * Criterion
+             * @description The criterion the recommendation follows: 1 max min(AID, AED), 2 max AID with AED ≥ θ̃_AED, 3 max AED with AID ≥ θ̃_AID (all activities combined)
+             * @default 1
+             * @enum {integer}
+             */
+            criterion?: 1 | 2 | 3;
+            /** @description The searched orientations; widen it when an optimum is at the search limit */
+            grid?: components["schemas"]["CupGridSpec"];
+            /**
+             * Hip Implant Id
+             * @description A stored hip implant spec
+             */
+            hip_implant_id?: string | null;
+            /** @description Inline implant values (instead of hip_implant_id) */
+            implant?: components["schemas"]["ImplantValues"] | null;
+            /** Motions */
+            motions: components["schemas"]["MotionInput"][];
+            /**
+             * Pelvic Tilt Deg
+             * @description Anterior pelvic tilt offset, deg
+             * @default 0
+             */
+            pelvic_tilt_deg?: number;
+            /**
+             * Placement Error
+             * @description Placement error of the robust safe zone: freehand or robotic (published SDs)
+             * @default freehand
+             * @enum {string}
+             */
+            placement_error?: "freehand" | "robotic";
+            /**
+             * Threshold Aed Deg
+             * @description θ̃_AED of criterion 2
+             * @default 10
+             */
+            threshold_aed_deg?: number;
+            /**
+             * Threshold Aid Deg
+             * @description θ̃_AID of criterion 3
+             * @default 10
+             */
+            threshold_aid_deg?: number;
+            /**
+             * Tilt Offsets Deg
+             * @description Pelvic-tilt study offsets, deg
+             */
+            tilt_offsets_deg?: number[];
         };
         /** CupOptimisationResult */
         CupOptimisationResult: {
@@ -1609,6 +1726,21 @@ export interface components {
              */
             objective_deg: number;
         };
+        /**
+         * DiagnosticJobCreate
+         * @description A ``diagnostic`` job: A short numpy + CasADi/IPOPT check that proves the worker path end to end.
+         */
+        DiagnosticJobCreate: {
+            /**
+             * @description The job kind (GET /api/v1/jobs/kinds lists them) (enum property replaced by openapi-typescript)
+             * @enum {string}
+             */
+            kind: "diagnostic";
+            /** @default {} */
+            parameters?: components["schemas"]["DiagnosticParameters"];
+            /** Patient Id */
+            patient_id?: string | null;
+        };
         /** DiagnosticJobResult */
         DiagnosticJobResult: {
             /**
@@ -1622,6 +1754,36 @@ export interface components {
              */
             kind: "diagnostic";
             result: components["schemas"]["DiagnosticResult"];
+        };
+        /**
+         * DiagnosticParameters
+         * @description A short numpy + CasADi/IPOPT check that proves the worker path end to end.
+         */
+        DiagnosticParameters: {
+            /**
+             * Fail
+             * @description Raise an error inside the worker (tests the failure path)
+             * @default false
+             */
+            fail?: boolean;
+            /**
+             * Matrix Size
+             * @description Size of the random linear system
+             * @default 200
+             */
+            matrix_size?: number;
+            /**
+             * Step Delay S
+             * @description Pause between steps, s
+             * @default 0.1
+             */
+            step_delay_s?: number;
+            /**
+             * Steps
+             * @description Progress steps to report
+             * @default 5
+             */
+            steps?: number;
         };
         /** DiagnosticResult */
         DiagnosticResult: {
@@ -1974,6 +2136,21 @@ export interface components {
             /** Stem Flexion Deg */
             stem_flexion_deg?: number | null;
         };
+        /**
+         * HipInverseDynamicsJobCreate
+         * @description A ``hip_inverse_dynamics`` job: Hip angles and hip contact forces per frame from an uploaded recording.
+         */
+        HipInverseDynamicsJobCreate: {
+            /**
+             * @description The job kind (GET /api/v1/jobs/kinds lists them) (enum property replaced by openapi-typescript)
+             * @enum {string}
+             */
+            kind: "hip_inverse_dynamics";
+            /** @default {} */
+            parameters?: components["schemas"]["HipInverseDynamicsParameters"];
+            /** Patient Id */
+            patient_id?: string | null;
+        };
         /** HipInverseDynamicsJobResult */
         HipInverseDynamicsJobResult: {
             /**
@@ -1987,6 +2164,54 @@ export interface components {
              */
             kind: "hip_inverse_dynamics";
             result: components["schemas"]["HipInverseDynamicsResult"];
+        };
+        /**
+         * HipInverseDynamicsParameters
+         * @description Hip angles and hip contact forces per frame from an uploaded recording.
+         */
+        HipInverseDynamicsParameters: {
+            /**
+             * Cutoff Hz
+             * @description Zero-lag low-pass cut-off, Hz
+             * @default 6
+             */
+            cutoff_hz?: number;
+            /**
+             * Grf Mot Upload Id
+             * @description Measured external loads (OpenSim .mot)
+             */
+            grf_mot_upload_id?: string | null;
+            /**
+             * Grf Xml Upload Id
+             * @description OpenSim ExternalLoads .xml for the .mot
+             */
+            grf_xml_upload_id?: string | null;
+            /**
+             * Height M
+             * @description Default: the patient's height
+             */
+            height_m?: number | null;
+            /**
+             * Mass Kg
+             * @description Default: the patient's mass
+             */
+            mass_kg?: number | null;
+            /**
+             * Model Upload Id
+             * @description OpenSim .osim model (instead of scaling)
+             */
+            model_upload_id?: string | null;
+            /**
+             * Motion Upload Id
+             * Format: uuid
+             * @description OpenSim IK .mot/.sto, BVH or C3D (model joint angles)
+             */
+            motion_upload_id: string;
+            /**
+             * Side
+             * @description Default: the patient's operated side
+             */
+            side?: ("left" | "right") | null;
         };
         /**
          * HipInverseDynamicsResult
@@ -2257,20 +2482,6 @@ export interface components {
             /** Static Optimisation Converged */
             static_optimisation_converged: boolean;
         };
-        /** JobCreate */
-        JobCreate: {
-            /**
-             * Kind
-             * @description One of the kinds listed by GET /api/v1/jobs/kinds
-             */
-            kind: string;
-            /** Parameters */
-            parameters?: {
-                [key: string]: unknown;
-            };
-            /** Patient Id */
-            patient_id?: string | null;
-        };
         /** JobKindPublic */
         JobKindPublic: {
             /**
@@ -2478,6 +2689,23 @@ export interface components {
              */
             upload_id: string;
         };
+        /**
+         * KneeEvaluationJobCreate
+         * @description A ``knee_evaluation`` job: The 12-DoF knee over the patient's co-simulated sit-to-stand at one placement, with I_LD,
+         *     I_LB, α_VV per frame and per flexion band; optionally with ligaments calibrated to the
+         *     patient's measured knee forces first.
+         */
+        KneeEvaluationJobCreate: {
+            /**
+             * @description The job kind (GET /api/v1/jobs/kinds lists them) (enum property replaced by openapi-typescript)
+             * @enum {string}
+             */
+            kind: "knee_evaluation";
+            /** @default {} */
+            parameters?: components["schemas"]["KneeEvaluationParameters"];
+            /** Patient Id */
+            patient_id?: string | null;
+        };
         /** KneeEvaluationJobResult */
         KneeEvaluationJobResult: {
             /**
@@ -2491,6 +2719,68 @@ export interface components {
              */
             kind: "knee_evaluation";
             result: components["schemas"]["KneeEvaluationResult"];
+        };
+        /**
+         * KneeEvaluationParameters
+         * @description The 12-DoF knee over the patient's co-simulated sit-to-stand at one placement, with I_LD,
+         *     I_LB, α_VV per frame and per flexion band; optionally with ligaments calibrated to the
+         *     patient's measured knee forces first.
+         */
+        KneeEvaluationParameters: {
+            /**
+             * Age Years
+             * @description Scales strength 0.85 per decade after 50; default: from the patient's birth year
+             */
+            age_years?: number | null;
+            /**
+             * Calibration Max Iterations
+             * @description Optimiser iterations of the calibration (each one 12-DoF solve per ligament bundle)
+             * @default 10
+             */
+            calibration_max_iterations?: number;
+            /**
+             * Calibration Upload Id
+             * @description Calibrate the ligaments to these measured medial/lateral knee forces (an upload with purpose knee_forces) before the evaluation: one slack-length factor per ligament bundle within ±10 %; the evaluation then uses the calibrated ligaments
+             */
+            calibration_upload_id?: string | null;
+            /**
+             * Chair Height M
+             * @description Seat height, m; default: the patient's chair, else the model's
+             */
+            chair_height_m?: number | null;
+            /**
+             * Conditions
+             * @description Library conditions of the sit-to-stand; default: those the patient profile implies
+             */
+            conditions?: ("healthy" | "high-chair" | "hip-pain" | "knee-pain" | "low-chair" | "lumbar-fusion" | "weakness")[] | null;
+            /**
+             * Height M
+             * @description Default: the patient's height
+             */
+            height_m?: number | null;
+            /**
+             * Knee Implant Id
+             * @description A knee implant spec of the organisation: its uploaded geometry (the spheres fitted to its STL files) or, for a spec without, the Grand Challenge DM implant. Default: the DM implant
+             */
+            knee_implant_id?: string | null;
+            /**
+             * Ligaments
+             * @description jw_calibrated: DM.osim's strands with slack lengths calibrated (eq. 5.10) on the measured knee forces of a TKA patient walking (the Knee Grand Challenge's); dm: DM.osim's 149 strands; thesis: Table 5.1's bundles
+             * @default dm
+             * @enum {string}
+             */
+            ligaments?: "jw_calibrated" | "dm" | "thesis";
+            /**
+             * Loads Job Id
+             * @description Reuse the co-simulated loads of this succeeded knee_evaluation job (a plan's first knee step) instead of co-simulating again
+             */
+            loads_job_id?: string | null;
+            /**
+             * Mass Kg
+             * @description Default: the patient's mass
+             */
+            mass_kg?: number | null;
+            placement?: components["schemas"]["KneePlacement"];
         };
         /**
          * KneeEvaluationResult
@@ -2803,6 +3093,26 @@ export interface components {
              */
             words: string;
         };
+        /** KneePlacement */
+        KneePlacement: {
+            femoral?: components["schemas"]["ComponentPlacement"];
+            tibial?: components["schemas"]["ComponentPlacement"];
+        };
+        /**
+         * KneePlacementJobCreate
+         * @description A ``knee_placement`` job: Optimal placement of the femoral and tibial components (eq. 5.16) from the reference one.
+         */
+        KneePlacementJobCreate: {
+            /**
+             * @description The job kind (GET /api/v1/jobs/kinds lists them) (enum property replaced by openapi-typescript)
+             * @enum {string}
+             */
+            kind: "knee_placement";
+            /** @default {} */
+            parameters?: components["schemas"]["KneePlacementParameters"];
+            /** Patient Id */
+            patient_id?: string | null;
+        };
         /** KneePlacementJobResult */
         KneePlacementJobResult: {
             /**
@@ -2816,6 +3126,86 @@ export interface components {
              */
             kind: "knee_placement";
             result: components["schemas"]["KneePlacementResult"];
+        };
+        /**
+         * KneePlacementParameters
+         * @description Optimal placement of the femoral and tibial components (eq. 5.16) from the reference one.
+         */
+        KneePlacementParameters: {
+            /**
+             * Age Years
+             * @description Scales strength 0.85 per decade after 50; default: from the patient's birth year
+             */
+            age_years?: number | null;
+            /**
+             * Bounds Deg
+             * @description ± bound of each rotation, deg
+             * @default 3
+             */
+            bounds_deg?: number;
+            /**
+             * Bounds Mm
+             * @description ± bound of each translation, mm
+             * @default 2
+             */
+            bounds_mm?: number;
+            /**
+             * Chair Height M
+             * @description Seat height, m; default: the patient's chair, else the model's
+             */
+            chair_height_m?: number | null;
+            /**
+             * Conditions
+             * @description Library conditions of the sit-to-stand; default: those the patient profile implies
+             */
+            conditions?: ("healthy" | "high-chair" | "hip-pain" | "knee-pain" | "low-chair" | "lumbar-fusion" | "weakness")[] | null;
+            /**
+             * Height M
+             * @description Default: the patient's height
+             */
+            height_m?: number | null;
+            /**
+             * Knee Implant Id
+             * @description A knee implant spec of the organisation: its uploaded geometry (the spheres fitted to its STL files) or, for a spec without, the Grand Challenge DM implant. Default: the DM implant
+             */
+            knee_implant_id?: string | null;
+            /**
+             * Ligaments
+             * @description jw_calibrated: DM.osim's strands with slack lengths calibrated (eq. 5.10) on the measured knee forces of a TKA patient walking (the Knee Grand Challenge's); dm: DM.osim's 149 strands; thesis: Table 5.1's bundles
+             * @default dm
+             * @enum {string}
+             */
+            ligaments?: "jw_calibrated" | "dm" | "thesis";
+            /**
+             * Loads Job Id
+             * @description Reuse the co-simulated loads of this succeeded knee_evaluation job (a plan's first knee step) instead of co-simulating again
+             */
+            loads_job_id?: string | null;
+            /**
+             * Mass Kg
+             * @description Default: the patient's mass
+             */
+            mass_kg?: number | null;
+            /**
+             * Max Iterations
+             * @description L-BFGS-B iterations per round
+             * @default 15
+             */
+            max_iterations?: number;
+            /**
+             * Max Recosimulations
+             * @description §5.7: the sit-to-stand is re-co-simulated at each round's optimum and optimised again on the new loads until the placement moves < 0.05 mm / 0.05°, at most this many times
+             * @default 4
+             */
+            max_recosimulations?: number;
+            /**
+             * Preset
+             * @description Table 5.3: 1 load distribution, 2 ligament balance, 3 varus/valgus, 4 all three
+             */
+            preset?: (1 | 2 | 3 | 4) | null;
+            targets?: components["schemas"]["KneeTargets"];
+            /** @description Custom weights (instead of preset) */
+            weights?: components["schemas"]["KneeWeights"] | null;
         };
         /**
          * KneePlacementResult
@@ -3144,6 +3534,22 @@ export interface components {
             /** Pf Tz Mm */
             pf_tz_mm: number;
         };
+        /**
+         * KneeSensitivityJobCreate
+         * @description A ``knee_sensitivity`` job: ±1 mm / ±3° effects of the 12 placement DoFs on the flexion-band means of I_LD, I_LB, α_VV
+         *     around ``placement`` (thesis Fig. 5.19).
+         */
+        KneeSensitivityJobCreate: {
+            /**
+             * @description The job kind (GET /api/v1/jobs/kinds lists them) (enum property replaced by openapi-typescript)
+             * @enum {string}
+             */
+            kind: "knee_sensitivity";
+            /** @default {} */
+            parameters?: components["schemas"]["KneeSensitivityParameters"];
+            /** Patient Id */
+            patient_id?: string | null;
+        };
         /** KneeSensitivityJobResult */
         KneeSensitivityJobResult: {
             /**
@@ -3157,6 +3563,67 @@ export interface components {
              */
             kind: "knee_sensitivity";
             result: components["schemas"]["KneeSensitivityResult"];
+        };
+        /**
+         * KneeSensitivityParameters
+         * @description ±1 mm / ±3° effects of the 12 placement DoFs on the flexion-band means of I_LD, I_LB, α_VV
+         *     around ``placement`` (thesis Fig. 5.19).
+         */
+        KneeSensitivityParameters: {
+            /**
+             * Age Years
+             * @description Scales strength 0.85 per decade after 50; default: from the patient's birth year
+             */
+            age_years?: number | null;
+            /**
+             * Calibration Max Iterations
+             * @description Optimiser iterations of the calibration (each one 12-DoF solve per ligament bundle)
+             * @default 10
+             */
+            calibration_max_iterations?: number;
+            /**
+             * Calibration Upload Id
+             * @description Calibrate the ligaments to these measured medial/lateral knee forces (an upload with purpose knee_forces) before the evaluation: one slack-length factor per ligament bundle within ±10 %; the evaluation then uses the calibrated ligaments
+             */
+            calibration_upload_id?: string | null;
+            /**
+             * Chair Height M
+             * @description Seat height, m; default: the patient's chair, else the model's
+             */
+            chair_height_m?: number | null;
+            /**
+             * Conditions
+             * @description Library conditions of the sit-to-stand; default: those the patient profile implies
+             */
+            conditions?: ("healthy" | "high-chair" | "hip-pain" | "knee-pain" | "low-chair" | "lumbar-fusion" | "weakness")[] | null;
+            /**
+             * Height M
+             * @description Default: the patient's height
+             */
+            height_m?: number | null;
+            /**
+             * Knee Implant Id
+             * @description A knee implant spec of the organisation: its uploaded geometry (the spheres fitted to its STL files) or, for a spec without, the Grand Challenge DM implant. Default: the DM implant
+             */
+            knee_implant_id?: string | null;
+            /**
+             * Ligaments
+             * @description jw_calibrated: DM.osim's strands with slack lengths calibrated (eq. 5.10) on the measured knee forces of a TKA patient walking (the Knee Grand Challenge's); dm: DM.osim's 149 strands; thesis: Table 5.1's bundles
+             * @default dm
+             * @enum {string}
+             */
+            ligaments?: "jw_calibrated" | "dm" | "thesis";
+            /**
+             * Loads Job Id
+             * @description Reuse the co-simulated loads of this succeeded knee_evaluation job (a plan's first knee step) instead of co-simulating again
+             */
+            loads_job_id?: string | null;
+            /**
+             * Mass Kg
+             * @description Default: the patient's mass
+             */
+            mass_kg?: number | null;
+            placement?: components["schemas"]["KneePlacement"];
         };
         /**
          * KneeSensitivityResult
@@ -3337,6 +3804,43 @@ export interface components {
              * @description The effect in words, as the page and the report print it
              */
             words: string;
+        };
+        /**
+         * MotionInput
+         * @description One activity: ``frames_upload_id``; or ``motion_upload_id`` with ``forces_upload_id``; or
+         *     ``frames_job_id``, a succeeded ``predictive_simulation`` or ``hip_inverse_dynamics`` job.
+         */
+        MotionInput: {
+            /**
+             * Forces Upload Id
+             * @description Force file for the .mot (JointReaction .sto)
+             */
+            forces_upload_id?: string | null;
+            /**
+             * Frames Job Id
+             * @description A succeeded predictive_simulation or hip_inverse_dynamics job
+             */
+            frames_job_id?: string | null;
+            /**
+             * Frames Upload Id
+             * @description Frames CSV (time, hip angles, force on the head; docs/conventions.md)
+             */
+            frames_upload_id?: string | null;
+            /**
+             * Motion Upload Id
+             * @description OpenSim .mot/.sto coordinates
+             */
+            motion_upload_id?: string | null;
+            /**
+             * Name
+             * @description Activity name, e.g. sit-to-stand
+             */
+            name: string;
+            /**
+             * Side
+             * @description Hip side; default: the patient's operated side
+             */
+            side?: ("left" | "right") | null;
         };
         /**
          * OptimaRow
@@ -4256,6 +4760,21 @@ export interface components {
                 [key: string]: number[];
             };
         };
+        /**
+         * PredictiveSimulationJobCreate
+         * @description A ``predictive_simulation`` job: Predict a motion for this body under these conditions (direct collocation, CasADi + IPOPT).
+         */
+        PredictiveSimulationJobCreate: {
+            /**
+             * @description The job kind (GET /api/v1/jobs/kinds lists them) (enum property replaced by openapi-typescript)
+             * @enum {string}
+             */
+            kind: "predictive_simulation";
+            /** @default {} */
+            parameters?: components["schemas"]["PredictiveSimulationParameters"];
+            /** Patient Id */
+            patient_id?: string | null;
+        };
         /** PredictiveSimulationJobResult */
         PredictiveSimulationJobResult: {
             /**
@@ -4269,6 +4788,86 @@ export interface components {
              */
             kind: "predictive_simulation";
             result: components["schemas"]["PredictiveSimulationResult"];
+        };
+        /**
+         * PredictiveSimulationParameters
+         * @description Predict a motion for this body under these conditions (direct collocation, CasADi + IPOPT).
+         */
+        PredictiveSimulationParameters: {
+            /**
+             * Activity
+             * @enum {string}
+             */
+            activity: "sit-to-stand" | "stoop";
+            /**
+             * Chair Height M
+             * @description Seat height, m (instead of chair_height_scale)
+             */
+            chair_height_m?: number | null;
+            /**
+             * Chair Height Scale
+             * @description Seat height relative to the model's standard seat (thesis ±25 %; below 0.75 the knee would pass 120°)
+             */
+            chair_height_scale?: number | null;
+            /**
+             * Conditions
+             * @description Conditions from the library, combined; empty = healthy
+             */
+            conditions?: ("healthy" | "high-chair" | "hip-pain" | "knee-pain" | "low-chair" | "lumbar-fusion" | "weakness")[];
+            /**
+             * Height M
+             * @description Default: the patient's height
+             */
+            height_m?: number | null;
+            /**
+             * Hip Adduction Deg
+             * @description Held constant (sagittal model)
+             * @default 0
+             */
+            hip_adduction_deg?: number;
+            /**
+             * Hip Rotation Deg
+             * @description Held constant (sagittal model)
+             * @default 0
+             */
+            hip_rotation_deg?: number;
+            /**
+             * Mass Kg
+             * @description Default: the patient's mass
+             */
+            mass_kg?: number | null;
+            /**
+             * Mesh Intervals
+             * @description Mesh intervals per phase
+             * @default 25
+             */
+            mesh_intervals?: number;
+            /**
+             * Sitting Pelvic Tilt Deg
+             * @description Sitting pelvic tilt, deg, anterior positive; default: the patient's profile
+             */
+            sitting_pelvic_tilt_deg?: number | null;
+            /**
+             * Standing Pelvic Tilt Deg
+             * @description Standing pelvic tilt, deg, anterior positive; default: the patient's profile
+             */
+            standing_pelvic_tilt_deg?: number | null;
+            /**
+             * Strength Scale
+             * @description Multiplies every maximal force
+             */
+            strength_scale?: number | null;
+            /**
+             * Use Pelvic Tilts
+             * @description The patient's standing and sitting pelvic tilts set the pelvis at rest (sit-to-stand: seated start, standing end; stoop: standing at both ends); false: the model's own pelvis
+             * @default true
+             */
+            use_pelvic_tilts?: boolean;
+            /**
+             * Warm Start
+             * @default true
+             */
+            warm_start?: boolean;
         };
         /**
          * PredictiveSimulationResult
@@ -7717,7 +8316,7 @@ export interface operations {
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["JobCreate"];
+                "application/json": components["schemas"]["DiagnosticJobCreate"] | components["schemas"]["CupOptimisationJobCreate"] | components["schemas"]["PredictiveSimulationJobCreate"] | components["schemas"]["HipInverseDynamicsJobCreate"] | components["schemas"]["KneeEvaluationJobCreate"] | components["schemas"]["KneeSensitivityJobCreate"] | components["schemas"]["KneePlacementJobCreate"];
             };
         };
         responses: {
