@@ -63,15 +63,22 @@ schema.app = CURRENT
 @pytest.fixture
 def fuzz_jobs_never_run(client, tenant):
     """After one operation's examples: the jobs of the fuzz's organisation were not started by any
-    worker, and those still queued (all of them) are cancelled, with their plans."""
+    worker, and those still queued (all of them) are cancelled, with their plans. The webhooks the fuzz
+    registered go first (with their deliveries): else each cancelled job's ``job.finished`` event
+    would queue deliveries to the fuzz's random addresses for the next worker of the webhooks queue
+    (seen: a later test's dead letter waited over 120 s behind them)."""
     yield
-    from sqlalchemy import select
+    from sqlalchemy import delete, select
 
-    from backend.db.models import Job
+    from backend.db.models import Job, Webhook, WebhookDelivery
     from backend.db.session import session_scope
     from backend.jobs import state
 
     with session_scope() as session:
+        hooks = select(Webhook.id).where(Webhook.organisation_id == tenant.organisation_id)
+        session.execute(delete(WebhookDelivery).where(WebhookDelivery.webhook_id.in_(hooks)))
+        session.execute(delete(Webhook).where(Webhook.organisation_id == tenant.organisation_id))
+        session.commit()
         jobs = session.scalars(select(Job).where(Job.organisation_id == tenant.organisation_id)).all()
         started = [f"{job.kind} on {job.worker_host}" for job in jobs if job.started_at or job.worker_host]
         state.cancel_and_follow(session, [job for job in jobs if not job.status.terminal], "the fuzz's teardown")
