@@ -1,4 +1,5 @@
-"""The 21 hip muscle-tendon units (thesis Sec. 3.3.3): parameters and geometry, one source of truth.
+"""The hip muscle-tendon units (thesis Sec. 3.3.3's 21, and a set with glmax as its 3 bundles):
+parameters and geometry, one source of truth.
 
 Source model: Rajagopal A. et al. (2016) "Full-body musculoskeletal model for muscle-driven
 simulation of human gait", IEEE TBME, in the RajagopalLaiUhlrich2023 version (with Lai et al. 2017
@@ -18,6 +19,25 @@ list omits. Chosen mapping:
   every other unit is one OpenSim muscle. Both lumpings pair a bundle with the one whose sampled
   hip moment arms are closest (RMS difference over the training samples: addmagDist-addmagIsch
   9.0 mm vs 13.9 mm to addmagMid; addbrev-addlong 8.8 mm vs 10.1 mm to addmagProx).
+
+Unit sets: one per path (the choice is ``PREDICTIVE_UNIT_SET`` / ``RECORDED_UNIT_SET`` below)
+----------------------------------------------------------------------------------------------
+- ``"thesis"`` (``HIP_MUSCLES``, ``hip_muscles.json``, ``hip_muscle_fit.npz``): the 21 units above.
+  The predictive (CasADi) problems use it: their results and the thesis Table 4.1 comparison
+  are calibrated on it (``engine.predictive.passive_curves`` and ``passive_calibration`` are per unit).
+- ``"glmax_bundles"`` (``hip_muscles_glmax_bundles.json``, ``hip_muscle_fit_glmax_bundles.npz``): the
+  same with ``glmax`` replaced by OpenSim's three bundles ``glmax1``, ``glmax2``, ``glmax3`` (23
+  units), each with its own F_max, Hill parameters and fitted geometry. Recorded-motion inverse
+  dynamics (``engine.inverse``, ``arthroplan hip forces``) uses it: one lumped glmax must pull
+  glmax1 (an abductor) with glmax2/3, which on the right hip of the measured-plate sit-to-stand
+  put the hip extension on the biarticular hamstrings (docs/validation.md, "Against OpenSim 4.6").
+  Fit accuracy of the bundles (``README.md``): glmax3 as the others; glmax1 and glmax2 alone keep the
+  jumps of their paths over the wrap surfaces that the lumped unit averages out (held-out moment-arm
+  RMS 4.1 and 2.5 mm, largest at 25-40 deg rotation), but in sit-to-stand postures (held-out samples
+  with flexion > 40 deg, |adduction| < 15 deg, |rotation| < 25 deg: 125 of 800) their hip moment-arm
+  RMS is 1.0 and 1.1 mm (max 6.0 and 9.6 mm) against mean moment arms of 14-34 mm, glmax3 0.24 mm.
+  The other 20 units' parameters and fits are the thesis set's (the same samples and rule; the
+  coefficients agree to rounding, 1e-15).
 
 A lumped unit has F_max = sum of its bundles' F_max; its length, moment arms and pull direction are
 the F_max-weighted means of its bundles' (exact for the hip moment if the bundles share one
@@ -61,7 +81,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from engine.muscles.geometry import (
+    DATA_DIR,
+    DEFAULT_UNIT_SET,
     FITTED_RANGE_DEG,
+    UNIT_SET_SUFFIXES,
     HipMuscleGeometry,
     force_direction_on_femur,
     hip_moment_arms_m,
@@ -76,8 +99,18 @@ from engine.muscles.geometry import (
     sagittal_mtu_length_m,
 )
 
-PARAMETERS_FILE = Path(__file__).resolve().parent / "hip_muscles.json"
 MODEL_HEIGHT_M = 1.70
+#: the unit set of the predictive (CasADi) problems: the thesis's 21 units (module docstring)
+PREDICTIVE_UNIT_SET = "thesis"
+#: the unit set of recorded-motion inverse dynamics: glmax as its three bundles (module docstring)
+RECORDED_UNIT_SET = "glmax_bundles"
+
+
+def parameters_file(unit_set: str = DEFAULT_UNIT_SET) -> Path:
+    return DATA_DIR / f"hip_muscles{UNIT_SET_SUFFIXES[unit_set]}.json"
+
+
+PARAMETERS_FILE = parameters_file()
 
 
 @dataclass(frozen=True)
@@ -93,8 +126,8 @@ class MuscleParameters:
     opensim_names: tuple[str, ...]
 
 
-def _load() -> tuple[tuple[MuscleParameters, ...], float]:
-    document = json.loads(PARAMETERS_FILE.read_text())
+def _load(unit_set: str = DEFAULT_UNIT_SET) -> tuple[tuple[MuscleParameters, ...], float]:
+    document = json.loads(parameters_file(unit_set).read_text())
     units = tuple(
         MuscleParameters(
             name=u["name"],
@@ -112,10 +145,25 @@ def _load() -> tuple[tuple[MuscleParameters, ...], float]:
 
 HIP_MUSCLES, MODEL_MASS_KG = _load()
 MUSCLE_NAMES: tuple[str, ...] = tuple(m.name for m in HIP_MUSCLES)
+_UNITS: dict[str, tuple[MuscleParameters, ...]] = {DEFAULT_UNIT_SET: HIP_MUSCLES}
 
 
-def scaled_muscles(height_m: float, mass_kg: float | None = None) -> tuple[MuscleParameters, ...]:
-    """``HIP_MUSCLES`` scaled to a patient: lengths x height/1.70 m, F_max x (mass/75.337 kg)^(2/3).
+def hip_units(unit_set: str = DEFAULT_UNIT_SET) -> tuple[MuscleParameters, ...]:
+    """The units of ``unit_set`` (``HIP_MUSCLES`` for the thesis set), in their fit's order."""
+    if unit_set not in _UNITS:
+        _UNITS[unit_set] = _load(unit_set)[0]
+    return _UNITS[unit_set]
+
+
+def unit_names(unit_set: str = DEFAULT_UNIT_SET) -> tuple[str, ...]:
+    return tuple(m.name for m in hip_units(unit_set))
+
+
+def scaled_muscles(
+    height_m: float, mass_kg: float | None = None, unit_set: str = DEFAULT_UNIT_SET
+) -> tuple[MuscleParameters, ...]:
+    """``unit_set``'s units (default ``HIP_MUSCLES``) scaled to a patient: lengths x height/1.70 m,
+    F_max x (mass/75.337 kg)^(2/3).
 
     ``mass_kg=None`` keeps the model's F_max. Use ``length_scale=height_m / MODEL_HEIGHT_M`` with
     the geometry functions for the matching musculotendon lengths and moment arms.
@@ -131,20 +179,25 @@ def scaled_muscles(height_m: float, mass_kg: float | None = None) -> tuple[Muscl
             optimal_fiber_length_m=m.optimal_fiber_length_m * length_scale,
             tendon_slack_length_m=m.tendon_slack_length_m * length_scale,
         )
-        for m in HIP_MUSCLES
+        for m in hip_units(unit_set)
     )
 
 
 __all__ = [
+    "DEFAULT_UNIT_SET",
     "FITTED_RANGE_DEG",
     "HIP_MUSCLES",
     "MODEL_HEIGHT_M",
     "MODEL_MASS_KG",
     "MUSCLE_NAMES",
+    "PREDICTIVE_UNIT_SET",
+    "RECORDED_UNIT_SET",
+    "UNIT_SET_SUFFIXES",
     "HipMuscleGeometry",
     "MuscleParameters",
     "force_direction_on_femur",
     "hip_moment_arms_m",
+    "hip_units",
     "hip_muscle_geometry",
     "knee_moment_arms_m",
     "moment_arms_m",
@@ -155,4 +208,5 @@ __all__ = [
     "sagittal_knee_moment_arm_m",
     "sagittal_mtu_length_m",
     "scaled_muscles",
+    "unit_names",
 ]

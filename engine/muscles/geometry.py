@@ -1,4 +1,8 @@
-"""Musculotendon geometry of the 21 hip units: polynomial fits of OpenSim samples, evaluated fast.
+"""Musculotendon geometry of the hip units: polynomial fits of OpenSim samples, evaluated fast.
+
+Each unit set (``UNIT_SET_SUFFIXES``; ``engine.muscles`` docstring) has its own table; the numpy
+functions take ``unit_set`` (default the thesis's 21 units), the sagittal casadi ones are the
+thesis set's (the predictive problems). Shapes below say 21 for the thesis set.
 
 Every unit's musculotendon length is one polynomial ``L(q)`` in the normalised joint angles
 ``x_j = (q_j - centre_j) / half_range_j`` (q = hip flexion, adduction, internal rotation, knee
@@ -20,7 +24,20 @@ from typing import Any
 
 import numpy as np
 
-FIT_FILE = Path(__file__).resolve().parent / "hip_muscle_fit.npz"
+DATA_DIR = Path(__file__).resolve().parent
+#: the hip unit sets (``engine.muscles`` docstring) -> the suffix of their files, written by
+#: ``tools/muscles/fit_from_opensim.py`` (its ``UNIT_SETS``): ``hip_muscles<suffix>.json`` (parameters)
+#: and ``hip_muscle_fit<suffix>.npz`` (polynomials)
+UNIT_SET_SUFFIXES = {"thesis": "", "glmax_bundles": "_glmax_bundles"}
+#: the unit set every function uses unless told otherwise: the thesis's 21 units
+DEFAULT_UNIT_SET = "thesis"
+
+
+def fit_file(unit_set: str = DEFAULT_UNIT_SET) -> Path:
+    return DATA_DIR / f"hip_muscle_fit{UNIT_SET_SUFFIXES[unit_set]}.npz"
+
+
+FIT_FILE = fit_file()
 #: fitted joint-angle box (deg): hip flexion, hip adduction, hip internal rotation, knee flexion
 FITTED_RANGE_DEG = ((-30.0, 120.0), (-30.0, 30.0), (-40.0, 40.0), (0.0, 120.0))
 
@@ -78,9 +95,10 @@ def _derived(exponents: np.ndarray, length: np.ndarray, half_range: np.ndarray) 
     return derivative, tuple(groups)
 
 
-@lru_cache(maxsize=1)
-def tables() -> PolynomialTables:
-    with np.load(FIT_FILE) as data:
+@lru_cache(maxsize=None)
+def tables(unit_set: str = DEFAULT_UNIT_SET) -> PolynomialTables:
+    """The polynomial tables of one unit set (``UNIT_SET_SUFFIXES``)."""
+    with np.load(fit_file(unit_set)) as data:
         exponents = data["exponents"].astype(np.int64)
         length = data["length_coefficients_m"].astype(float)
         half_range = data["half_range_rad"].astype(float)
@@ -126,9 +144,10 @@ def mtu_length_m(
     knee_flexion_rad: Any,
     *,
     length_scale: float = 1.0,
+    unit_set: str = DEFAULT_UNIT_SET,
 ) -> np.ndarray:
-    """Musculotendon length (m) of the 21 units, shape (..., 21); inputs broadcast together."""
-    t = tables()
+    """Musculotendon length (m) of the 21 units (or ``unit_set``'s), shape (..., 21); inputs broadcast together."""
+    t = tables(unit_set)
     shape, q = _broadcast(hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
     length = t.length_coefficients_m.T @ _monomials(q, t)
     return (length_scale * length.T).reshape(shape + (len(t.units),))
@@ -151,13 +170,15 @@ def moment_arms_m(
     knee_flexion_rad: Any,
     *,
     length_scale: float = 1.0,
+    unit_set: str = DEFAULT_UNIT_SET,
 ) -> np.ndarray:
     """Moment arms -dL/dq (m) of the 21 units about [hip flexion, adduction, int. rotation, knee flexion].
 
-    Shape (..., 21, 4). Positive = the muscle's tension drives the coordinate positive (e.g. a hip
-    flexor has a positive flexion moment arm, a knee flexor a positive knee moment arm).
+    Shape (..., 21, 4) (21: the units of ``unit_set``). Positive = the muscle's tension drives the
+    coordinate positive (e.g. a hip flexor has a positive flexion moment arm, a knee flexor a positive
+    knee moment arm).
     """
-    t = tables()
+    t = tables(unit_set)
     shape, q = _broadcast(hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
     return (length_scale * _arms(q, t, range(4))).reshape(shape + (len(t.units), 4))
 
@@ -169,10 +190,11 @@ def hip_moment_arms_m(
     knee_flexion_rad: Any,
     *,
     length_scale: float = 1.0,
+    unit_set: str = DEFAULT_UNIT_SET,
 ) -> np.ndarray:
     """Moment arms (m) about hip [flexion, adduction, internal rotation], shape (..., 21, 3)."""
     q = (hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
-    return moment_arms_m(*q, length_scale=length_scale)[..., :3]
+    return moment_arms_m(*q, length_scale=length_scale, unit_set=unit_set)[..., :3]
 
 
 def knee_moment_arms_m(
@@ -182,10 +204,11 @@ def knee_moment_arms_m(
     knee_flexion_rad: Any,
     *,
     length_scale: float = 1.0,
+    unit_set: str = DEFAULT_UNIT_SET,
 ) -> np.ndarray:
     """Knee flexion moment arms (m), shape (..., 21); exactly 0 for units not crossing the knee."""
     q = (hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
-    return moment_arms_m(*q, length_scale=length_scale)[..., 3]
+    return moment_arms_m(*q, length_scale=length_scale, unit_set=unit_set)[..., 3]
 
 
 @dataclass(frozen=True)
@@ -204,9 +227,10 @@ def hip_muscle_geometry(
     knee_flexion_rad: Any,
     *,
     length_scale: float = 1.0,
+    unit_set: str = DEFAULT_UNIT_SET,
 ) -> HipMuscleGeometry:
     """Lengths, moment arms and pull directions together (cheaper than three separate calls)."""
-    t = tables()
+    t = tables(unit_set)
     shape, q = _broadcast(hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
     m = _monomials(q, t)
     n_units = len(t.units)
@@ -226,7 +250,12 @@ def _directions(t: PolynomialTables, monomials: np.ndarray) -> np.ndarray:
 
 
 def force_direction_on_femur(
-    hip_flexion_rad: Any, hip_adduction_rad: Any, hip_rotation_rad: Any, knee_flexion_rad: Any
+    hip_flexion_rad: Any,
+    hip_adduction_rad: Any,
+    hip_rotation_rad: Any,
+    knee_flexion_rad: Any,
+    *,
+    unit_set: str = DEFAULT_UNIT_SET,
 ) -> np.ndarray:
     """Unit vectors (..., 21, 3) of each unit's pull on the leg, in the right femur frame.
 
@@ -236,7 +265,7 @@ def force_direction_on_femur(
     body frame (origin at the hip centre; X anterior, Y superior, Z lateral), whose Y axis lies
     0.7 deg from the knee-to-hip line of docs/conventions.md. Independent of any length scaling.
     """
-    t = tables()
+    t = tables(unit_set)
     shape, q = _broadcast(hip_flexion_rad, hip_adduction_rad, hip_rotation_rad, knee_flexion_rad)
     return _directions(t, _monomials(q, t)).reshape(shape + (len(t.units), 3))
 

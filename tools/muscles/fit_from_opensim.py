@@ -12,11 +12,15 @@ repository root:
 units, at Latin-hypercube (train / test) and sagittal-grid joint configurations, the musculotendon
 length (m), OpenSim's moment arms (m, ``computeMomentArm`` = -dL/dq) about hip flexion, adduction,
 rotation and knee flexion, and the unit vector of the force the muscle applies on the leg where its
-path leaves the pelvis, in the femur_r frame. ``fit`` lumps the OpenSim bundles into the 21 units
-(see ``UNIT_MAP`` and the package docstring), fits polynomials in the joint angles (lengths jointly
-with their gradients, so moment arms = -dL/dq are fitted too; degree chosen on a validation split)
-and writes ``hip_muscle_fit.npz``, ``hip_muscles.json`` (parameters + fit report) and README.md,
-all in ``engine/muscles/`` (package data: pyproject ships ``*.npz`` / ``*.json`` of each package).
+path leaves the pelvis, in the femur_r frame. ``fit`` lumps the OpenSim bundles into the units of
+each unit set (``UNIT_SETS``: the thesis's 21 units, ``UNIT_MAP``, and the recorded-motion set with
+the gluteus maximus as its three bundles; see the package docstring), fits polynomials in the joint
+angles (lengths jointly with their gradients, so moment arms = -dL/dq are fitted too; degree chosen
+on a validation split) and writes, per set, ``hip_muscle_fit<suffix>.npz`` and
+``hip_muscles<suffix>.json`` (parameters + fit report), and README.md for both, all in
+``engine/muscles/`` (package data: pyproject ships ``*.npz`` / ``*.json`` of each package). A unit
+present in both sets is fitted from the same samples by the same rule, so its coefficients are
+identical in both.
 
 Model: Rajagopal A. et al. (2016) IEEE TBME 63(10):2068-2079, with the Lai et al. (2017) and
 Uhlrich et al. (2022) modifications (``../shared/data/opensim-models/Rajagopal/README.txt``).
@@ -65,6 +69,19 @@ UNIT_MAP: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("semiten", ("semiten_r",)),
     ("addlong", ("addlong_r", "addbrev_r")),
 )
+#: the recorded-motion set: UNIT_MAP with the gluteus maximus as OpenSim's three bundles (23 units;
+#: docs/validation.md, "Against OpenSim 4.6": the lumped glmax must pull glmax1, an abductor, with
+#: glmax2/3)
+GLMAX_BUNDLES_UNIT_MAP: tuple[tuple[str, tuple[str, ...]], ...] = tuple(
+    entry
+    for unit, names in UNIT_MAP
+    for entry in (((n.removesuffix("_r"), (n,)) for n in names) if unit == "glmax" else ((unit, names),))
+)
+#: unit set name -> (its unit map, the suffix of its file names); engine.muscles.geometry.UNIT_SETS
+UNIT_SETS: dict[str, tuple[tuple[tuple[str, tuple[str, ...]], ...], str]] = {
+    "thesis": (UNIT_MAP, ""),
+    "glmax_bundles": (GLMAX_BUNDLES_UNIT_MAP, "_glmax_bundles"),
+}
 OPENSIM_MUSCLES = tuple(name for _, names in UNIT_MAP for name in names)
 #: engine coordinate order and the OpenSim coordinates (all same sign: knee_angle_r + = flexion)
 COORDINATES = ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "knee_angle_r")
@@ -229,9 +246,9 @@ class UnitSamples:
     direction_femur: np.ndarray  # (n, 3) unit
 
 
-def unit_samples(samples: dict, set_name: str, unit_index: int) -> UnitSamples:
+def unit_samples(samples: dict, set_name: str, unit_index: int, unit_map=UNIT_MAP) -> UnitSamples:
     names = list(samples["opensim_muscles"])
-    members = [names.index(n) for n in UNIT_MAP[unit_index][1]]
+    members = [names.index(n) for n in unit_map[unit_index][1]]
     forces = samples["parameters"][members, 0]
     w = forces / forces.sum()
     length = samples[f"length_{set_name}_m"][:, members].astype(float) @ w
@@ -290,8 +307,8 @@ def _choose_degree(scores: dict[int, dict], key: str, tolerance: float) -> int:
     return min(d for d in scores if scores[d][key] <= 1.1 * best)
 
 
-def _crosses_knee(samples: dict, unit_index: int) -> bool:
-    s = unit_samples(samples, "train", unit_index)
+def _crosses_knee(samples: dict, unit_index: int, unit_map=UNIT_MAP) -> bool:
+    s = unit_samples(samples, "train", unit_index, unit_map)
     return bool(np.abs(s.moment_arm_m[:, 3]).max() > 1e-4)
 
 
@@ -299,12 +316,27 @@ def _subset(s: UnitSamples, mask: np.ndarray) -> UnitSamples:
     return UnitSamples(s.length_m[mask], s.moment_arm_m[mask], s.direction_femur[mask])
 
 
+def fit_file(unit_set: str) -> Path:
+    return DATA_DIR / f"hip_muscle_fit{UNIT_SETS[unit_set][1]}.npz"
+
+
+def parameters_file(unit_set: str) -> Path:
+    return DATA_DIR / f"hip_muscles{UNIT_SETS[unit_set][1]}.json"
+
+
 def _fit(samples_path: Path = SAMPLES_FILE) -> None:
     samples = dict(np.load(samples_path))
+    for unit_set in UNIT_SETS:
+        _fit_set(samples, unit_set)
+    write_readme()
+
+
+def _fit_set(samples: dict, unit_set: str) -> None:
+    unit_map = UNIT_SETS[unit_set][0]
     q_train = samples["q_train_rad"]
     rng = np.random.default_rng(0)
     validation = rng.random(len(q_train)) < 0.2
-    n_units = len(UNIT_MAP)
+    n_units = len(unit_map)
     max_degree = max(DEGREES)
     all_exps = exponents(max_degree, 4)
     index = {tuple(e): i for i, e in enumerate(all_exps)}
@@ -312,9 +344,9 @@ def _fit(samples_path: Path = SAMPLES_FILE) -> None:
     c_length = np.zeros((len(all_exps), n_units))
     c_direction = np.zeros((len(all_exps), n_units, 3))
     report = []
-    for u, (unit, members) in enumerate(UNIT_MAP):
-        knee = _crosses_knee(samples, u)
-        s = unit_samples(samples, "train", u)
+    for u, (unit, members) in enumerate(unit_map):
+        knee = _crosses_knee(samples, u, unit_map)
+        s = unit_samples(samples, "train", u, unit_map)
         n_vars = 4 if knee else 3
 
         fit_part, val_part = _subset(s, ~validation), _subset(s, validation)
@@ -344,7 +376,7 @@ def _fit(samples_path: Path = SAMPLES_FILE) -> None:
             "validation_by_degree": {str(d): scores[d] for d in scores},
         }
         for set_name in ("train", "test", "sagittal_test"):
-            t = unit_samples(samples, set_name, u)
+            t = unit_samples(samples, set_name, u, unit_map)
             q = samples[f"q_{set_name}_rad"]
             full_len = np.zeros(len(all_exps))
             full_len[rows_len] = c_len
@@ -353,7 +385,7 @@ def _fit(samples_path: Path = SAMPLES_FILE) -> None:
             entry[set_name] = _errors(q, t, all_exps, full_len, full_dir, knee)
         report.append(entry)
         print(
-            f"{unit:11s} deg L{degree_len} D{degree_dir}  test: L rms {entry['test']['length_rms_mm']:.3f} mm "
+            f"{unit_set} {unit:11s} deg L{degree_len} D{degree_dir}  test: L rms {entry['test']['length_rms_mm']:.3f} mm "
             f"MA rms {entry['test']['moment_arm_rms_mm']:.3f} max {entry['test']['moment_arm_max_mm']:.2f} mm "
             f"dir rms {entry['test']['direction_rms_deg']:.2f} max {entry['test']['direction_max_deg']:.1f} deg",
             file=sys.stderr,
@@ -361,21 +393,21 @@ def _fit(samples_path: Path = SAMPLES_FILE) -> None:
     # drop monomials no unit uses (a union of total-degree sets stays downward closed, which the
     # run-time monomial recursion needs), so run-time evaluation is as small as possible
     np.savez_compressed(
-        FIT_FILE,
+        fit_file(unit_set),
         exponents=all_exps[used],
         length_coefficients_m=c_length[used],
         direction_coefficients=c_direction[used],
         centre_rad=CENTRE_RAD,
         half_range_rad=HALF_RANGE_RAD,
-        units=np.array([u for u, _ in UNIT_MAP]),
+        units=np.array([u for u, _ in unit_map]),
     )
-    _write_parameters(samples, report)
+    _write_parameters(samples, report, unit_set)
 
 
-def _write_parameters(samples: dict, report: list[dict]) -> None:
+def _write_parameters(samples: dict, report: list[dict], unit_set: str) -> None:
     names = list(samples["opensim_muscles"])
     units = []
-    for (unit, members), entry in zip(UNIT_MAP, report):
+    for (unit, members), entry in zip(UNIT_SETS[unit_set][0], report):
         rows = samples["parameters"][[names.index(n) for n in members]]
         w = rows[:, 0] / rows[:, 0].sum()
         units.append(
@@ -398,15 +430,45 @@ def _write_parameters(samples: dict, report: list[dict]) -> None:
         "units": units,
         "fit_report": report,
     }
-    PARAMETERS_FILE.write_text(json.dumps(document, indent=1) + "\n")
-    write_readme()
+    parameters_file(unit_set).write_text(json.dumps(document, indent=1) + "\n")
 
 
 README_FILE = DATA_DIR / "README.md"
 
 
+def _unit_rows(document: dict, names: set[str] | None = None) -> list[str]:
+    rows = [
+        "| unit | OpenSim muscles | F_max N | l_opt m | l_ts m | pennation deg | knee | degree L/dir |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for u, e in zip(document["units"], document["fit_report"]):
+        if names is None or u["name"] in names:
+            rows.append(
+                f"| {u['name']} | {', '.join(u['opensim_names'])} | {u['max_isometric_force_N']:.1f} | "
+                f"{u['optimal_fiber_length_m']:.4f} | {u['tendon_slack_length_m']:.4f} | "
+                f"{math.degrees(u['pennation_at_optimal_rad']):.1f} | {'yes' if u['crosses_knee'] else 'no'} | "
+                f"{e['length_degree']}/{e['direction_degree']} |"
+            )
+    return rows
+
+
+def _error_rows(document: dict, set_name: str, names: set[str] | None = None) -> list[str]:
+    rows = [
+        "| unit | length RMS mm | length max mm | moment arm RMS mm | moment arm max mm | direction RMS deg | direction max deg |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for e in document["fit_report"]:
+        if names is None or e["unit"] in names:
+            r = e[set_name]
+            rows.append(
+                f"| {e['unit']} | {r['length_rms_mm']:.3f} | {r['length_max_mm']:.2f} | {r['moment_arm_rms_mm']:.3f} | "
+                f"{r['moment_arm_max_mm']:.2f} | {r['direction_rms_deg']:.2f} | {r['direction_max_deg']:.1f} |"
+            )
+    return rows
+
+
 def write_readme(parameters_path: Path = PARAMETERS_FILE) -> None:
-    """Regenerate README.md (mapping, parameters, fit accuracy) from ``hip_muscles.json``."""
+    """Regenerate README.md (mapping, parameters, fit accuracy) from the unit sets' JSON files."""
     document = json.loads(parameters_path.read_text())
     lines = [
         "# Hip muscle-tendon units (generated by `tools/muscles/fit_from_opensim.py`; do not edit by hand)",
@@ -420,16 +482,10 @@ def write_readme(parameters_path: Path = PARAMETERS_FILE) -> None:
             f"internal rotation {document['range_deg'][2]}, knee flexion {document['range_deg'][3]}."
         ),
         "",
-        "| unit | OpenSim muscles | F_max N | l_opt m | l_ts m | pennation deg | knee | degree L/dir |",
-        "|---|---|---|---|---|---|---|---|",
+        "Unit set `thesis` (the 21 units of thesis Sec. 3.3.3; `hip_muscles.json`, `hip_muscle_fit.npz`):",
+        "",
     ]
-    for u, e in zip(document["units"], document["fit_report"]):
-        lines.append(
-            f"| {u['name']} | {', '.join(u['opensim_names'])} | {u['max_isometric_force_N']:.1f} | "
-            f"{u['optimal_fiber_length_m']:.4f} | {u['tendon_slack_length_m']:.4f} | "
-            f"{math.degrees(u['pennation_at_optimal_rad']):.1f} | {'yes' if u['crosses_knee'] else 'no'} | "
-            f"{e['length_degree']}/{e['direction_degree']} |"
-        )
+    lines += _unit_rows(document)
     for set_name, title in (
         ("test", f"{N_TEST} held-out Latin-hypercube samples (4-D box)"),
         ("sagittal_test", "sagittal test grid (adduction = rotation = 0)"),
@@ -438,21 +494,39 @@ def write_readme(parameters_path: Path = PARAMETERS_FILE) -> None:
             "",
             f"Fit error against OpenSim on the {title}; moment arms over the coordinates each unit crosses:",
             "",
-            "| unit | length RMS mm | length max mm | moment arm RMS mm | moment arm max mm | direction RMS deg | direction max deg |",
-            "|---|---|---|---|---|---|---|",
         ]
-        for e in document["fit_report"]:
-            r = e[set_name]
-            lines.append(
-                f"| {e['unit']} | {r['length_rms_mm']:.3f} | {r['length_max_mm']:.2f} | {r['moment_arm_rms_mm']:.3f} | "
-                f"{r['moment_arm_max_mm']:.2f} | {r['direction_rms_deg']:.2f} | {r['direction_max_deg']:.1f} |"
-            )
+        lines += _error_rows(document, set_name)
     lines += [
         "",
         "The largest maximum errors (glmax, tfl, psoas, iliacus) sit where OpenSim's wrap surfaces engage",
         "or release, making the sampled path only piecewise smooth; a polynomial smooths the kink.",
-        "",
     ]
+    thesis = {u["name"] for u in document["units"]}
+    for unit_set, (_, suffix) in UNIT_SETS.items():
+        if not suffix:
+            continue
+        other = json.loads(parameters_file(unit_set).read_text())
+        new = {u["name"] for u in other["units"]} - thesis
+        lines += [
+            "",
+            f"Unit set `{unit_set}` (`hip_muscles{suffix}.json`, `hip_muscle_fit{suffix}.npz`, "
+            f"{len(other['units'])} units): the thesis set with these units in place of "
+            + ", ".join(sorted(thesis - {u["name"] for u in other["units"]}))
+            + "; the other units' parameters and fits are the thesis set's.",
+            "",
+        ]
+        lines += _unit_rows(other, new)
+        lines += ["", f"Fit error of these units on the {N_TEST} held-out samples:", ""]
+        lines += _error_rows(other, "test", new)
+        lines += ["", "and on the sagittal test grid:", ""]
+        lines += _error_rows(other, "sagittal_test", new)
+        lines += [
+            "",
+            "A single bundle keeps the jumps of its path over the wrap surfaces that the lumped glmax averages",
+            "out (the largest errors lie at 25-40 deg internal or external rotation); in sit-to-stand postures",
+            "the errors are far smaller (`engine/muscles/__init__.py`).",
+        ]
+    lines.append("")
     README_FILE.write_text("\n".join(lines))
 
 

@@ -64,3 +64,22 @@ def test_unknown_strength_options_are_refused():
         HipForcesSettings(muscle_strengths="gait2392")
     with pytest.raises(ValueError, match="normaliser must be one of"):
         HipForcesSettings(normaliser="pcsa")
+
+
+def test_the_recorded_unit_set_takes_each_glmax_bundle_on_its_own(gait2392_forces):
+    """``RECORDED_UNIT_SET`` (glmax as its three bundles): Rajagopal's glmax1/2/3 and gait2392's
+    glut_max1/2/3 each to its own unit; the other units as in the thesis set."""
+    from engine.muscles import RECORDED_UNIT_SET, hip_units, unit_names
+
+    names = unit_names(RECORDED_UNIT_SET)
+    g = model_strengths(gait2392_forces, "r", RECORDED_UNIT_SET)
+    assert g is not None and g.family == "gait2392" and len(g.hip_N) == len(names) == 23
+    f = dict(zip(names, g.hip_N))
+    for k in (1, 2, 3):
+        assert f[f"glmax{k}"] == pytest.approx(gait2392_forces[f"glut_max{k}_r"])
+    thesis = dict(zip(MUSCLE_NAMES, model_strengths(gait2392_forces, "r").hip_N))
+    assert all(f[n] == thesis[n] for n in names if n in thesis)
+    if RAJAGOPAL.is_file():
+        r = model_strengths(read_max_isometric_forces(RAJAGOPAL), "l", RECORDED_UNIT_SET)
+        assert r is not None and r.family == "rajagopal"
+        np.testing.assert_allclose(r.hip_N, [u.max_isometric_force_N for u in hip_units(RECORDED_UNIT_SET)], rtol=1e-6)

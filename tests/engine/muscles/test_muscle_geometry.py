@@ -214,3 +214,67 @@ def test_casadi_sagittal_directions_match_numpy():
         np.testing.assert_allclose(
             muscles.sagittal_force_direction_on_femur(h, k, adduction, rotation), want, atol=1e-15
         )
+
+
+BUNDLES = "glmax_bundles"
+
+
+def test_the_glmax_bundle_set_is_the_thesis_set_with_glmax_split():
+    """Recorded motions' unit set (``RECORDED_UNIT_SET``): glmax1/2/3 with their own F_max in place of
+    the lumped glmax; every other unit's parameters and geometry are the thesis set's."""
+    assert muscles.RECORDED_UNIT_SET == BUNDLES and muscles.PREDICTIVE_UNIT_SET == "thesis"
+    names = muscles.unit_names(BUNDLES)
+    k = NAMES.index("glmax")
+    assert names == NAMES[:k] + ("glmax1", "glmax2", "glmax3") + NAMES[k + 1:]
+    units = muscles.hip_units(BUNDLES)
+    split = units[k:k + 3]
+    assert [u.opensim_names for u in split] == [("glmax1_r",), ("glmax2_r",), ("glmax3_r",)]
+    np.testing.assert_allclose([u.max_isometric_force_N for u in split], [983.8, 1406.0, 947.8], atol=0.5)
+    assert sum(u.max_isometric_force_N for u in split) == pytest.approx(muscles.HIP_MUSCLES[k].max_isometric_force_N)
+    assert [u for u in units if u not in split] == [u for u in muscles.HIP_MUSCLES if u.name != "glmax"]
+    rng = np.random.default_rng(3)
+    box = np.radians(muscles.FITTED_RANGE_DEG)
+    q = rng.uniform(box[:, 0], box[:, 1], size=(50, 4)).T
+    others = [i for i, n in enumerate(names) if n in NAMES]
+    thesis = [NAMES.index(names[i]) for i in others]
+    for f in (muscles.mtu_length_m, muscles.moment_arms_m):
+        np.testing.assert_allclose(f(*q, unit_set=BUNDLES)[:, others], f(*q)[:, thesis], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(muscles.force_direction_on_femur(*q, unit_set=BUNDLES)[:, others],
+                               muscles.force_direction_on_femur(*q)[:, thesis], atol=1e-9)
+    assert muscles.scaled_muscles(1.87, 80.0, BUNDLES)[k].max_isometric_force_N == pytest.approx(
+        split[0].max_isometric_force_N * (80.0 / muscles.MODEL_MASS_KG) ** (2 / 3))
+
+
+def test_glmax_bundles_against_opensim_in_sit_to_stand_postures(samples):
+    """The single bundles keep their paths' wrap jumps (largest at 25–40° rotation); in sit-to-stand
+    postures (flexion > 40°, |adduction| < 15°, |rotation| < 25°) the hip moment-arm RMS against
+    OpenSim is 1.0, 1.1 and 0.24 mm (glmax1/2/3; mean moment arms 14–51 mm)."""
+    unit_map = fitting.GLMAX_BUNDLES_UNIT_MAP
+    names = [n for n, _ in unit_map]
+    q = samples["q_test_rad"]
+    deg = np.degrees(q)
+    region = (deg[:, 0] > 40) & (np.abs(deg[:, 1]) < 15) & (np.abs(deg[:, 2]) < 25)
+    assert region.sum() > 100
+    arms = muscles.hip_moment_arms_m(*q.T, unit_set=BUNDLES)
+    for name, limit in (("glmax1", 1.2), ("glmax2", 1.2), ("glmax3", 0.3)):
+        u = names.index(name)
+        truth = fitting.unit_samples(samples, "test", u, unit_map).moment_arm_m[:, :3]
+        error_mm = 1e3 * (arms[:, u] - truth)
+        assert np.sqrt(np.mean(error_mm[region] ** 2)) < limit, name
+        assert np.sqrt(np.mean(error_mm**2)) < 5.0, name
+
+
+def test_committed_bundle_tables_reproduce_from_committed_samples(samples):
+    import json
+
+    unit_map = fitting.GLMAX_BUNDLES_UNIT_MAP
+    report = {e["unit"]: e for e in json.loads(muscles.parameters_file(BUNDLES).read_text())["fit_report"]}
+    table = muscles.geometry.tables(BUNDLES)
+    rows = {tuple(e): i for i, e in enumerate(table.exponents)}
+    for name in ("glmax1", "glmax2", "glmax3"):
+        u = [n for n, _ in unit_map].index(name)
+        exps = fitting.exponents(report[name]["length_degree"], 3)
+        coefficients = fitting._fit_length(samples["q_train_rad"], fitting.unit_samples(samples, "train", u, unit_map),
+                                           exps, False)
+        committed = table.length_coefficients_m[[rows[tuple(e)] for e in exps], u]
+        np.testing.assert_allclose(committed, coefficients, rtol=1e-8, atol=1e-12)
