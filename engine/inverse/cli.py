@@ -4,8 +4,8 @@
         [--height M --mass KG] [--model FILE.osim] [--side right|left]
         --frames OUT.csv [--json OUT.json]
 
-``--balance leg`` (default) balances the hip, knee and ankle moments of the analysed leg with 36
-muscles (as OpenSim's static optimisation does); ``--balance hip`` the hip alone with the 21 hip
+``--balance leg`` (default) balances the hip, knee and ankle moments of the analysed leg with 38
+muscles (as OpenSim's static optimisation does); ``--balance hip`` the hip alone with the 23 hip
 units, exactly thesis eq. 3.14. ``--strengths model`` (default) takes the muscles' F_max from
 ``--model`` when its muscles cover the engine's (Rajagopal or gait2392 names); ``generic`` uses
 Rajagopal's, scaled by mass^(2/3). ``--muscle-paths model`` (default) evaluates ``--model``'s own

@@ -6,17 +6,23 @@ estimated, §3.3.2) → inverse dynamics (eq. 3.1) → static optimisation (eqs.
 hip contact force on the femoral head in the femur frame (eq. 3.16, docs/conventions.md).
 
 Static optimisation, ``balance``: by default ("leg") the cubic cost of eq. 3.13 is minimised
-subject to the hip (3), knee and ankle moments of the analysed leg, with the 21 hip units plus the
+subject to the hip (3), knee and ankle moments of the analysed leg, with the hip units plus the
 15 knee/ankle muscles of the same Rajagopal model, as OpenSim's SO balances every coordinate;
 "hip" is the thesis-faithful hip-only problem of eq. 3.14, in which rectus femoris can carry the
-hip flexion moment without paying for its knee-extension moment. Only the 21 hip units enter
+hip flexion moment without paying for its knee-extension moment. Only the hip units enter
 eq. 3.16: the knee/ankle muscles are internal to the leg's free body. (Against OpenSim:
 docs/validation.md, "Hip inverse dynamics: design figures".)
+
+Hip units: ``engine.muscles.RECORDED_UNIT_SET``, the thesis's 21 units with the gluteus maximus as
+its three bundles (23 units; the predictive problems keep the thesis's 21, ``engine.muscles``
+docstring): one lumped glmax pulls its abducting bundle with the extending ones, which misplaced
+the right hip's extension on the measured-plate sit-to-stand (docs/validation.md, "Against
+OpenSim 4.6").
 
 Muscle geometry, ``muscle_geometry``: the engine's one shared source is the polynomial fit of
 the Rajagopal model's wrapped paths (``engine.muscles``, lengths and moment arms scaled by
 femur length), the same geometry as the predictive simulations; every run on the scaled §3.3.1
-model uses it. When an ``.osim`` is given whose muscles cover the 21 hip units and the 15
+model uses it. When an ``.osim`` is given whose muscles cover the hip units and the 15
 knee/ankle muscles with plain via-point paths (gait2392 and the subjects scaled from it),
 "model" (default) evaluates those paths on the motion instead (``muscle_paths.py``), just as that
 model's inertias and joint centres are used; a wrapped model (Rajagopal) keeps the fit, with a note.
@@ -287,7 +293,10 @@ def hip_forces(
     model_muscles = read_muscle_paths(osim_root) if osim_root is not None else {}
     strengths = None
     if model_osim is not None and muscle_strengths == "model":
-        strengths = model_strengths({n: m.max_isometric_force_N for n, m in model_muscles.items()}, s)
+        from engine.muscles import RECORDED_UNIT_SET
+
+        strengths = model_strengths({n: m.max_isometric_force_N for n, m in model_muscles.items()}, s,
+                                    RECORDED_UNIT_SET)
         if strengths is None:
             notes.append("the model's muscles do not cover the engine's units: generic strengths used")
         else:
@@ -354,7 +363,7 @@ class _SoSettings:
     strengths: ModelStrengths | None  # None: generic Rajagopal strengths × mass^(2/3)
     normaliser: str
     exponent: float
-    paths: tuple[PathGeometry, PathGeometry] | None = None  # (21 hip units, 15 leg muscles); None: the fit
+    paths: tuple[PathGeometry, PathGeometry] | None = None  # (hip units, 15 leg muscles); None: the fit
 
 
 def _model_paths(
@@ -371,7 +380,7 @@ def _model_paths(
     from engine import muscles
 
     try:
-        found = model_units({n: p.max_isometric_force_N for n, p in paths.items()}, s)
+        found = model_units({n: p.max_isometric_force_N for n, p in paths.items()}, s, muscles.RECORDED_UNIT_SET)
         if found is None:
             if paths:
                 notes.append(
@@ -379,7 +388,7 @@ def _model_paths(
                 )
             return None
         family, members = found
-        hip = {u: members[u] for u in muscles.MUSCLE_NAMES}
+        hip = {u: members[u] for u in muscles.unit_names(muscles.RECORDED_UNIT_SET)}
         leg = {u: m for u, m in members.items() if u not in hip}
         hip_coordinates = (f"hip_flexion_{s}", f"hip_adduction_{s}", f"hip_rotation_{s}", f"knee_angle_{s}")
         bodies = {"pelvis": model.body("pelvis"), "femur": model.body(f"femur_{s}"), "kinematics": kinematics}
@@ -406,7 +415,7 @@ class _HipContact:
 def _hip_contact(
     model: Model, s: str, q: dict, qd: dict, dyn, notes: list[str], balance: str, settings: _SoSettings
 ) -> _HipContact:
-    """Eqs. 3.13–3.16 for hip ``s`` with the engine's 21 hip muscles (the fitted Rajagopal
+    """Eqs. 3.13–3.16 for hip ``s`` with the engine's hip units (``RECORDED_UNIT_SET``; the fitted Rajagopal
     geometry scaled by femur length, or the model's own paths in ``settings.paths``; F_max by
     mass^(2/3) or the model's own), plus, for ``balance="leg"``,
     the knee and ankle moments with the 15 knee/ankle muscles; notes what had to be clamped or
@@ -417,7 +426,8 @@ def _hip_contact(
     knee_sign = knee_flexion_sign(model, s)
     geometry_angles = np.column_stack([angles, knee_sign * q[f"knee_angle_{s}"]])
     length_scale = femur_length_m(model, s) / RAJAGOPAL_FEMUR_LENGTH_M
-    units = muscles.scaled_muscles(muscles.MODEL_HEIGHT_M * length_scale, model.mass_kg)
+    unit_set = muscles.RECORDED_UNIT_SET
+    units = muscles.scaled_muscles(muscles.MODEL_HEIGHT_M * length_scale, model.mass_kg, unit_set)
     if settings.strengths is not None:
         units = tuple(
             replace(u, max_isometric_force_N=float(f)) for u, f in zip(units, settings.strengths.hip_N)
@@ -430,8 +440,8 @@ def _hip_contact(
             notes.append(
                 f"{int(outside.sum())} frames outside the muscle-geometry fit range {muscles.FITTED_RANGE_DEG} deg: clamped"
             )
-        hip_units_arms = muscles.moment_arms_m(*clipped.T, length_scale=length_scale)  # (n, 21, 4)
-        directions = muscles.force_direction_on_femur(*clipped.T)
+        hip_units_arms = muscles.moment_arms_m(*clipped.T, length_scale=length_scale, unit_set=unit_set)  # (n, m, 4)
+        directions = muscles.force_direction_on_femur(*clipped.T, unit_set=unit_set)
     else:
         hip_paths = settings.paths[0]
         # the model's own fibre and tendon lengths belong to its paths
@@ -454,10 +464,10 @@ def _hip_contact(
         rates = np.stack([qd[f"hip_flexion_{s}"], qd[f"hip_adduction_{s}"], qd[f"hip_rotation_{s}"],
                           knee_sign * qd[f"knee_angle_{s}"]], axis=1)  # fmt: skip
         lengths = (
-            muscles.mtu_length_m(*clipped.T, length_scale=length_scale)
+            muscles.mtu_length_m(*clipped.T, length_scale=length_scale, unit_set=unit_set)
             if settings.paths is None
             else settings.paths[0].length_m
-        )  # (n, 21) m
+        )  # (n, m) m
         max_force = _active_capacity_N(units, lengths, rates, hip_units_arms)
     if balance == "hip":
         arms, moment = hip_units_arms[:, :, :3], hip_moment
@@ -482,7 +492,7 @@ def _hip_contact(
         notes.append(
             f"muscles could not balance the {joints} moments on {int((~solution.balanced).sum())} frames: reserves used"
         )
-    # only the 21 hip units cross the hip: the knee/ankle muscles are internal to the leg (eq. 3.16)
+    # only the hip units cross the hip: the knee/ankle muscles are internal to the leg (eq. 3.16)
     hip_forces_N = solution.muscle_forces_N[:, : len(units)]
     force = hip_contact_force_on_head(net_femur, hip_forces_N, directions)
     names = tuple(u.name for u in units)
@@ -496,13 +506,13 @@ def _hip_contact(
 def _active_capacity_N(
     units, lengths_m: np.ndarray, rates_rad_s: np.ndarray, arms_m: np.ndarray
 ) -> np.ndarray:
-    """(n, 21) active strength of the hip units at activation 1: F_max·f_l(l~)·f_v(v~)·cos α (N).
+    """(n, m) active strength of the m hip units at activation 1: F_max·f_l(l~)·f_v(v~)·cos α (N).
 
     What OpenSim's static optimisation divides by with use_muscle_physiology
     (``Muscle::calcInextensibleTendonActiveFiberForce(s, 1)``): rigid tendon of slack length,
     fibre state from the musculotendon length and lengthening speed (``muscles.mtu``, De Groote
-    2016 curves, thesis eqs. 4.2–4.3); musculotendon lengths (n, 21) m, rates (n, 4) rad/s about
-    [hip flexion, adduction, internal rotation, knee flexion], arms (n, 21, 4) m. Floored at 0.1 % of
+    2016 curves, thesis eqs. 4.2–4.3); musculotendon lengths (n, m) m, rates (n, 4) rad/s about
+    [hip flexion, adduction, internal rotation, knee flexion], arms (n, m, 4) m. Floored at 0.1 % of
     F_max so a muscle far off its plateau stays expensive but finite.
 
     Not the default: (1) with a rigid tendon the fibre length of the long-tendon units is off by

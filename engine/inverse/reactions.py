@@ -32,15 +32,27 @@ class PlatesValidation:
                    "Uhlrich et al. 2023, PLoS Comput Biol 19:e1011462)")
 
 
-#: measured 2026-12-24 (``tools/inverse/plates_validation.py``)
+#: measured 2026-12-25 (``tools/inverse/plates_validation.py``; glmax as its three bundles,
+#: ``engine.muscles.RECORDED_UNIT_SET``; with the lumped glmax: right +3…+13 %, left +0…+2 %, 0.85 BW, 1.4–1.7×)
 PLATES_VALIDATION = PlatesValidation(
-    rises=5, opensim_peak_error_pct_right=(3.0, 13.0), opensim_peak_error_pct_left=(0.0, 2.0),
-    estimate_cop_rms_cm=(5.9, 6.3), estimate_hip_rms_bw=0.85, estimate_peak_ratio=(1.4, 1.7))
+    rises=5, opensim_peak_error_pct_right=(-2.0, 0.0), opensim_peak_error_pct_left=(-3.0, -2.0),
+    estimate_cop_rms_cm=(5.9, 6.3), estimate_hip_rms_bw=0.74, estimate_peak_ratio=(1.4, 1.5))
 
 
 def _span(pair: tuple[float, float], fmt: str = ".0f") -> str:
     low, high = pair
     return f"{low:{fmt}}–{high:{fmt}}" if f"{low:{fmt}}" != f"{high:{fmt}}" else f"{low:{fmt}}"
+
+
+def _signed(value: float) -> str:
+    text = f"{value:+.0f}".replace("-", "\u2212")
+    return "0" if text in ("+0", "\u22120") else text
+
+
+def _signed_span(pair: tuple[float, float]) -> str:
+    """A signed range in words, "−2 to 0" (a hyphen between signed numbers would read as a minus)."""
+    low, high = (_signed(v) for v in pair)
+    return low if low == high else f"{low} to {high}"
 
 
 def reactions_statement(grf_source: str, chair_estimated: bool = False,
@@ -54,9 +66,9 @@ def reactions_statement(grf_source: str, chair_estimated: bool = False,
         chair = (" While seated, the chair's share of the weight was estimated (the chair had no force plate); "
                  "after seat-off only the plates act." if chair_estimated else "")
         return (f"Ground reactions: measured with force plates.{chair} Validation: on {v.rises} rises of "
-                f"{v.source}, these hip forces were {_span(v.opensim_peak_error_pct_left)} % (left hip) and "
-                f"{_span(v.opensim_peak_error_pct_right)} % (right hip) above those of OpenSim 4.6, an independent "
-                "musculoskeletal program, at each rise's peak.")
+                f"{v.source}, these hip forces differed from those of OpenSim 4.6, an independent musculoskeletal "
+                f"program, by {_signed_span(v.opensim_peak_error_pct_left)} % (left hip) and "
+                f"{_signed_span(v.opensim_peak_error_pct_right)} % (right hip) at each rise's peak.")
     if grf_source == "estimated":
         return ("Ground reactions: estimated from the motion (no force plates were recorded). Validation: on "
                 f"{v.rises} rises of {v.source}, the estimate placed the centre of pressure "

@@ -25,7 +25,7 @@ class HipForcesResult:
     hip_moment_Nm: (n, 3) net hip moment about [flexion, adduction, internal rotation].
     reserve_torques_Nm: (n, 3) part of it the muscles could not produce (same axes).
     muscle_names / muscle_forces_N: every muscle of the static optimisation, (n, len(names)):
-    the 21 hip units first, then (``balance="leg"``) the 15 knee/ankle muscles.
+    the 23 hip units first (``engine.muscles.RECORDED_UNIT_SET``), then (``balance="leg"``) the 15 knee/ankle muscles.
     balance: joints the static optimisation balanced ("leg": hip + knee + ankle; "hip": eq. 3.14).
     grf_force_N / grf_cop_m: per side ``r``/``l`` (n, 3), ground frame (OpenSim: Y up).
     joint_torques: coordinate -> (n,) generalized force (N·m, or N for translations).

@@ -17,8 +17,8 @@ from .grf import GrfEstimationSettings
 
 #: the hip analysed; a left hip is mirrored into the right-hip frame (docs/conventions.md)
 Side = Literal["right", "left"]
-#: "leg": hip (3) + knee + ankle moments with the 21 hip units and 15 knee/ankle muscles;
-#: "hip": thesis eq. 3.14, the three hip moments with the 21 hip units
+#: "leg": hip (3) + knee + ankle moments with the 23 hip units (engine.muscles.RECORDED_UNIT_SET) and 15 knee/ankle muscles;
+#: "hip": thesis eq. 3.14, the three hip moments with the 23 hip units
 Balance = Literal["leg", "hip"]
 #: "model": the given .osim's own F_max when its muscles cover every unit; "generic": Rajagopal × mass^(2/3)
 StrengthSource = Literal["model", "generic"]

@@ -5,8 +5,8 @@ with Ψ (k×m) the moment arms about the k balanced axes. Thesis eq. 3.13 has p 
 Crowninshield & Brand 1981's endurance criterion) and F_i = maximal isometric force; ``exponent``
 p = 2 is OpenSim's default, and F_i may vary per frame (e.g. the active force-length-velocity
 capacity OpenSim divides by with use_muscle_physiology). Thesis eq. 3.14 balances the hip
-alone (k = 3: flexion, adduction, internal rotation; m = 21 hip units); the pipeline's default
-whole-leg problem adds knee flexion and ankle dorsiflexion (k = 5, m = 36), as OpenSim's static
+alone (k = 3: flexion, adduction, internal rotation; m = 23 hip units of recorded motions); the pipeline's default
+whole-leg problem adds knee flexion and ankle dorsiflexion (k = 5, m = 38), as OpenSim's static
 optimisation balances every coordinate. Writing x_i = f_i/F_i and A = Ψ·diag(F), the KKT
 conditions give x_i = (max(0, (Aᵀλ)_i)/p)^{1/(p−1)}, so the problem reduces to k unknown
 multipliers λ per frame: the concave dual

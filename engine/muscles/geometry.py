@@ -18,7 +18,7 @@ would break smoothness for the optimal-control users), so callers keep inside it
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -95,7 +95,7 @@ def _derived(exponents: np.ndarray, length: np.ndarray, half_range: np.ndarray) 
     return derivative, tuple(groups)
 
 
-@lru_cache(maxsize=None)
+@cache
 def tables(unit_set: str = DEFAULT_UNIT_SET) -> PolynomialTables:
     """The polynomial tables of one unit set (``UNIT_SET_SUFFIXES``)."""
     with np.load(fit_file(unit_set)) as data:

@@ -2,17 +2,18 @@
 measured-plate sit-to-stand (OpenCap LabValidation subject 4, STS1, rise 1) misses the OpenSim goal
 while the left meets it — issue 23, docs/validation.md "Against OpenSim 4.6".
 
-    PYTHONPATH=. .venv/bin/python tools/inverse/lumping_probe.py [--trial STS1] [--t0 0.88 --t1 1.12]
+    PYTHONPATH=. .venv/bin/python tools/inverse/lumping_probe.py [--trial STS1] [--t0 0.88 --t1 1.12] [--units thesis]
 
 Static optimisation (Σ a³, eq. 3.13, no physiology) on OpenSim's moment arms (wrapped paths,
 ``computeMomentArm``) and OpenSim's InverseDynamicsTool moments (plates on calcn_r/calcn_l, 6 Hz) of
 hip (3), knee and ankle, once per model muscle (OpenSim's 40 per leg) and once with the muscles lumped
-into the engine's units (``strengths.model_units``: one activation per unit, F_max summed, moment
-arms F_max-weighted) — the only difference being the lumping. Prints the hip-crossing muscle force
+into the engine's units (``strengths.model_units`` of the unit set ``--units``: by default the
+recorded-motion set, glmax as its three bundles; ``thesis`` for the 21 units with one glmax; one
+activation per unit, F_max summed, moment arms F_max-weighted) — the only difference being the lumping. Prints the hip-crossing muscle force
 of both and the units that move most. Before it, the two inputs it shares with ``hip_forces``
 are checked: our net joint moments against OpenSim's (RMS over the window, N·m) and the engine's
 fitted moment arms (``engine.muscles.moment_arms_m``, scaled by femur length) against OpenSim's,
-F_max-weighted over the 21 hip units (N·m per unit activation), at the window's second frame.
+F_max-weighted over the hip units (N·m per unit activation), at the window's second frame.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ def main() -> None:
     parser.add_argument("--trial", default="STS1")
     parser.add_argument("--t0", type=float, default=0.88)
     parser.add_argument("--t1", type=float, default=1.12)
+    parser.add_argument("--units", choices=tuple(muscles.UNIT_SET_SUFFIXES), default=muscles.RECORDED_UNIT_SET)
     args = parser.parse_args()
     keep: list = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -98,13 +100,13 @@ def main() -> None:
         model.assemble(state)
         model.realizePosition(state)
 
-    hip_units = set(muscles.MUSCLE_NAMES)
+    hip_units = set(muscles.unit_names(args.units))
     _check_inputs(args, id_times, id_table, pose, model_muscles, max_force, state, coordinate_set)
     for side in ("r", "l"):
         names = [n for n in model_muscles if n.endswith("_" + side)]
         row_of = {n: i for i, n in enumerate(names)}
         coordinates = [f"{c}_{side}" for c in COORDINATES]
-        _, members = model_units(max_force, side)
+        _, members = model_units(max_force, side, args.units)
         units = list(members)
         print(f"== {side} hip: hip-crossing muscle force, N (per model muscle / lumped into the engine's units)")
         for t in np.arange(args.t0, args.t1 + 1e-9, 0.03):
@@ -145,17 +147,18 @@ def _check_inputs(args, id_times, id_table, pose, model_muscles, max_force, stat
         print(f"{side} net joint moments, ours − OpenSim ID, RMS N·m: " + ", ".join(f"{c} {v:.2f}" for c, v in rms.items()))
         t = args.t0 + 0.03
         pose(t)
-        _, members = model_units(max_force, s)
+        _, members = model_units(max_force, s, args.units)
+        names = muscles.unit_names(args.units)
         coordinates = [f"{c}_{s}" for c in COORDINATES[:3]]
         k = int(np.argmin(abs(np.asarray(result.time_s) - t)))
         angles = np.deg2rad([result.hip_flexion_deg[k], result.hip_adduction_deg[k], result.hip_rotation_deg[k],
                              np.rad2deg(coordinate_set.get(f"knee_angle_{s}").getValue(state))])
-        fitted = muscles.moment_arms_m(*[np.array([a]) for a in angles],
+        fitted = muscles.moment_arms_m(*[np.array([a]) for a in angles], unit_set=args.units,
                                        length_scale=femur_length_m(ours_model, s) / RAJAGOPAL_FEMUR_LENGTH_M)[0]
         theirs = sum(max_force[n] * np.array([model_muscles[n].computeMomentArm(state, coordinate_set.get(c))
                                               for c in coordinates])
-                     for u in muscles.MUSCLE_NAMES for n in members[u])  # fmt: skip
-        mine = sum(sum(max_force[n] for n in members[u]) * fitted[i, :3] for i, u in enumerate(muscles.MUSCLE_NAMES))
+                     for u in names for n in members[u])  # fmt: skip
+        mine = sum(sum(max_force[n] for n in members[u]) * fitted[i, :3] for i, u in enumerate(names))
         print(f"{side} F_max-weighted hip moment arms at {t:.2f} s (flexion, adduction, rotation), N·m per unit "
               f"activation: fitted {np.round(mine, 0)}, OpenSim {np.round(theirs, 0)}")
 

@@ -93,16 +93,17 @@ def opensim_paths_peaks(npz: Path) -> list[dict]:
 
     data = np.load(npz)
     paths = read_muscle_paths(MODEL)
-    _, members = model_units({n: p.max_isometric_force_N for n, p in paths.items()}, "r")
+    unit_names = muscles.unit_names(muscles.RECORDED_UNIT_SET)  # the units hip_forces uses
+    _, members = model_units({n: p.max_isometric_force_N for n, p in paths.items()}, "r", muscles.RECORDED_UNIT_SET)
     names, coordinates = list(data["muscles"]), list(data["coordinates"])
 
-    def units(unit_names, wanted):
+    def units(chosen, wanted):
         columns = [coordinates.index(c) for c in wanted]
-        return lumped_geometry(paths, {u: members[u] for u in unit_names}, names, data["length_m"],
+        return lumped_geometry(paths, {u: members[u] for u in chosen}, names, data["length_m"],
                                data["moment_arm_m"][:, :, columns], data["pull_femur"], wanted)  # fmt: skip
 
-    hip = units(muscles.MUSCLE_NAMES, ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "knee_angle_r"))
-    leg = units([u for u in members if u not in muscles.MUSCLE_NAMES], ("knee_angle_r", "ankle_angle_r"))
+    hip = units(unit_names, ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "knee_angle_r"))
+    leg = units([u for u in members if u not in unit_names], ("knee_angle_r", "ankle_angle_r"))
     original = pipeline._model_paths
     pipeline._model_paths = lambda *args: (hip, leg)
     try:

@@ -82,7 +82,8 @@ def test_unmappable_motion_exits_2_naming_coordinates(tmp_path, capsys):
 
 
 def test_balance_flag_selects_the_static_optimisation(gait_dir, tmp_path):
-    """--balance hip: thesis eq. 3.14 (21 units); default: hip + knee + ankle (36 muscles)."""
+    """--balance hip: thesis eq. 3.14 (the 23 hip units of recorded motions: the thesis's 21 with glmax as
+    its three bundles); default: hip + knee + ankle (38 muscles)."""
     runs = {}
     for balance in ("hip", "leg"):
         out = tmp_path / f"{balance}.json"
@@ -94,8 +95,8 @@ def test_balance_flag_selects_the_static_optimisation(gait_dir, tmp_path):
         ])  # fmt: skip
         assert status == 0
         runs[balance] = json.loads(out.read_text())
-    assert runs["hip"]["static_optimisation_balance"] == "hip" and len(runs["hip"]["muscle_names"]) == 21
-    assert runs["leg"]["static_optimisation_balance"] == "leg" and len(runs["leg"]["muscle_names"]) == 36
+    assert runs["hip"]["static_optimisation_balance"] == "hip" and len(runs["hip"]["muscle_names"]) == 23
+    assert runs["leg"]["static_optimisation_balance"] == "leg" and len(runs["leg"]["muscle_names"]) == 38
     assert "vaslat" in runs["leg"]["muscle_names"]
 
 

@@ -4,13 +4,14 @@ ground-reaction estimation against the force plates, mirroring, exports.
 Measured (right stance 0.633–1.400 s, 47 frames), measured GRFs, the subject's
 own gait2392 model supplying inertias, joint centres, muscle strengths (F_max, ``strengths.py``)
 and muscle paths (its via points evaluated on the motion, ``muscle_paths.py``), lumped into the
-engine's 21 hip units + 15 knee/ankle muscles; our cost (thesis eq. 3.13, Σ (f/F)³):
-- whole-leg balance (default, hip + knee + ankle, 36 muscles): first peak 2.87 vs OpenSim
-  2.75 BW (+4 %); stance peak 3.89 vs 3.48 BW (+11.7 %); RMS 0.33 BW; direction error mean 2.7°,
+engine's 23 hip units of recorded motions (the thesis's 21 with glmax as its three bundles,
+``engine.muscles.RECORDED_UNIT_SET``) + 15 knee/ankle muscles; our cost (thesis eq. 3.13, Σ (f/F)³):
+- whole-leg balance (default, hip + knee + ankle, 38 muscles): first peak 2.77 vs OpenSim
+  2.75 BW (+1 %); stance peak 3.89 vs 3.48 BW (+11.7 %); RMS 0.33 BW; direction error mean 2.9°,
   max 7.7° (at toe-off, 1.40 s, |F| 0.7 BW). Psoas + iliacus 1066 N at 1.25 s (OpenSim 1141 N).
-  With OpenSim's exponent 2: peak 3.31 BW (−5 %), RMS 0.23 BW, mean 1.8°, max 6.4°.
-- hip-only balance (thesis eq. 3.14, 21 units): stance peak 2.91 BW (−16 %), RMS 0.44 BW,
-  direction mean 5.2°, max 9.0°. Late stance there leans on rectus femoris (370 N at 1.25 s),
+  With OpenSim's exponent 2: peak 3.31 BW (−5 %), RMS 0.23 BW, mean 2.1°, max 6.4°.
+- hip-only balance (thesis eq. 3.14, the 23 hip units): stance peak 2.91 BW (−16 %), RMS 0.40 BW,
+  direction mean 5.1°, max 8.1°. Late stance there leans on rectus femoris (370 N at 1.25 s),
   whose knee-extension moment nobody balances.
 - the engine's shared geometry instead (``muscle_geometry="fit"``: the polynomial fit of the
   Rajagopal model's wrapped paths, scaled by femur length, what every run without a via-point
@@ -19,10 +20,13 @@ engine's 21 hip units + 15 knee/ankle muscles; our cost (thesis eq. 3.13, Σ (f/
   11°) Rajagopal's psoas has 2.6 cm of flexion moment arm and adductor longus 4.5 cm, gait2392's
   3.8 and 2.8 cm, so the fit puts the flexion moment on adductor longus / rectus femoris /
   piriformis where OpenSim uses psoas and iliacus. With OpenSim's own SO forces in our eq. 3.16 and
-  the fit's pull directions the error is mean 4.8°, max 7.3°: the frames and eq. 3.16 are right.
+  the fit's pull directions the error is mean 4.6°, max 7.1°: the frames and eq. 3.16 are right.
 - generic strengths (Rajagopal × mass^(2/3)): with the fitted geometry stance peak 2.87 BW (−17 %),
-  RMS 0.44 BW, direction max 14.1° (Rajagopal's gastrocnemii, about twice gait2392's, carry the
-  push-off knee-flexion moment alone); with the model's paths 3.04 BW, RMS 0.31 BW, max 10.3°.
+  RMS 0.45 BW, direction max 14.1° (Rajagopal's gastrocnemii, about twice gait2392's, carry the
+  push-off knee-flexion moment alone); with the model's paths 3.04 BW, RMS 0.30 BW, max 10.3°.
+(Figures with the lumped glmax of the thesis set, before it was split: first peak 2.87 BW, direction
+mean 2.7° (p = 2: 1.8°); hip-only RMS 0.44 BW, mean 5.2°, max 9.0°; OpenSim's forces in eq. 3.16 4.8° /
+7.3°; every peak and the rest unchanged.)
 - estimated GRFs (40 detected double-support frames, 0.5–2.5 s): vertical GRF r = 0.970, RMS
   0.105 BW; the hip force moves by RMS 0.53 BW (|F| r = 0.95) in double support, 0.38 BW over
   all frames.
@@ -122,7 +126,7 @@ def test_stance_force_is_compressive_and_close_to_opensim(measured, reference):
     assert (F[:, 1] < 0).all() and (F[:, 2] > 0).all()  # README: inferior and lateral, every frame
     rms_bw, angle_deg = _stance_errors(measured, reference)
     assert rms_bw < 0.40  # measured 0.33 BW
-    assert angle_deg.mean() < 4.0  # measured 2.7°
+    assert angle_deg.mean() < 4.0  # measured 2.9°
     assert measured.static_optimisation_converged.all()
     assert measured.balance == "leg"
 
@@ -132,10 +136,10 @@ def test_whole_leg_balance_validates_better_than_hip_only(measured, measured_hip
     direction error against OpenSim; the thesis-faithful hip-only mode stays available."""
     rms_leg, angle_leg = _stance_errors(measured, reference)
     rms_hip, angle_hip = _stance_errors(measured_hip_only, reference)
-    assert rms_leg < rms_hip - 0.05  # measured 0.33 vs 0.44 BW (fitted paths: 0.35 vs 0.62)
-    assert angle_leg.mean() < angle_hip.mean() - 1.5  # measured 2.7° vs 5.2° (fitted paths: 6.8° vs 9.1°)
+    assert rms_leg < rms_hip - 0.05  # measured 0.33 vs 0.40 BW (fitted paths: 0.35 vs 0.61)
+    assert angle_leg.mean() < angle_hip.mean() - 1.5  # measured 2.9° vs 5.1° (fitted paths: 6.8° vs 9.1°)
     assert measured_hip_only.static_optimisation_converged.all()
-    assert len(measured_hip_only.muscle_names) == 21 and len(measured.muscle_names) == 36
+    assert len(measured_hip_only.muscle_names) == 23 and len(measured.muscle_names) == 38
 
 
 def test_late_stance_hip_flexion_goes_to_iliopsoas_not_rectus(measured, measured_hip_only):
@@ -176,7 +180,7 @@ def test_the_models_strengths_explain_the_late_stance_peak(measured_fit, measure
     """Same (fitted) geometry, same moments: only F_max differs. With the generic Rajagopal
     strengths the gastrocnemii carry the push-off knee-flexion moment alone and the stance peak is
     2.87 BW (−17 %, psoas + iliacus 740 N at 1.25 s); with the subject model's own (gait2392)
-    strengths 3.52 BW and 978 N. The vector error falls too (RMS 0.44 → 0.35 BW)."""
+    strengths 3.52 BW and 978 N. The vector error falls too (RMS 0.45 → 0.35 BW)."""
     time, _ = reference
     stance = _stance(time)
     peak = {k: np.linalg.norm(_on_reference_times(r, time)[stance], axis=1).max() / BW_N
@@ -189,16 +193,17 @@ def test_the_models_strengths_explain_the_late_stance_peak(measured_fit, measure
 def _with_opensim_muscle_forces(result, gait_dir):
     """Our eq. 3.16 (net intersegmental force and Rajagopal-fit pull directions û_i) with the
     hip-unit forces replaced by OpenSim's own static-optimisation forces (gait2392 bundles summed
-    onto the 21 units as in ``strengths.GAIT2392_UNITS``), on the result's frames."""
+    onto the recorded-motion units as in ``strengths.GAIT2392_UNITS``), on the result's frames."""
     from engine import muscles
     from engine.inverse.readers import read_motion, read_storage
     from engine.inverse.strengths import GAIT2392_UNITS
 
+    units = muscles.unit_names(muscles.RECORDED_UNIT_SET)
     so = read_storage(gait_dir / "opensim_raw" / "subject01_walk1_StaticOptimization_force.sto")
     column = {name: so.data[:, j] for j, name in enumerate(so.columns)}
     f_opensim = np.stack(
         [np.interp(result.time_s, column["time"], sum(column[f"{n}_r"] for n in GAIT2392_UNITS[u]))
-         for u in muscles.MUSCLE_NAMES], axis=1,
+         for u in units], axis=1,
     )  # fmt: skip
     ik = read_motion(gait_dir / "subject01_walk1_ik.mot")
     # gait2392 knee angles are negative in flexion
@@ -206,8 +211,8 @@ def _with_opensim_muscle_forces(result, gait_dir):
     angles = np.deg2rad(
         np.column_stack([result.hip_flexion_deg, result.hip_adduction_deg, result.hip_rotation_deg])
     )
-    pull = muscles.force_direction_on_femur(*angles.T, knee_flexion)  # (n, 21, 3)
-    f_ours = result.muscle_forces_N[:, :21]
+    pull = muscles.force_direction_on_femur(*angles.T, knee_flexion, unit_set=muscles.RECORDED_UNIT_SET)  # (n, m, 3)
+    f_ours = result.muscle_forces_N[:, : len(units)]
     swapped = result.hip_force_on_head_femur_N - np.einsum("nk,nkj->nj", f_opensim - f_ours, pull)
     return replace(result, hip_force_on_head_femur_N=swapped)
 
@@ -215,7 +220,7 @@ def _with_opensim_muscle_forces(result, gait_dir):
 def test_fitted_paths_toe_off_error_is_their_flexor_moment_arms(measured_fit, reference, gait_dir):
     """Where the fitted (Rajagopal) geometry's direction error comes from. With OpenSim's muscle
     forces in our eq. 3.16 (the fit's pull directions û_i) the error drops from mean 6.8° / max
-    11.6° to mean 4.8° / max 7.3° (at 0.87 s; RMS 0.22 vs 0.35 BW), and at toe-off (1.37–1.40 s)
+    11.6° to mean 4.6° / max 7.1° (at 0.87 s; RMS 0.22 vs 0.35 BW), and at toe-off (1.37–1.40 s)
     from 8.9–11.6° to 3.1–4.4°: so frames, joint-centre offsets and the pull directions are not the
     cause there. The cause is recruitment: the fit puts the hip flexion moment on adductor longus,
     rectus femoris and piriformis (1.40 s: 160 / 125 / 86 N) where OpenSim uses psoas and iliacus
@@ -246,7 +251,7 @@ def test_model_paths_give_the_toe_off_flexion_moment_to_iliopsoas(measured, meas
 
 def test_stance_direction_within_10_degrees_of_opensim(measured, measured_fit, reference):
     """The issue's criterion, with the subject model's own muscle paths: direction error mean
-    2.7°, max 7.7° (toe-off). The engine's shared fitted geometry misses it at toe-off (mean 6.8°,
+    2.9°, max 7.7° (toe-off). The engine's shared fitted geometry misses it at toe-off (mean 6.8°,
     max 11.6°), which is why a given via-point model's paths are the default."""
     _, angle_deg = _stance_errors(measured, reference)
     assert angle_deg.max() < 10.0

@@ -102,23 +102,36 @@ def _golden(trial: str) -> dict:
 
 def test_against_opensim_static_optimisation_and_joint_reaction(sts1):
     """OpenSim 4.6 (all 80 wrapped muscles, exponent 3, no physiology; ``make_opensim_plates_sts_golden.py``)
-    on the same model, motion, plates and seat, right hip: peaks +3…+13 % (4.81/4.27, 4.09/3.79,
-    4.20/3.97, 3.47/3.37, 3.43/3.19 BW), RMS 0.42 BW over the rising frames, direction median 2.0°."""
+    on the same model, motion, plates and seat, right hip: peaks −2…−0 % (4.25/4.27, 3.70/3.79,
+    3.93/3.97, 3.30/3.37, 3.14/3.19 BW), RMS 0.52 BW over the rising frames (ours up to 1.4 BW below
+    OpenSim's in the second half of the first rise), direction median 2.7°. With the thesis set's
+    lumped glmax: +3…+13 % (4.81/4.27 …), RMS 0.42 BW, 2.0°."""
     c = opensim_comparison(sts1, _golden("STS1"))
     assert len(c["peak_error_pct"]) == 5
-    assert 0.0 < min(c["peak_error_pct"]) and max(c["peak_error_pct"]) < 15.0
+    assert -5.0 < min(c["peak_error_pct"]) and max(c["peak_error_pct"]) < 2.0
     # as the plan page and the report state it for measured plates (engine.inverse.reactions)
     assert (round(min(c["peak_error_pct"])), round(max(c["peak_error_pct"]))) == \
         PLATES_VALIDATION.opensim_peak_error_pct_right
     assert len(sts1.rise_peaks()) == PLATES_VALIDATION.rises
-    assert c["rms_bw"] < 0.5
+    assert c["rms_bw"] < 0.6
     assert c["median_angle_deg"] < 3.0
 
 
-@pytest.mark.parametrize("trial, rms_bw", [("STS1", 0.3), ("STSweakLegs1", 0.3), ("STSAsym1", 0.36)])
+@pytest.mark.parametrize("trial", ["STS1", "STSweakLegs1", "STSAsym1"])
+def test_the_right_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial):
+    """Right hips, glmax as its three bundles (``engine.muscles.RECORDED_UNIT_SET``): peaks −2…−0,
+    −3…+2 and −6…−1 % of OpenSim's (the thesis set's lumped glmax: +3…+13, +12…+34, −1…+15 %);
+    RMS over the rising frames 0.52, 0.49, 0.34 BW (goal ≤ 0.3 missed: the strict xfail below)."""
+    c = opensim_comparison(_run(plates_dir, tmp_path, trial), _golden(trial))
+    assert len(c["peak_error_pct"]) == 5
+    assert np.abs(c["peak_error_pct"]).max() <= 10.0
+
+
+@pytest.mark.parametrize("trial, rms_bw", [("STS1", 0.3), ("STSweakLegs1", 0.3), ("STSAsym1", 0.38)])
 def test_the_left_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial, rms_bw):
-    """Left hips: peaks within +0…+3 % of OpenSim's in every trial; RMS over the rising frames 0.26,
-    0.22 BW (goal ≤ 0.3 met) and 0.35 BW on the asymmetric rise (goal missed by 0.05 BW)."""
+    """Left hips: peaks within −3…−0 % of OpenSim's in every trial; RMS over the rising frames 0.25,
+    0.28 BW (goal ≤ 0.3 met) and 0.37 BW on the asymmetric rise (goal missed by 0.07 BW). With the
+    thesis set's lumped glmax: +0…+3 %, RMS 0.26, 0.22 and 0.35 BW."""
     c = opensim_comparison(_run(plates_dir, tmp_path, trial, side="left"), _golden(trial))
     assert len(c["peak_error_pct"]) == 5
     assert np.abs(c["peak_error_pct"]).max() <= 10.0
@@ -128,11 +141,11 @@ def test_the_left_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial, r
     assert c["rms_bw"] <= rms_bw
 
 
-@pytest.mark.xfail(strict=True, reason="issue 23 goal, measured on the right hip of STS1: peak errors +3…+13 % "
-                   "(the first rise 4.81 vs 4.27 BW), RMS 0.42 BW over the rising frames (the left hips meet the peak "
-                   "goal in every trial; the right hips of STSweakLegs1 and STSAsym1: +12…+34 % and −1…+15 %); "
-                   "cause: the lumped gluteus maximus unit (tools/inverse/lumping_probe.py: right-hip muscle force "
-                   "×1.04–1.36 of per-muscle static optimisation, left ×0.97–1.12); docs/validation.md")
+@pytest.mark.xfail(strict=True, reason="issue 23 goal, measured on the right hip of STS1 with glmax as its three "
+                   "bundles: peak errors −2…−0 % (goal met on every hip of every trial), RMS 0.52 BW over the rising "
+                   "frames (STSweakLegs1 0.49, STSAsym1 0.34; left hips 0.25, 0.28, 0.37): ours up to 1.4 BW below "
+                   "OpenSim's in the second half of each rise (STS1 rise 1, 1.01–1.13 s: 2.9–1.5 vs 4.0–2.3 BW), not "
+                   "explained yet; with the lumped glmax peaks +3…+13 %, RMS 0.42 BW; docs/validation.md")
 def test_against_opensim_goal_peak_10pct_rms_0_3_bw(sts1):
     c = opensim_comparison(sts1, _golden("STS1"))
     assert np.abs(c["peak_error_pct"]).max() <= 10.0
@@ -152,7 +165,8 @@ def test_opensim_on_the_same_rises_is_above_orthoload_too(orthoload_bw):
 def test_rise_peaks_and_the_hip_extension_moment_behind_them(sts1, orthoload_bw):
     """Every rise's peak follows seat-off within 0.1 s at 103–110° hip flexion with a hip
     extension moment of 0.8–1.0 N·m/kg (healthy normal rises: 0.52–0.71 N·m/kg, Inai et al. 2018,
-    BioMed Eng OnLine 17:177, Table 2); the peaks (3.4–4.8 BW) are above OrthoLoad's median."""
+    BioMed Eng OnLine 17:177, Table 2); the peaks (3.2–4.3 BW; 3.4–4.8 with the lumped glmax) are
+    above OrthoLoad's median."""
     rises = sts1.rise_peaks()
     assert len(rises) == 5
     for t_off, peak, t_peak in rises:
@@ -163,8 +177,9 @@ def test_rise_peaks_and_the_hip_extension_moment_behind_them(sts1, orthoload_bw)
         assert np.median(orthoload_bw) < peak < 5.0
 
 
-@pytest.mark.xfail(strict=True, reason="issue 23 goal, measured with the plates (STS1, right hip): 4.81, 4.10, "
-                   "4.20, 3.48, 3.44 BW, median 4.10 = 2.2x OrthoLoad's (OrthoLoad 1.72–3.90, median 1.86): a healthy young adult rising with 104–110° "
+@pytest.mark.xfail(strict=True, reason="issue 23 goal, measured with the plates (STS1, right hip): 4.25, 3.72, "
+                   "3.94, 3.31, 3.17 BW, median 3.72 = 2.0x OrthoLoad's (OrthoLoad 1.72–3.90, median 1.86; lumped glmax: "
+                   "4.81, 4.10, 4.20, 3.48, 3.44, median 4.10): a healthy young adult rising with 104–110° "
                    "hip flexion at seat-off and 0.8–1.0 N·m/kg hip extension moment, vs hip-replacement patients; "
                    "OpenSim gives the same level on the same data (docs/validation.md)")
 def test_every_rise_inside_orthoload_range_with_measured_plates(sts1, orthoload_bw):
@@ -176,7 +191,7 @@ def test_every_rise_inside_orthoload_range_with_measured_plates(sts1, orthoload_
 def test_our_ground_reaction_estimate_against_the_plates(sts1, sts1_estimated):
     """After seat-off (rising and standing frames of the plates' phases): the vertical force per foot
     meets the goal (measured 4.3 / 3.4 %BW RMS, right / left); centre of pressure 5.9 / 6.3 cm RMS,
-    hip force from estimated vs measured reactions 0.85 BW RMS."""
+    hip force from estimated vs measured reactions 0.74 BW RMS (0.85 with the lumped glmax)."""
     g = grf_comparison(sts1, sts1_estimated)
     assert max(g["vertical_rms_pctBW_r"], g["vertical_rms_pctBW_l"]) <= 10.0
     assert max(g["cop_rms_cm_r"], g["cop_rms_cm_l"]) < 7.0
@@ -187,7 +202,7 @@ def test_our_ground_reaction_estimate_against_the_plates(sts1, sts1_estimated):
 
 
 @pytest.mark.xfail(strict=True, reason="issue 23 goal, measured (STS1): centre of pressure 5.9 / 6.3 cm RMS, hip "
-                   "force from estimated vs measured reactions 0.85 BW RMS (the vertical forces meet theirs); the "
+                   "force from estimated vs measured reactions 0.74 BW RMS (the vertical forces meet theirs); the "
                    "cause: test_the_estimate_overshoots_the_plates_at_the_peaks, docs/validation.md")
 def test_our_ground_reaction_estimate_goal(sts1, sts1_estimated):
     g = grf_comparison(sts1, sts1_estimated)
@@ -200,7 +215,7 @@ def test_the_estimate_overshoots_the_plates_at_the_peaks(sts1, sts1_estimated):
     estimate's centre of pressure lies 8–10 cm anterior of the plates' (where the motion and the
     model's inertia require it: with the plates a sagittal pelvis residual remains), which trades
     knee for hip extension moment (1.22–1.49 vs 0.83–1.01 N·m/kg); the estimated hip force there is
-    1.4–1.7× the measured one."""
+    1.4–1.5× the measured one (1.4–1.7× with the lumped glmax)."""
     ratios = []
     for side in ("r",):
         for _, peak, t_peak in sts1.rise_peaks():

@@ -12,14 +12,15 @@ from engine.inverse.reactions import PLATES_VALIDATION, reactions_statement
 def test_measured_plates_name_the_chair_and_the_opensim_comparison():
     words = reactions_statement("measured", chair_estimated=True)
     assert words.startswith("Ground reactions: measured with force plates. While seated, the chair's share")
-    assert "0–2 % (left hip) and 3–13 % (right hip) above those of OpenSim 4.6" in words
+    assert ("differed from those of OpenSim 4.6, an independent musculoskeletal program, by \u22123 to \u22122 % "
+            "(left hip) and \u22122 to 0 % (right hip) at each rise's peak") in words
     assert "chair" not in reactions_statement("measured")  # a walk: no seat, nothing estimated
 
 
 def test_estimated_reactions_say_how_far_the_estimate_was_off():
     words = reactions_statement("estimated")
     assert "no force plates were recorded" in words
-    assert "5.9–6.3 cm (RMS)" in words and "1.4–1.7 × the measured one" in words and "(0.85 × body weight RMS after seat-off)" in words
+    assert "5.9–6.3 cm (RMS)" in words and "1.4–1.5 × the measured one" in words and "(0.74 × body weight RMS after seat-off)" in words
     assert "likely overestimates" in words
 
 

@@ -85,8 +85,9 @@ def test_opensim_static_optimisation_of_the_same_rises_is_as_far_above_orthoload
     same motion and the same estimated ground and seat reactions. Where OpenSim finds a solution
     (1306 of 1331 frames; of the 25 without, 10 are within 0.2 s after a seat-off) it puts every
     post-seat-off peak above OrthoLoad's maximum too (measured 6.77, 5.85, 5.21, 4.91, 5.35 BW);
-    ours is 4–35 % above it on the same frames (9.11, 7.17, 6.13, 5.10, 6.22), RMS 0.42 BW over
-    the trial, direction median 2.5° (mean 8.3°)."""
+    ours is 2–14 % below it on the same frames (5.83, 5.11, 4.47, 4.65, 5.27), RMS 0.44 BW over
+    the trial, direction median 2.4° (mean 8.3°). With the thesis set's lumped glmax ours was
+    4–35 % above it (9.11, 7.17, 6.13, 5.10, 6.22), RMS 0.42 BW."""
     golden = json.loads(OPENSIM.read_text())
     time = np.array(golden["time_s"])
     theirs = np.array(golden["hip_force_on_femur_femur_N"])
@@ -98,7 +99,7 @@ def test_opensim_static_optimisation_of_the_same_rises_is_as_far_above_orthoload
     for t0 in recorded.seat_off_s:
         window = (time >= t0) & (time < t0 + 1.0) & solved
         assert magnitude_theirs[window].max() > orthoload_bw.max()
-        assert magnitude_theirs[window].max() < magnitude_ours[window].max() < magnitude_theirs[window].max() * 1.45
+        assert magnitude_ours[window].max() == pytest.approx(magnitude_theirs[window].max(), rel=0.2)
     assert np.sqrt(np.mean(np.sum((ours - theirs)[solved] ** 2, axis=1))) / weight < 0.5
     cosine = np.sum(ours * theirs, axis=1) / np.linalg.norm(ours, axis=1) / np.linalg.norm(theirs, axis=1)
     assert np.median(np.degrees(np.arccos(np.clip(cosine[solved], -1.0, 1.0)))) < 5.0
@@ -110,11 +111,13 @@ def test_peak_after_seat_off_against_orthoload(recorded, orthoload_bw):
     (1) with that subject's own plates its rises give 3.4–4.8 BW (right hip) and OpenSim 4.6's SO +
     JointReaction the same level: a healthy adult rising with 104–110° hip flexion at seat-off and
     0.8–1.0 N·m/kg hip extension moment is not OrthoLoad's hip-replacement patients; (2) our estimate
-    overshoots those plates 1.4–1.7× at the peaks, its centre of pressure 8–10 cm anterior of the
+    overshoots those plates 1.4–1.5× at the peaks (1.4–1.7× with the lumped glmax), its centre of pressure 8–10 cm anterior of the
     plates', where the recorded motion and the model's inertia put it. So this estimate is not held to
-    OrthoLoad's range; the measured state is: every peak above its maximum (9.11, 7.17, 6.13, 5.10,
-    6.22 BW). A change that brings them down fails here and is to be checked against the plates."""
+    OrthoLoad's range; the measured state is: every peak above its maximum (5.84, 5.11, 4.47, 4.65,
+    5.27 BW; with the thesis set's lumped glmax 9.11, 7.17, 6.13, 5.10, 6.22 BW — glmax split into
+    its bundles lowered them and was checked against the plates). A change that brings them down
+    fails here and is to be checked against the plates."""
     peaks = _peaks_after_seat_off(recorded)
     assert len(peaks) == 5
     assert (peaks > orthoload_bw.max()).all()
-    np.testing.assert_allclose(peaks, [9.11, 7.17, 6.13, 5.10, 6.22], atol=0.05)
+    np.testing.assert_allclose(peaks, [5.84, 5.11, 4.47, 4.65, 5.27], atol=0.05)
