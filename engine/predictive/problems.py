@@ -47,6 +47,7 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -82,8 +83,8 @@ from .solution import PhaseResult, Solution, evaluate_phase
 from .transcription import PhaseSpec, Transcription, VariableBounds
 
 __all__ = [
-    "SIT_TO_STAND", "STOOP", "ColdGuess", "Goals", "PhaseSpec", "PickUp", "PreparedProblem", "ProblemSpec",
-    "SolverSettings", "prepare", "solve", "solve_sit_to_stand", "solve_stoop",
+    "SIT_TO_STAND", "STOOP", "ColdGuess", "Goals", "PhaseSpec", "PickUp", "PredictionOptions", "PreparedProblem",
+    "ProblemSpec", "SolverSettings", "prepare", "solve", "solve_sit_to_stand", "solve_stoop",
 ]
 
 #: 2: each hip unit's own calibrated passive curve (``passive_curves``); 3: the hamstrings'
@@ -731,8 +732,9 @@ def prepare(spec: ProblemSpec, body: PatientBody = REFERENCE_BODY, condition: Co
             use_hip_muscles: bool | None = None, chair_friction_coefficient: float | None = None,
             pelvic_tilts: PelvicTilts | None = None) -> PreparedProblem:
     """Build (or take from the cache) the NLP of ``spec`` and set its parameters for ``body`` and
-    ``condition``; the keyword arguments as ``solve_sit_to_stand``. ValueError for a friction
-    coefficient below 0 or without a chair, and for tilts that put a joint outside its range."""
+    ``condition``; the keyword arguments as ``PredictionOptions`` and ``solve_sit_to_stand``.
+    ValueError for a friction coefficient below 0 or without a chair, and for tilts that put a joint
+    outside its range."""
     if chair_friction_coefficient is not None:
         if not spec.seated_start:
             raise ValueError("chair_friction_coefficient: this problem does not start seated on a chair")
@@ -861,20 +863,47 @@ def solve(prepared: PreparedProblem, *, warm_start: bool = True, on_progress: Pr
     )
 
 
-def solve_sit_to_stand(body: PatientBody = REFERENCE_BODY, condition: Condition = HEALTHY, *,
-                       on_progress: ProgressFn | None = None, should_cancel: CancelFn | None = None,
-                       warm_start: bool = True, mesh_intervals: int = DEFAULT_MESH_INTERVALS,
-                       hip_adduction_deg: float = DEFAULT_HIP_ADDUCTION_DEG,
-                       hip_rotation_deg: float = DEFAULT_HIP_ROTATION_DEG,
-                       settings: SolverSettings = SolverSettings(),
-                       use_hip_muscles: bool | None = None,
-                       chair_friction_coefficient: float | None = None,
-                       pelvic_tilts: PelvicTilts | None = None) -> Solution:
-    """Predict a sit-to-stand (thesis §4.3, ``SIT_TO_STAND``) for ``body`` under ``condition``.
+@dataclass(frozen=True)
+class PredictionOptions:
+    """What a caller of ``solve_sit_to_stand`` and ``solve_stoop`` chooses beside the body and the
+    condition (their keyword arguments, one list for both activities).
 
-    ``mesh_intervals`` per phase; ``warm_start``, ``on_progress``, ``should_cancel``: see
-    ``solve``. The hip muscles are used when ``engine.muscles`` is available
-    (``use_hip_muscles=None``).
+    ``mesh_intervals`` per phase; ``warm_start``, ``on_progress``, ``should_cancel``: see ``solve``;
+    ``hip_adduction_deg``, ``hip_rotation_deg``: the hip's out-of-plane angles held constant (deg;
+    the model is sagittal); ``settings``: IPOPT's (``SolverSettings``). The hip muscles are used
+    when ``engine.muscles`` is available (``use_hip_muscles=None``).
+
+    ``pelvic_tilts`` (optional, default None = the model's own pelvis): the patient's sitting and
+    standing tilts (deg, anterior positive) set the pelvis of the seated start and of the final
+    quiet standing (``pelvis``); ValueError when a tilt puts a joint outside the model's range.
+    """
+
+    on_progress: ProgressFn | None = None
+    should_cancel: CancelFn | None = None
+    warm_start: bool = True
+    mesh_intervals: int = DEFAULT_MESH_INTERVALS
+    hip_adduction_deg: float = DEFAULT_HIP_ADDUCTION_DEG
+    hip_rotation_deg: float = DEFAULT_HIP_ROTATION_DEG
+    settings: SolverSettings = SolverSettings()
+    use_hip_muscles: bool | None = None
+    pelvic_tilts: PelvicTilts | None = None
+
+
+def _predict(spec: ProblemSpec, body: PatientBody, condition: Condition, options: PredictionOptions,
+             chair_friction_coefficient: float | None = None) -> Solution:
+    """``prepare`` then ``solve`` ``spec`` with ``options``: the one body of both activities' solves."""
+    prepared = prepare(spec.with_mesh_intervals(options.mesh_intervals), body, condition, options.settings,
+                       hip_adduction_deg=options.hip_adduction_deg, hip_rotation_deg=options.hip_rotation_deg,
+                       use_hip_muscles=options.use_hip_muscles, chair_friction_coefficient=chair_friction_coefficient,
+                       pelvic_tilts=options.pelvic_tilts)
+    return solve(prepared, warm_start=options.warm_start, on_progress=options.on_progress,
+                 should_cancel=options.should_cancel)
+
+
+def solve_sit_to_stand(body: PatientBody = REFERENCE_BODY, condition: Condition = HEALTHY, *,
+                       chair_friction_coefficient: float | None = None, **options: Any) -> Solution:
+    """Predict a sit-to-stand (thesis §4.3, ``SIT_TO_STAND``) for ``body`` under ``condition``;
+    ``options``: the fields of ``PredictionOptions`` (TypeError for another name).
 
     ``chair_friction_coefficient`` (optional, default None = no limit): bounds the seat's
     horizontal force on the buttocks by mu times its normal force (a Coulomb cone). Without it the
@@ -882,33 +911,15 @@ def solve_sit_to_stand(body: PatientBody = REFERENCE_BODY, condition: Condition 
     the normal force falls to zero, the predicted rise can then lean on a horizontal seat force
     larger than the normal one, which a chair cannot give, and which the feet balance with a
     backward ground force that loads the knee (docs/validation.md, "Knee co-simulation").
-
-    ``pelvic_tilts`` (optional, default None = the model's own pelvis): the patient's sitting and
-    standing tilts (deg, anterior positive) set the pelvis of the seated start and of the final
-    quiet standing (``pelvis``); ValueError when a tilt puts a joint outside the model's range.
     """
-    prepared = prepare(SIT_TO_STAND.with_mesh_intervals(mesh_intervals), body, condition, settings,
-                       hip_adduction_deg=hip_adduction_deg, hip_rotation_deg=hip_rotation_deg,
-                       use_hip_muscles=use_hip_muscles, chair_friction_coefficient=chair_friction_coefficient,
-                       pelvic_tilts=pelvic_tilts)
-    return solve(prepared, warm_start=warm_start, on_progress=on_progress, should_cancel=should_cancel)
+    return _predict(SIT_TO_STAND, body, condition, PredictionOptions(**options), chair_friction_coefficient)
 
 
-def solve_stoop(body: PatientBody = REFERENCE_BODY, condition: Condition = HEALTHY, *,
-                on_progress: ProgressFn | None = None, should_cancel: CancelFn | None = None,
-                warm_start: bool = True, mesh_intervals: int = DEFAULT_MESH_INTERVALS,
-                hip_adduction_deg: float = DEFAULT_HIP_ADDUCTION_DEG,
-                hip_rotation_deg: float = DEFAULT_HIP_ROTATION_DEG,
-                settings: SolverSettings = SolverSettings(),
-                use_hip_muscles: bool | None = None,
-                pelvic_tilts: PelvicTilts | None = None) -> Solution:
-    """Predict a stoop-and-lift (thesis §4.4, ``STOOP``, 5 kg per hand); arguments as
-    ``solve_sit_to_stand``.
+def solve_stoop(body: PatientBody = REFERENCE_BODY, condition: Condition = HEALTHY, **options: Any) -> Solution:
+    """Predict a stoop-and-lift (thesis §4.4, ``STOOP``, 5 kg per hand); ``options`` as
+    ``solve_sit_to_stand`` (no chair friction: the stoop has no chair).
 
     The chair height of the condition plays no role here; with ``pelvic_tilts`` the stoop starts
     and ends in quiet standing with the standing tilt (the sitting tilt is not used).
     """
-    prepared = prepare(STOOP.with_mesh_intervals(mesh_intervals), body, condition, settings,
-                       hip_adduction_deg=hip_adduction_deg, hip_rotation_deg=hip_rotation_deg,
-                       use_hip_muscles=use_hip_muscles, pelvic_tilts=pelvic_tilts)
-    return solve(prepared, warm_start=warm_start, on_progress=on_progress, should_cancel=should_cancel)
+    return _predict(STOOP, body, condition, PredictionOptions(**options))

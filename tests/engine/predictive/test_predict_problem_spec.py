@@ -89,6 +89,18 @@ def test_the_parameters_are_named_blocks():
         prepare(STOOP, chair_friction_coefficient=0.5)
 
 
+
+def test_both_activities_take_the_one_list_of_options():
+    """``solve_sit_to_stand`` and ``solve_stoop`` share ``PredictionOptions``; the chair friction is
+    the sit-to-stand's alone. A name outside the list is refused before anything is built."""
+    with pytest.raises(TypeError, match="chair_friction_coefficient"):
+        problems.solve_stoop(chair_friction_coefficient=0.5)
+    for solve_activity in (problems.solve_sit_to_stand, problems.solve_stoop):
+        with pytest.raises(TypeError, match="mesh"):
+            solve_activity(mesh=10)
+        with pytest.raises(TypeError):
+            solve_activity(REFERENCE_BODY, CONDITIONS["healthy"], 10)  # options are keywords only
+
 @pytest.mark.slow
 def test_a_reweighted_goal_is_solved_through_the_public_split():
     """Doubling the rising phase's speed weight (gamma, eq. 4.11) makes the speed cost dearer: the
