@@ -233,7 +233,7 @@ def _hip_section(plan: Plan, result: PlanResult, images: dict[str, bytes], style
         name = activity.get("name") or activity.get("activity")
         if activity["type"] == "predicted":
             motion = result.predicted_motions.get(name)
-            condition = motion.condition.get("name", "?") if motion else "?"
+            condition = motion.condition.name if motion else "?"
             details = (f"predicted {activity['activity']}, condition {condition}, "
                        f"{_durations(motion)}, peak hip flexion "
                        f"{_fmt(motion.peak_hip_flexion_deg if motion else None)}, "

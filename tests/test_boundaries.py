@@ -71,6 +71,27 @@ def test_condition_names_and_profile_mapping_are_the_engines():
     assert set(PROFILE_CONDITIONS) <= {c.name for c in Patient.__table__.columns}
 
 
+
+def test_stored_condition_model_is_the_engines_condition_to_the_byte():
+    """A predictive result's ``condition`` (``ConditionUsed``) declares the engine's ``Condition``
+    fields and its schema version, and stores every library condition and combination of two
+    exactly as ``Condition.to_json`` wrote it before the model existed (same keys, order, values)."""
+    import json
+    from dataclasses import fields
+    from itertools import combinations
+
+    from backend.jobs.kinds.predictive_simulation import ConditionUsed
+    from engine.predictive.conditions import CONDITIONS, Condition, combine
+
+    assert list(ConditionUsed.model_json_schema()["properties"]) == sorted(
+        [f.name for f in fields(Condition)] + ["schema"])
+    cases = [*CONDITIONS.values(), *(combine(a, b) for a, b in combinations(CONDITIONS.values(), 2)),
+             CONDITIONS["healthy"].with_(chair_height_scale=0.8, strength_scale=0.9)]
+    for condition in cases:
+        text = condition.to_json()
+        stored = ConditionUsed.model_validate(json.loads(text)).model_dump(mode="json")
+        assert json.dumps(stored) == text, condition.name
+
 def test_stored_frames_model_is_the_engines_frames_contract():
     from backend.jobs.frames import FramesColumns
     from engine import frames

@@ -8,9 +8,9 @@ Thesis: *Predictive Dynamic Simulation of Human Movement Following Hip and Knee 
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from backend.core.errors import FieldError
 from backend.db.models import Patient
@@ -107,14 +107,48 @@ class BodyUsed(JobResultModel):
     sex: Literal["female", "male"] | None
 
 
+class ConditionUsed(JobResultModel):
+    """The combined condition a predicted motion was solved under: the engine's ``Condition``
+    (``engine/predictive/conditions.py``, thesis §4.3.2) as its ``to_json`` writes it. The cost
+    weights are those of eqs. 4.10-4.13. Fields in that JSON's (sorted) key order, so that the
+    stored result is unchanged to the byte; a test checks the fields are the engine's."""
+
+    model_config = ConfigDict(serialize_by_alias=True)
+
+    ankle_knee_speed_weight_s2: float = Field(description="alpha of eq. 4.10: weight of the ankle and knee "
+                                                          "speeds squared, (s/rad)²")
+    chair_height_scale: float = Field(description="Seat height relative to the reference seated posture "
+                                                  "(thesis ±25 %), dimensionless")
+    description: str = Field(description="What the condition is, in words")
+    effort_weight: float = Field(description="Weight of the activations squared, ||a||², dimensionless")
+    hip_force_weight_per_bw2: float = Field(description="Hip pain: weight of the hip contact force squared "
+                                                        "(eq. 4.12), per body weight²")
+    knee_load_weight_per_bw2: float = Field(description="Knee pain: weight of the knee force and torque squared "
+                                                        "(eq. 4.13), per body weight²")
+    knee_torque_lever_m: float = Field(description="The lever turning the knee torque into a force in eq. 4.13, m")
+    locked_joints: list[tuple[str, float]] = Field(description="(joint, angle in deg) pairs held fixed during the "
+                                                               "motion (lumbar fusion: lumbar at 0 deg)")
+    name: str = Field(description="The library condition's name, or the combined ones' joined by +")
+    posture_weight: float = Field(description="beta of eq. 4.11: weight of the distance to the standing "
+                                              "posture squared, rad⁻²")
+    schema_version: int = Field(alias="schema", description="Version of the condition's JSON layout "
+                                                            "(``CONDITION_SCHEMA_VERSION``)")
+    seated_posture_weight: float = Field(description="Posture term before lift-off too (not in eq. 4.10; "
+                                                     "docs/validation.md, \"Predictive problems\"), rad⁻²")
+    speed_weight_s2: float = Field(description="gamma of eqs. 4.10-4.11: weight of the joint speeds squared, "
+                                               "(s/rad)²")
+    strength_scale: float = Field(description="Multiplies every maximal muscle force and torque, dimensionless")
+    version: int = Field(description="The condition's own version")
+
+
 class PredictedMotionFields(JobResultModel):
     """What a predicted motion's result holds besides its frames: ``Solution.summary`` (the engine
     CLI's keys), the series and the stick figure, the runner's sentences. Results stored before a
     field existed were back-filled by migration 0011 where the rest of the result gives the value."""
 
     activity: str = Field(description="The engine's name of the motion, e.g. sit_to_stand")
-    condition: dict[str, Any] = Field(description="The combined condition the problem was built with "
-                                                  "(``Condition.to_json``: its parameters and schema version)")
+    condition: ConditionUsed = Field(description="The combined condition the problem was built with "
+                                                 "(``Condition.to_json``: its parameters and schema version)")
     body: BodyUsed
     ipopt_status: str
     iterations: int

@@ -1429,6 +1429,93 @@ export interface components {
             name: string;
         };
         /**
+         * ConditionUsed
+         * @description The combined condition a predicted motion was solved under: the engine's ``Condition``
+         *     (``engine/predictive/conditions.py``, thesis §4.3.2) as its ``to_json`` writes it. The cost
+         *     weights are those of eqs. 4.10-4.13. Fields in that JSON's (sorted) key order, so that the
+         *     stored result is unchanged to the byte; a test checks the fields are the engine's.
+         */
+        ConditionUsed: {
+            /**
+             * Ankle Knee Speed Weight S2
+             * @description alpha of eq. 4.10: weight of the ankle and knee speeds squared, (s/rad)²
+             */
+            ankle_knee_speed_weight_s2: number;
+            /**
+             * Chair Height Scale
+             * @description Seat height relative to the reference seated posture (thesis ±25 %), dimensionless
+             */
+            chair_height_scale: number;
+            /**
+             * Description
+             * @description What the condition is, in words
+             */
+            description: string;
+            /**
+             * Effort Weight
+             * @description Weight of the activations squared, ||a||², dimensionless
+             */
+            effort_weight: number;
+            /**
+             * Hip Force Weight Per Bw2
+             * @description Hip pain: weight of the hip contact force squared (eq. 4.12), per body weight²
+             */
+            hip_force_weight_per_bw2: number;
+            /**
+             * Knee Load Weight Per Bw2
+             * @description Knee pain: weight of the knee force and torque squared (eq. 4.13), per body weight²
+             */
+            knee_load_weight_per_bw2: number;
+            /**
+             * Knee Torque Lever M
+             * @description The lever turning the knee torque into a force in eq. 4.13, m
+             */
+            knee_torque_lever_m: number;
+            /**
+             * Locked Joints
+             * @description (joint, angle in deg) pairs held fixed during the motion (lumbar fusion: lumbar at 0 deg)
+             */
+            locked_joints: [
+                string,
+                number
+            ][];
+            /**
+             * Name
+             * @description The library condition's name, or the combined ones' joined by +
+             */
+            name: string;
+            /**
+             * Posture Weight
+             * @description beta of eq. 4.11: weight of the distance to the standing posture squared, rad⁻²
+             */
+            posture_weight: number;
+            /**
+             * Schema
+             * @description Version of the condition's JSON layout (``CONDITION_SCHEMA_VERSION``)
+             */
+            schema: number;
+            /**
+             * Seated Posture Weight
+             * @description Posture term before lift-off too (not in eq. 4.10; docs/validation.md, "Predictive problems"), rad⁻²
+             */
+            seated_posture_weight: number;
+            /**
+             * Speed Weight S2
+             * @description gamma of eqs. 4.10-4.11: weight of the joint speeds squared, (s/rad)²
+             */
+            speed_weight_s2: number;
+            /**
+             * Strength Scale
+             * @description Multiplies every maximal muscle force and torque, dimensionless
+             */
+            strength_scale: number;
+            /**
+             * Version
+             * @description The condition's own version
+             */
+            version: number;
+        };
+        /**
          * ContactSpherePublic
          * @description One of the seven contact spheres (thesis Fig. 5.3) fitted to a component's articular surface.
          */
@@ -4585,13 +4672,8 @@ export interface components {
             chair_friction_coefficient?: number | null;
             /** Code Version */
             code_version: string;
-            /**
-             * Condition
-             * @description The combined condition the problem was built with (``Condition.to_json``: its parameters and schema version)
-             */
-            condition: {
-                [key: string]: unknown;
-            };
+            /** @description The combined condition the problem was built with (``Condition.to_json``: its parameters and schema version) */
+            condition: components["schemas"]["ConditionUsed"];
             /** Converged */
             converged: boolean;
             /**
@@ -4897,13 +4979,8 @@ export interface components {
             chair_friction_coefficient?: number | null;
             /** Code Version */
             code_version: string;
-            /**
-             * Condition
-             * @description The combined condition the problem was built with (``Condition.to_json``: its parameters and schema version)
-             */
-            condition: {
-                [key: string]: unknown;
-            };
+            /** @description The combined condition the problem was built with (``Condition.to_json``: its parameters and schema version) */
+            condition: components["schemas"]["ConditionUsed"];
             /**
              * Converged
              * @constant
