@@ -37,12 +37,15 @@ def test_a_job_body_is_typed_per_kind_from_the_registry():
     from backend.jobs.kinds import JOB_KINDS
 
     spec = json.loads(SPEC.read_text())
-    body = spec["paths"]["/api/v1/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    schemas = spec["components"]["schemas"]
+    body_ref = spec["paths"]["/api/v1/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    assert body_ref == {"$ref": "#/components/schemas/JobCreate"}  # named, not FastAPI's "Body"
+    body = schemas["JobCreate"]
+    assert body["title"] == "JobCreate"
     assert body["discriminator"]["propertyName"] == "kind"
     mapping = body["discriminator"]["mapping"]
     assert set(mapping) == set(JOB_KINDS)
     assert sorted(member["$ref"] for member in body["oneOf"]) == sorted(mapping.values())
-    schemas = spec["components"]["schemas"]
     for name, kind in JOB_KINDS.items():
         member = schemas[mapping[name].rsplit("/", 1)[1]]
         assert member["properties"]["kind"]["const"] == name and member["required"] == ["kind"]

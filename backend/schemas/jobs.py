@@ -7,7 +7,7 @@ import uuid
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, Field, computed_field, create_model
+from pydantic import BaseModel, Field, RootModel, computed_field, create_model
 
 from backend.db.models import JobStatus
 from backend.jobs.kinds import JOB_KINDS
@@ -29,10 +29,12 @@ def _create_body(name: str) -> type[RequestModel]:
 #: the ``POST /jobs`` body of each kind, built from the registry (a new kind needs no edit here)
 JOB_CREATE_TYPES = {name: _create_body(name) for name in JOB_KINDS}
 #: the body of ``POST /jobs``: one model per kind, told apart by ``kind``, so the spec (and the
-#: generated client) carries each kind's parameters schema. pydantic names the member in an error's
-#: ``loc`` (``body.diagnostic.parameters.steps``) and an unknown kind at the body;
-#: ``job_create_errors`` gives them the API's locs (``body.parameters.steps``, ``body.kind``).
-JobCreate = Annotated[Union[tuple(JOB_CREATE_TYPES.values())], Field(discriminator="kind")]  # noqa: UP007
+#: generated client) carries each kind's parameters schema; a named model, so the spec names the body
+#: ``JobCreate`` (not FastAPI's ``Body``); the route reads the member as ``body.root``. pydantic names
+#: the member in an error's ``loc`` (``body.diagnostic.parameters.steps``) and an unknown kind at the
+#: body; ``job_create_errors`` gives them the API's locs (``body.parameters.steps``, ``body.kind``).
+class JobCreate(RootModel[Annotated[Union[tuple(JOB_CREATE_TYPES.values())], Field(discriminator="kind")]]):  # noqa: UP007
+    """A job to queue: its ``kind`` and that kind's ``parameters`` (one body schema per kind)."""
 
 
 def unknown_kind_error(kind: Any) -> dict[str, Any]:

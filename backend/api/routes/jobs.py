@@ -125,7 +125,8 @@ def submit_job(session: SessionDep, principal: Principal, kind: str, params: Job
 @router.post("", response_model=JobPublic, status_code=202)
 def create_job(*, session: SessionDep, principal: CurrentPrincipal, body: JobCreate):
     """Queue a job; follow it with GET /jobs/{id}."""
-    return submit_job(session, principal, body.kind, body.parameters, body.patient_id)
+    job = body.root
+    return submit_job(session, principal, job.kind, job.parameters, job.patient_id)
 
 
 @router.get("", response_model=Page[JobPublic])

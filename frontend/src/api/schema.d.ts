@@ -2569,6 +2569,11 @@ export interface components {
             /** Static Optimisation Converged */
             static_optimisation_converged: boolean;
         };
+        /**
+         * JobCreate
+         * @description A job to queue: its ``kind`` and that kind's ``parameters`` (one body schema per kind).
+         */
+        JobCreate: components["schemas"]["DiagnosticJobCreate"] | components["schemas"]["CupOptimisationJobCreate"] | components["schemas"]["PredictiveSimulationJobCreate"] | components["schemas"]["HipInverseDynamicsJobCreate"] | components["schemas"]["KneeEvaluationJobCreate"] | components["schemas"]["KneeSensitivityJobCreate"] | components["schemas"]["KneePlacementJobCreate"];
         /** JobKindPublic */
         JobKindPublic: {
             /**
@@ -8393,7 +8398,7 @@ export interface operations {
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["DiagnosticJobCreate"] | components["schemas"]["CupOptimisationJobCreate"] | components["schemas"]["PredictiveSimulationJobCreate"] | components["schemas"]["HipInverseDynamicsJobCreate"] | components["schemas"]["KneeEvaluationJobCreate"] | components["schemas"]["KneeSensitivityJobCreate"] | components["schemas"]["KneePlacementJobCreate"];
+                "application/json": components["schemas"]["JobCreate"];
             };
         };
         responses: {
