@@ -28,6 +28,7 @@ def _subtask_matches_calibrated_engine(stack, sensitivity_id, calibration):
 
     from backend.db.models import KneeLoadCase, KneeSubtask
     from backend.db.session import session_scope
+    from backend.jobs.kinds.knee_evaluation import KneeCalibrationSummary
     from tests.conftest import activate
     from engine.knee.dm_model import load_dm_model
     from engine.knee.evaluate import KneeCase, evaluate_case
@@ -46,7 +47,8 @@ def _subtask_matches_calibrated_engine(stack, sensitivity_id, calibration):
         placement, stored = Placement(**row.placement), np.asarray(row.result["I_LD"])
     dm = load_dm_model()
     nominal = load_ligaments(DEFAULT_LIGAMENT_SET, dm=dm)  # the plan's set: the calibration starts from it
-    for ligaments, same in ((calibrated_ligaments(nominal, calibration), True), (nominal, False)):
+    calibrated = calibrated_ligaments(nominal, KneeCalibrationSummary.model_validate(calibration))
+    for ligaments, same in ((calibrated, True), (nominal, False)):
         mine = evaluate_case(KneeCase(loads, default_implant(), ligaments, dm), placement, initial=initial)
         assert np.allclose(stored, mine.I_LD, atol=1e-9) is same
 

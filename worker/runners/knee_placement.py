@@ -36,7 +36,7 @@ RECOSIMULATION_SHARE = 0.3
 def run(params: KneePlacementParameters, ctx: JobContext) -> KneePlacementResult:
     from engine.knee.cosimulation import RECOSIMULATION_MAX_ITERATIONS, recosimulator
     from engine.knee.optimise import optimise_recosimulated
-    from worker.runners.knee.fanout import as_series, evaluate_placements
+    from worker.runners.knee.fanout import evaluate_placements
     from worker.runners.knee.jobs import (CO_SIMULATION_WORDS, CancelPoll, ObservedCase, add_knee_scene,
                                           index_plots_png, prepare_case, provenance, recosimulation_base)
 
@@ -142,7 +142,7 @@ def run(params: KneePlacementParameters, ctx: JobContext) -> KneePlacementResult
             fan_out["workers"].update(summary.workers)
             fan_out["retried"] += summary.retried
             fan_out["wall_time_s"] += summary.wall_time_s
-            return [as_series(round_case.loads.time_s, r) for r in results]
+            return [r.as_series(round_case.loads.time_s) for r in results]
 
         return evaluate_batch
 
@@ -153,11 +153,11 @@ def run(params: KneePlacementParameters, ctx: JobContext) -> KneePlacementResult
                                   max_rounds=max_rounds, initial=prepared.initial_unknowns, on_iteration=on_iteration,
                                   batch_evaluator=batch_evaluator, on_recosimulation=on_recosimulation)
     frames_before, frames_after = best.before.to_json()["frames"], best.after.to_json()["frames"]
-    ctx.add_artifact(INDEX_PLOTS, "image/png", index_plots_png(frames_before, frames_after, params.targets.model_dump()))
+    ctx.add_artifact(INDEX_PLOTS, "image/png", index_plots_png(frames_before, frames_after, params.targets))
     add_knee_scene(ctx, prepared.case, best.after, prepared.implant_geometry)
     record = best.recosimulation
     return KneePlacementResult.model_validate(best.to_json() | {
-        "converged": best.converged and prepared.co_simulation["converged"],
+        "converged": best.converged and prepared.co_simulation.converged,
         "optimiser_status": placement_status(best, max_rounds, CO_SIMULATION_WORDS),
         "fixed_load_cost_after": record["rounds"][0]["cost_fixed_loads"],
         "recosimulation": record | {"max_recosimulations": max_rounds,

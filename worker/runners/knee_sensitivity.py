@@ -22,7 +22,7 @@ def run(params: KneeSensitivityParameters, ctx: JobContext) -> KneeSensitivityRe
     from engine.knee import indices
     from engine.knee.evaluate import evaluate_case
     from engine.knee.sensitivity import band_deltas, perturbations
-    from worker.runners.knee.fanout import as_evaluation, evaluate_placements
+    from worker.runners.knee.fanout import evaluate_placements
     from worker.runners.knee.jobs import placement_of, prepare_case, provenance
 
     started = time.perf_counter()
@@ -40,15 +40,15 @@ def run(params: KneeSensitivityParameters, ctx: JobContext) -> KneeSensitivityRe
                                            [p for *_, p in items], report)
     effects = []
     for (component, dof, step, _), result in zip(items, results):
-        deltas = band_deltas(baseline, as_evaluation(baseline, result))
+        deltas = band_deltas(baseline, result.as_evaluation(baseline))
         effects += [SensitivityEffect(component=component, dof=dof, step=step, band=band,
                                       d_I_LD=deltas[band]["d_I_LD"], d_I_LB=deltas[band]["d_I_LB"],
                                       d_alpha_VV_deg=deltas[band]["d_alpha_VV_deg"],
-                                      n_frames=deltas[band]["n_frames"], converged=result["converged"])
+                                      n_frames=deltas[band]["n_frames"], converged=result.converged)
                     for band in indices.BANDS]
     bands = {b: {k: baseline.bands[b][k] for k in indices.INDEX_NAMES} for b in indices.BANDS}
     return KneeSensitivityResult(
-        converged=prepared.co_simulation["converged"] and baseline.converged and all(r["converged"] for r in results),
+        converged=prepared.co_simulation.converged and baseline.converged and all(r.converged for r in results),
         solve_time_s=time.perf_counter() - started,
         baseline=SensitivityBaseline.model_validate({"bands": bands, "converged": baseline.converged}),
         effects=effects,

@@ -17,8 +17,9 @@ import math
 import uuid
 from dataclasses import replace
 
-from worker.runners.knee.jobs import PreparedCase
+from backend.jobs.kinds.knee_evaluation import CalibratedBundle, KneeCalibrationSummary
 from worker.runners.context import JobContext, JobFailed
+from worker.runners.knee.jobs import PreparedCase
 
 SIMULATED_ACTIVITY = "sit-to-stand"
 GRAVITY_M_S2 = 9.80665
@@ -69,7 +70,7 @@ def progress_message(iteration: int) -> str:
 
 
 def calibrate_prepared(prepared: PreparedCase, upload_id: uuid.UUID | str, max_iterations: int, ctx: JobContext,
-                       span: tuple[float, float], placement=None) -> tuple[PreparedCase, dict]:
+                       span: tuple[float, float], placement=None) -> tuple[PreparedCase, KneeCalibrationSummary]:
     """(the case with the calibrated ligaments, the result's ``calibration`` block)."""
     from backend.db.models import Upload
     from backend.db.session import session_scope
@@ -111,29 +112,30 @@ def calibrate_prepared(prepared: PreparedCase, upload_id: uuid.UUID | str, max_i
         note += (f" The measured movement ({activity.replace('-', ' ')}) is not the simulated one (sit-to-stand): "
                  "the fit compares forces of two different movements, so the calibrated ligaments are not "
                  "validated for this patient's sit-to-stand.")
-    block = {
-        "upload_id": str(upload_id), "filename": filename, "measured_activity": activity,
-        "simulated_activity": SIMULATED_ACTIVITY, "same_motion": same, "note": note,
-        "measured_samples": measured.n_samples, "measured_duration_s": measured.duration_s,
-        "simulated_duration_s": float(loads.time_s[-1] - loads.time_s[0]),
-        "bundles": [{"bundle": b, "name": BUNDLE_NAMES.get(b, b), "slack_length_factor": float(f),
-                     "at_limit": bool(abs(f - 1) >= SLACK_BOUND - 1e-9)} for b, f in zip(result.bundles, result.factors)],
-        "cost_before": result.cost_before, "cost_after": result.cost_after,
-        "rms_before_N": result.rms_before_N, "rms_after_N": result.rms_after_N,
-        "rms_before_bw": result.rms_before_N / weight_N, "rms_after_bw": result.rms_after_N / weight_N,
-        "converged": result.converged, "all_solves_converged": result.all_solves_converged,
-        "status": status_words(result.converged, result.all_solves_converged, result.message),
-        "optimiser_message": result.message, "iterations": result.iterations, "max_iterations": max_iterations,
-        "evaluations": result.evaluations, "solve_time_s": result.solve_time_s,
-    }
-    if not all(math.isfinite(block[k]) for k in ("cost_before", "cost_after", "rms_before_N", "rms_after_N")):
+    block = KneeCalibrationSummary(
+        upload_id=upload_id, filename=filename, measured_activity=activity,
+        simulated_activity=SIMULATED_ACTIVITY, same_motion=same, note=note,
+        measured_samples=measured.n_samples, measured_duration_s=measured.duration_s,
+        simulated_duration_s=float(loads.time_s[-1] - loads.time_s[0]),
+        bundles=[CalibratedBundle(bundle=b, name=BUNDLE_NAMES.get(b, b), slack_length_factor=float(f),
+                                  at_limit=bool(abs(f - 1) >= SLACK_BOUND - 1e-9))
+                 for b, f in zip(result.bundles, result.factors)],
+        cost_before=result.cost_before, cost_after=result.cost_after,
+        rms_before_N=result.rms_before_N, rms_after_N=result.rms_after_N,
+        rms_before_bw=result.rms_before_N / weight_N, rms_after_bw=result.rms_after_N / weight_N,
+        converged=result.converged, all_solves_converged=result.all_solves_converged,
+        status=status_words(result.converged, result.all_solves_converged, result.message),
+        optimiser_message=result.message, iterations=result.iterations, max_iterations=max_iterations,
+        evaluations=result.evaluations, solve_time_s=result.solve_time_s,
+    )
+    if not all(math.isfinite(v) for v in (block.cost_before, block.cost_after, block.rms_before_N, block.rms_after_N)):
         raise JobFailed("the ligament calibration found no converged 12-DoF frame to compare with the measured forces")
     ctx.progress(high, f"ligaments calibrated: RMS error {result.rms_before_N:.0f} N → {result.rms_after_N:.0f} N "
                        f"({bundles} bundles)", force=True)
     return replace(prepared, case=replace(prepared.case, ligaments=result.ligaments), calibration=block), block
 
 
-def loads_calibration(session, job_id) -> dict | None:
+def loads_calibration(session, job_id) -> KneeCalibrationSummary | None:
     """The calibration of the knee_evaluation whose loads job ``job_id`` reuses (its
     ``loads_job_id``), or None."""
     from backend.db.models import Job
@@ -141,4 +143,5 @@ def loads_calibration(session, job_id) -> dict | None:
     job = session.get(Job, job_id)
     loads_job_id = (job.parameters or {}).get("loads_job_id") if job is not None else None
     loads_job = session.get(Job, uuid.UUID(str(loads_job_id))) if loads_job_id else None
-    return (loads_job.result or {}).get("calibration") if loads_job is not None else None
+    stored = (loads_job.result or {}).get("calibration") if loads_job is not None else None
+    return None if stored is None else KneeCalibrationSummary.model_validate(stored)

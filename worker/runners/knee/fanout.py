@@ -26,6 +26,7 @@ import time
 import traceback
 import uuid
 from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from functools import lru_cache
 from types import SimpleNamespace
@@ -81,11 +82,48 @@ def _finite_or_none(values) -> list:
     return [float(v) if np.isfinite(v) else None for v in np.asarray(values, float)]
 
 
-def subtask_result(evaluation) -> dict:
-    """What a sub-task stores: the per-frame indices and convergence of its evaluation."""
-    return {"converged": evaluation.converged, "frames_converged": evaluation.frames.converged.tolist(),
-            "I_LD": _finite_or_none(evaluation.I_LD), "I_LB": _finite_or_none(evaluation.I_LB),
-            "alpha_VV_deg": evaluation.alpha_VV_deg.tolist(), "solve_time_s": evaluation.solve_time_s}
+@dataclass(frozen=True)
+class SubtaskResult:
+    """What a sub-task stores (``KneeSubtask.result``, ``to_json``): the per-frame indices
+    (eqs. 5.11, 5.13, 5.15; null where undefined) and convergence of one placement's evaluation."""
+
+    converged: bool
+    frames_converged: list[bool]
+    I_LD: list[float | None]
+    I_LB: list[float | None]
+    alpha_VV_deg: list[float]
+    solve_time_s: float
+
+    @classmethod
+    def of(cls, evaluation) -> SubtaskResult:
+        """The engine's ``KneeEvaluation`` of one placement, as stored."""
+        return cls(evaluation.converged, evaluation.frames.converged.tolist(), _finite_or_none(evaluation.I_LD),
+                   _finite_or_none(evaluation.I_LB), evaluation.alpha_VV_deg.tolist(), evaluation.solve_time_s)
+
+    @classmethod
+    def from_json(cls, stored: dict) -> SubtaskResult:
+        return cls(**stored)
+
+    def to_json(self) -> dict:
+        return {"converged": self.converged, "frames_converged": self.frames_converged, "I_LD": self.I_LD,
+                "I_LB": self.I_LB, "alpha_VV_deg": self.alpha_VV_deg, "solve_time_s": self.solve_time_s}
+
+    def as_series(self, time_s):
+        """What the optimiser's cost reads (eq. 5.16): the engine's ``IndexSeries`` on the load
+        case's frame times ``time_s`` (s)."""
+        from engine.knee.optimise import IndexSeries
+
+        return IndexSeries(np.asarray(time_s, float), np.asarray(self.frames_converged, bool),
+                           np.asarray(self.I_LD, float), np.asarray(self.I_LB, float),
+                           np.asarray(self.alpha_VV_deg, float))
+
+    def as_evaluation(self, baseline) -> SimpleNamespace:
+        """The shape ``sensitivity.band_deltas`` reads (frames of the baseline's flexion; indices and
+        convergence of the sub-task)."""
+        frames = SimpleNamespace(converged=np.asarray(self.frames_converged, bool),
+                                 knee_flexion_deg=baseline.frames.knee_flexion_deg)
+        return SimpleNamespace(frames=frames, converged=self.converged, I_LD=np.asarray(self.I_LD, float),
+                               I_LB=np.asarray(self.I_LB, float), alpha_VV_deg=np.asarray(self.alpha_VV_deg))
 
 
 @retrying_database_writes
@@ -121,7 +159,7 @@ def run_subtask(subtask_id: uuid.UUID, host: str) -> str:
     try:
         case, initial = _load_case(row.load_case_id)
         evaluation = evaluate_case(case, Placement(**row.placement), initial=initial)
-        values.update(status=JobStatus.succeeded, result=subtask_result(evaluation))
+        values.update(status=JobStatus.succeeded, result=SubtaskResult.of(evaluation).to_json())
     except Exception as exc:  # noqa: BLE001 - recorded on the row; the parent fails the job
         log.error("knee sub-task %s failed:\n%s", subtask_id, traceback.format_exc())
         values.update(status=JobStatus.failed, error=f"{type(exc).__name__}: {exc}")
@@ -187,12 +225,12 @@ def cancel_subtasks(job_id: uuid.UUID) -> int:
 
 def evaluate_placements(ctx: JobContext, case, initial_unknowns: np.ndarray, ligaments: str,
                         placements: list, report: Callable[[int, int], None],
-                        first_position: int = 0) -> tuple[list[dict], FanOutSummary]:
+                        first_position: int = 0) -> tuple[list[SubtaskResult], FanOutSummary]:
     """Evaluate ``placements`` (engine ``Placement``s) under ``case``'s loads, each warm-started from
     ``initial_unknowns``, as sub-tasks spread over the live workers; ``report(done, total)`` after
     each poll (it may raise ``JobCancelled``). A job that fans out several batches (the optimiser:
     one per gradient) numbers its rows on from ``first_position``; the first batch (0) clears what a
-    previous run of the job left. Returns (each placement's ``subtask_result``, in order; the
+    previous run of the job left. Returns (each placement's ``SubtaskResult``, in order; the
     fan-out summary)."""
     started = time.perf_counter()
     host, ids = _store_batch(ctx, case, initial_unknowns, ligaments, placements, first_position)
@@ -218,8 +256,9 @@ def evaluate_placements(ctx: JobContext, case, initial_unknowns: np.ndarray, lig
     results, failed, workers = _outcomes(ids)
     if failed:
         raise JobFailed(f"{len(failed)} of {len(ids)} placement solves failed (first: {failed[0].error or failed[0].status.value})")
-    return results, FanOutSummary(subtasks=len(ids), workers=workers, retried=retried,
-                                  wall_time_s=time.perf_counter() - started)
+    summary = FanOutSummary(subtasks=len(ids), workers=workers, retried=retried,
+                            wall_time_s=time.perf_counter() - started)
+    return [SubtaskResult.from_json(r) for r in results], summary
 
 
 @retrying_database_writes
@@ -268,21 +307,3 @@ def _outcomes(ids: list[uuid.UUID]) -> tuple[list, list, list[str]]:
     return ([rows[i].result for i in ids], [rows[i] for i in ids if rows[i].status != JobStatus.succeeded],
             sorted({rows[i].worker_host for i in ids if rows[i].worker_host}))
 
-
-def as_series(time_s, result: dict):
-    """A stored sub-task result as what the optimiser's cost reads (eq. 5.16): the engine's
-    ``IndexSeries`` on the load case's frame times ``time_s`` (s)."""
-    from engine.knee.optimise import IndexSeries
-
-    return IndexSeries(np.asarray(time_s, float), np.asarray(result["frames_converged"], bool),
-                       np.asarray(result["I_LD"], float), np.asarray(result["I_LB"], float),
-                       np.asarray(result["alpha_VV_deg"], float))
-
-
-def as_evaluation(baseline, result: dict) -> SimpleNamespace:
-    """A stored sub-task result in the shape ``sensitivity.band_deltas`` reads (frames of the
-    baseline's flexion; indices and convergence of the sub-task)."""
-    frames = SimpleNamespace(converged=np.asarray(result["frames_converged"], bool),
-                             knee_flexion_deg=baseline.frames.knee_flexion_deg)
-    return SimpleNamespace(frames=frames, converged=result["converged"], I_LD=np.asarray(result["I_LD"], float),
-                           I_LB=np.asarray(result["I_LB"], float), alpha_VV_deg=np.asarray(result["alpha_VV_deg"]))

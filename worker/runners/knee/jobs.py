@@ -10,18 +10,32 @@ from __future__ import annotations
 
 import math
 import time
-import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from backend.jobs.kinds.knee_evaluation import KneeCaseFields, KneePlacement, KneeResultProvenance, age_from_birth_year
+from backend.jobs.kinds.knee_evaluation import (
+    CoSimulationSummary,
+    ImplantProvenance,
+    KneeCalibrationSummary,
+    KneeCaseFields,
+    KneePlacement,
+    KneeResultProvenance,
+    age_from_birth_year,
+)
+from backend.jobs.kinds.knee_placement import KneeTargets
 from backend.schemas.knee_scene import KneeScene
 from engine.condition_names import conditions_for_profile
 from engine.knee.evaluate import KneeCase, KneeEvaluation
 from engine.knee.placement import Placement
 from worker.runners.context import JobCancelled, JobContext, JobFailed
+
+if TYPE_CHECKING:  # the engine's types, for annotations only
+    from engine.knee.cosimulation import CoSimulationResult
+    from engine.predictive import PatientBody
+    from engine.predictive.conditions import Condition
 
 #: the co-simulation's outcome in words (progress messages)
 CO_SIMULATION_WORDS = {"converged": "converged", "sek-not-converged": "the contact was still moving at the pass limit",
@@ -51,21 +65,21 @@ class PreparedCase:
     case: KneeCase
     #: the last co-simulation pass's 12-DoF solution (warm start of the same loads and model)
     initial_unknowns: np.ndarray | None
-    co_simulation: dict
+    co_simulation: CoSimulationSummary
     ligaments: str
     implant: str = DEFAULT_IMPLANT_LABEL
-    #: ``ImplantProvenance``: which geometry (record id, default or uploaded, file hashes)
-    implant_geometry: dict | None = None
+    #: which geometry (record id, default or uploaded, file hashes)
+    implant_geometry: ImplantProvenance | None = None
     #: the result's ``calibration`` block when the ligaments were calibrated to measured knee forces
     #: (``worker.runners.knee.calibration``), else None
-    calibration: dict | None = None
+    calibration: KneeCalibrationSummary | None = None
     #: what a re-co-simulation at another placement needs (``cosimulation.recosimulator``): the
     #: ``CoSimulationResult`` (None for a stored case: its prediction is not stored,
     #: ``recosimulation_base``), the ``PatientBody``, the ``Condition`` (age folded in by
     #: ``co_simulate``) and the age, years
-    co_simulation_result: object | None = None
-    body: object | None = None
-    condition: object | None = None
+    co_simulation_result: CoSimulationResult | None = None
+    body: PatientBody | None = None
+    condition: Condition | None = None
     age_years: float | None = None
 
 
@@ -75,7 +89,7 @@ class JobImplant:
 
     implant: object
     label: str
-    provenance: dict
+    provenance: ImplantProvenance
 
 
 def job_implant(knee_implant_id, organisation_id) -> JobImplant:
@@ -85,8 +99,8 @@ def job_implant(knee_implant_id, organisation_id) -> JobImplant:
     from backend.db.session import session_scope
     from engine.knee.implant import Implant, default_implant
 
-    default = {"knee_implant_id": None if knee_implant_id is None else str(knee_implant_id),
-               "geometry_source": "default", "geometry_name": DEFAULT_IMPLANT_LABEL, "files_sha256": None}
+    default = ImplantProvenance(knee_implant_id=knee_implant_id, geometry_source="default",
+                                geometry_name=DEFAULT_IMPLANT_LABEL, files_sha256=None)
     if knee_implant_id is None:
         return JobImplant(default_implant(), DEFAULT_IMPLANT_LABEL, default)
     with session_scope() as session:
@@ -97,8 +111,8 @@ def job_implant(knee_implant_id, organisation_id) -> JobImplant:
             return JobImplant(default_implant(), DEFAULT_IMPLANT_LABEL, default)
         files = {c: getattr(row, f"{c}_upload") for c in ("femoral", "tibial", "patellar")}
         label = f"uploaded: {row.name} ({', '.join(u.filename for u in files.values())})"
-        provenance = default | {"geometry_source": "uploaded", "geometry_name": label,
-                                "files_sha256": {c: u.sha256 for c, u in files.items()}}
+        provenance = ImplantProvenance(knee_implant_id=knee_implant_id, geometry_source="uploaded",
+                                       geometry_name=label, files_sha256={c: u.sha256 for c, u in files.items()})
         geometry = row.geometry
     return JobImplant(Implant.from_json_dict(geometry), label, provenance)
 
@@ -129,9 +143,18 @@ class CancelPoll:
         return self.cancelled
 
 
-def patient_inputs(params: KneeCaseFields, ctx: JobContext) -> tuple:
-    """(``PatientBody``, age in years or None, ``Condition``) of the co-simulation: the parameters,
-    else the patient's profile (conditions, chair height)."""
+class PatientInputs(NamedTuple):
+    """Who the co-simulation is for: the engine's ``PatientBody``, the age (years; None: not
+    known, no strength loss) and the combined ``Condition``."""
+
+    body: PatientBody
+    age_years: float | None
+    condition: Condition
+
+
+def patient_inputs(params: KneeCaseFields, ctx: JobContext) -> PatientInputs:
+    """The co-simulation's body, age and condition: the parameters, else the patient's profile
+    (conditions, chair height)."""
     from engine.predictive import PatientBody
     from engine.predictive.conditions import CONDITIONS, HEALTHY, combine
     from worker.runners.predictive_simulation import reference_seat_height_m
@@ -147,7 +170,7 @@ def patient_inputs(params: KneeCaseFields, ctx: JobContext) -> tuple:
     chair_m = params.chair_height_m if params.chair_height_m is not None else patient.get("chair_height_m")
     if chair_m is not None:
         condition = condition.with_(chair_height_scale=chair_m / reference_seat_height_m(body))
-    return body, age, condition
+    return PatientInputs(body, age, condition)
 
 
 def prepare_case(params: KneeCaseFields, ctx: JobContext, span: tuple[float, float] = (0.02, 0.4),
@@ -205,14 +228,14 @@ def observed_co_simulation(ctx: JobContext, span: tuple[float, float], body, con
     return result
 
 
-def co_simulation_summary(result, body, age, condition) -> dict:
-    """A knee result's ``co_simulation`` block (``KneeCoSimulationSummary``)."""
+def co_simulation_summary(result, body, age, condition) -> CoSimulationSummary:
+    """A knee result's ``co_simulation`` block."""
     last = result.history[-1].sek_change if result.history else None
-    return {"status": result.status, "converged": result.converged, "iterations": result.iterations,
-            "last_sek_change_mm": None if last is None else max(last.tibiofemoral_mm, last.patellofemoral_mm),
-            "solve_time_s": result.solve_time_s,
-            "body_mass_kg": body.mass_kg, "age_years": age, "condition": condition.name,
-            "peak_total_force_bw": float(np.max(result.total_force_bw()))}
+    return CoSimulationSummary(
+        status=result.status, converged=result.converged, iterations=result.iterations,
+        last_sek_change_mm=None if last is None else max(last.tibiofemoral_mm, last.patellofemoral_mm),
+        solve_time_s=result.solve_time_s, body_mass_kg=body.mass_kg, age_years=age, condition=condition.name,
+        peak_total_force_bw=float(np.max(result.total_force_bw())))
 
 
 def recosimulation_base(ctx: JobContext, prepared: PreparedCase, span: tuple[float, float]):
@@ -228,9 +251,9 @@ def recosimulation_base(ctx: JobContext, prepared: PreparedCase, span: tuple[flo
     stored = prepared.co_simulation
     for key, now in (("body_mass_kg", prepared.body.mass_kg), ("age_years", prepared.age_years),
                      ("condition", prepared.condition.name)):
-        if key in stored and stored[key] != now:
+        if getattr(stored, key) != now:
             raise JobFailed(f"The patient's {key.replace('_', ' ')} is {now} now, the stored knee loads were made for "
-                            f"{stored[key]}: evaluate the knee again before optimising its placement")
+                            f"{getattr(stored, key)}: evaluate the knee again before optimising its placement")
     ctx.progress(span[0], "Simulating the sit-to-stand again (its prediction is not stored with the knee loads), "
                           "to re-simulate it at the placements found", force=True)
     case = prepared.case
@@ -255,8 +278,10 @@ def stored_case(job_id, ligaments: str, chosen: JobImplant) -> PreparedCase:
         job = session.get(Job, job_id)
         if row is None or job is None or not job.result:
             raise JobFailed(f"the loads of knee_evaluation job {job_id} are no longer stored")
-        loads, initial, co_simulation = row.loads, row.initial_unknowns["values"], job.result["co_simulation"]
-        calibration = job.result.get("calibration")
+        loads, initial = row.loads, row.initial_unknowns["values"]
+        co_simulation = CoSimulationSummary.model_validate(job.result["co_simulation"])
+        stored_calibration = job.result.get("calibration")
+    calibration = None if stored_calibration is None else KneeCalibrationSummary.model_validate(stored_calibration)
     dm = load_dm_model()
     case = KneeCase(KneeLoads.from_dict(loads), chosen.implant, load_ligaments(ligaments, dm=dm), dm)
     if calibration is not None:  # a calibrated job's loads come with its calibrated ligaments
@@ -266,10 +291,10 @@ def stored_case(job_id, ligaments: str, chosen: JobImplant) -> PreparedCase:
                         calibration=calibration)
 
 
-def calibrated_ligaments(ligaments, calibration: dict):
+def calibrated_ligaments(ligaments, calibration: KneeCalibrationSummary):
     """``ligaments`` (the nominal set) with a result's ``calibration`` block's slack-length factors
     (``worker.runners.knee.calibration`` writes the block)."""
-    factors = {b["bundle"]: b["slack_length_factor"] for b in calibration["bundles"]}
+    factors = {b.bundle: b.slack_length_factor for b in calibration.bundles}
     return ligaments.with_slack_scale([factors.get(b, 1.0) for b in ligaments.bundle])
 
 
@@ -292,7 +317,7 @@ def evaluation_json(evaluation: KneeEvaluation, prepared: PreparedCase) -> dict:
     """The engine's evaluation JSON, ``converged`` only if its co-simulation converged too."""
     data = evaluation.to_json()
     data.pop("co_simulation_iterations", None)
-    data["converged"] = data["converged"] and prepared.co_simulation["converged"]
+    data["converged"] = data["converged"] and prepared.co_simulation.converged
     return data
 
 
@@ -304,7 +329,7 @@ def provenance(prepared: PreparedCase) -> KneeResultProvenance:
                                 calibration=prepared.calibration)
 
 
-def index_plots_png(frames_before: list[dict], frames_after: list[dict], targets: dict) -> bytes:
+def index_plots_png(frames_before: list[dict], frames_after: list[dict], targets: KneeTargets) -> bytes:
     """Thesis Fig. 5.20 for the report: I_LD, I_LB, α_VV against knee flexion, original vs
     optimised placement (converged frames), the targets dashed, the flexion bands shaded."""
     import io
@@ -328,7 +353,7 @@ def index_plots_png(frames_before: list[dict], frames_after: list[dict], targets
                                       (frames_after, "-", "optimised placement")):
             used = [f for f in frames if f["converged"]]
             ax.plot([f["knee_flexion_deg"] for f in used], [f[name] for f in used], style, lw=1.4, label=legend)
-        ax.axhline(targets[name], color="k", ls="--", lw=0.9, label="target")
+        ax.axhline(getattr(targets, name), color="k", ls="--", lw=0.9, label="target")
         ax.set_xlabel("knee flexion (°)")
         ax.set_ylabel(label)
         ax.set_xlim(0, max([f["knee_flexion_deg"] for f in frames_before] + [60]) + 5)
@@ -340,10 +365,10 @@ def index_plots_png(frames_before: list[dict], frames_after: list[dict], targets
 
 
 def add_knee_scene(ctx: JobContext, case: KneeCase, evaluation: KneeEvaluation,
-                   implant_geometry: dict | None = None) -> None:
+                   implant_geometry: ImplantProvenance | None = None) -> None:
     """Keep the 3D scene of ``evaluation`` (meshes, spheres, ligament lines per frame: the knee
     plan's 3D view) as the job's ``knee-scene.json`` artifact: DM's meshes, or the uploaded
-    implant's own (``implant_geometry``: the job's ``ImplantProvenance``), checked against the
+    implant's own (``implant_geometry``: the job's), checked against the
     spec's ``KneeScene`` before it is stored."""
     from engine.knee.scene import SCENE_FILE, knee_scene_json
 
@@ -354,16 +379,16 @@ def add_knee_scene(ctx: JobContext, case: KneeCase, evaluation: KneeEvaluation,
     ctx.add_artifact(SCENE_FILE, "application/json", scene)
 
 
-def uploaded_meshes(implant_geometry: dict | None):
+def uploaded_meshes(implant_geometry: ImplantProvenance | None):
     """The uploaded implant's three meshes for its scene (None: the default geometry, DM's meshes)."""
-    if not implant_geometry or implant_geometry.get("geometry_source") != "uploaded":
+    if implant_geometry is None or implant_geometry.geometry_source != "uploaded":
         return None
     from backend.db.models import KneeImplant
     from backend.db.session import session_scope
     from engine.knee.scene import meshes_from_stl
 
     with session_scope() as session:
-        row = session.get(KneeImplant, uuid.UUID(implant_geometry["knee_implant_id"]))
+        row = session.get(KneeImplant, implant_geometry.knee_implant_id)
         if row is None:
             return None  # deleted since the solve: the scene keeps DM's meshes, its spheres are the uploaded ones
         contents = {c: getattr(row, f"{c}_upload").content for c in ("femoral", "tibial", "patellar")}
