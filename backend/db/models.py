@@ -384,8 +384,9 @@ class KneeLoadCase(Base):
     loads: Mapped[dict[str, Any]] = mapped_column()
     ligaments: Mapped[str] = mapped_column(String(20))
     initial_unknowns: Mapped[dict[str, Any]] = mapped_column(doc="{'values': (frames, 11) list}")
-    #: the implant the loads were co-simulated with (``Implant.to_json_dict``); null: the DM default
-    implant: Mapped[dict[str, Any] | None] = mapped_column(default=None)
+    #: the implant the loads were co-simulated with (``Implant.to_json_dict``; migration 0012 gave older
+    #: rows DM's default, the only geometry then)
+    implant: Mapped[dict[str, Any]] = mapped_column()
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 

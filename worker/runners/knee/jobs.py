@@ -117,12 +117,11 @@ def job_implant(knee_implant_id, organisation_id) -> JobImplant:
     return JobImplant(Implant.from_json_dict(geometry), label, provenance)
 
 
-def implant_of_stored(stored: dict | None):
-    """The engine ``Implant`` a ``KneeLoadCase`` was co-simulated with (None: a row from before
-    load cases kept it, which was always the default)."""
-    from engine.knee.implant import Implant, default_implant
+def implant_of_stored(stored: dict):
+    """The engine ``Implant`` a ``KneeLoadCase`` was co-simulated with (its ``implant`` JSON)."""
+    from engine.knee.implant import Implant
 
-    return default_implant() if stored is None else Implant.from_json_dict(stored)
+    return Implant.from_json_dict(stored)
 
 
 def placement_of(params: KneePlacement) -> Placement:
