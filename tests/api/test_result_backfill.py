@@ -129,10 +129,13 @@ def test_a_result_that_lacks_nothing_is_left_alone(backfilled, kind, old):
     assert once is not None and backfilled(kind, once, {}) is None
 
 
-def test_alembic_upgrade_rewrites_a_stored_result(tmp_path, monkeypatch):
+@pytest.fixture
+def old_database(tmp_path, monkeypatch):
+    """A fresh SQLite database for the migrations: (upgrade to a revision, engine, an organisation id to
+    insert once the tables exist)."""
     from alembic import command
     from alembic.config import Config
-    from sqlalchemy import create_engine, text
+    from sqlalchemy import create_engine
 
     from backend.core.config import get_settings
     from backend.db.migrate import ALEMBIC_INI
@@ -140,65 +143,60 @@ def test_alembic_upgrade_rewrites_a_stored_result(tmp_path, monkeypatch):
     url = f"sqlite:///{tmp_path / 'old.db'}"
     monkeypatch.setenv("DATABASE_URL", url)
     get_settings.cache_clear()
+    config, engine = Config(str(ALEMBIC_INI)), create_engine(url)
     try:
-        config = Config(str(ALEMBIC_INI))
-        command.upgrade(config, "0010")
-        engine = create_engine(url)
-        org, job = uuid.uuid4().hex, uuid.uuid4().hex
-        with engine.begin() as conn:
-            conn.execute(text("INSERT INTO organisations (id, name, created_at) VALUES (:id, 'o', '2026-12-20')"),
-                         {"id": org})
-            conn.execute(text(
-                "INSERT INTO jobs (id, organisation_id, kind, parameters, status, progress, progress_message, "
-                "result, queue, attempts, created_at, updated_at) VALUES (:id, :org, 'knee_sensitivity', '{}', "
-                "'succeeded', 1.0, '', :result, 'default', 1, '2026-12-20', '2026-12-20')"),
-                {"id": job, "org": org, "result": json.dumps({"implant": "DM"})})
-        command.upgrade(config, "0011")
-        with engine.connect() as conn:
-            stored = json.loads(conn.execute(text("SELECT result FROM jobs")).scalar_one())
-        engine.dispose()
-        assert stored["implant_geometry"]["geometry_name"] == "DM"
+        yield (lambda revision: command.upgrade(config, revision)), engine, uuid.uuid4().hex
     finally:
+        engine.dispose()
         get_settings.cache_clear()
 
 
-def test_a_load_case_stored_without_its_implant_gets_the_default_it_was_co_simulated_with(tmp_path, monkeypatch):
+ORGANISATION = "INSERT INTO organisations (id, name, created_at) VALUES (:id, 'o', '2026-12-20')"
+
+
+def test_alembic_upgrade_rewrites_a_stored_result(old_database):
+    from sqlalchemy import text
+
+    upgrade, engine, org = old_database
+    upgrade("0010")
+    job = uuid.uuid4().hex
+    with engine.begin() as conn:
+        conn.execute(text(ORGANISATION), {"id": org})
+        conn.execute(text(
+            "INSERT INTO jobs (id, organisation_id, kind, parameters, status, progress, progress_message, "
+            "result, queue, attempts, created_at, updated_at) VALUES (:id, :org, 'knee_sensitivity', '{}', "
+            "'succeeded', 1.0, '', :result, 'default', 1, '2026-12-20', '2026-12-20')"),
+            {"id": job, "org": org, "result": json.dumps({"implant": "DM"})})
+    upgrade("0011")
+    with engine.connect() as conn:
+        stored = json.loads(conn.execute(text("SELECT result FROM jobs")).scalar_one())
+    assert stored["implant_geometry"]["geometry_name"] == "DM"
+
+
+def test_a_load_case_stored_without_its_implant_gets_the_default_it_was_co_simulated_with(old_database):
     """Migration 0012: a knee load case written before load cases kept their implant (null) gets DM's
     default geometry, the only one then, and the column is NOT NULL afterwards."""
-    from alembic import command
-    from alembic.config import Config
-    from sqlalchemy import create_engine, exc, text
+    from sqlalchemy import exc, text
 
-    from backend.core.config import get_settings
-    from backend.db.migrate import ALEMBIC_INI
     from engine.knee.implant import Implant, default_implant
 
-    url = f"sqlite:///{tmp_path / 'old.db'}"
-    monkeypatch.setenv("DATABASE_URL", url)
-    get_settings.cache_clear()
-    try:
-        config = Config(str(ALEMBIC_INI))
-        command.upgrade(config, "0011")
-        engine = create_engine(url)
-        org, job, case = (uuid.uuid4().hex for _ in range(3))
-        with engine.begin() as conn:
-            conn.execute(text("INSERT INTO organisations (id, name, created_at) VALUES (:id, 'o', '2026-12-20')"),
-                         {"id": org})
-            conn.execute(text(
-                "INSERT INTO jobs (id, organisation_id, kind, parameters, status, progress, progress_message, "
-                "queue, attempts, created_at, updated_at) VALUES (:id, :org, 'knee_placement', '{}', "
-                "'running', 0.5, '', 'default', 1, '2026-12-20', '2026-12-20')"), {"id": job, "org": org})
-            conn.execute(text(
-                "INSERT INTO knee_load_cases (id, job_id, organisation_id, loads, ligaments, initial_unknowns, "
-                "implant, created_at) VALUES (:id, :job, :org, '{}', 'dm', '{\"values\": []}', NULL, '2026-12-20')"),
-                {"id": case, "job": job, "org": org})
-        command.upgrade(config, "0012")
-        with engine.connect() as conn:
-            stored = json.loads(conn.execute(text("SELECT implant FROM knee_load_cases")).scalar_one())
-        with pytest.raises(exc.IntegrityError), engine.begin() as conn:
-            conn.execute(text("UPDATE knee_load_cases SET implant = NULL"))
-        engine.dispose()
-        assert stored == default_implant().to_json_dict()
-        assert Implant.from_json_dict(stored).to_json_dict() == stored
-    finally:
-        get_settings.cache_clear()
+    upgrade, engine, org = old_database
+    upgrade("0011")
+    job, case = uuid.uuid4().hex, uuid.uuid4().hex
+    with engine.begin() as conn:
+        conn.execute(text(ORGANISATION), {"id": org})
+        conn.execute(text(
+            "INSERT INTO jobs (id, organisation_id, kind, parameters, status, progress, progress_message, "
+            "queue, attempts, created_at, updated_at) VALUES (:id, :org, 'knee_placement', '{}', "
+            "'running', 0.5, '', 'default', 1, '2026-12-20', '2026-12-20')"), {"id": job, "org": org})
+        conn.execute(text(
+            "INSERT INTO knee_load_cases (id, job_id, organisation_id, loads, ligaments, initial_unknowns, "
+            "implant, created_at) VALUES (:id, :job, :org, '{}', 'dm', '{\"values\": []}', NULL, '2026-12-20')"),
+            {"id": case, "job": job, "org": org})
+    upgrade("0012")
+    with engine.connect() as conn:
+        stored = json.loads(conn.execute(text("SELECT implant FROM knee_load_cases")).scalar_one())
+    with pytest.raises(exc.IntegrityError), engine.begin() as conn:
+        conn.execute(text("UPDATE knee_load_cases SET implant = NULL"))
+    assert stored == default_implant().to_json_dict()
+    assert Implant.from_json_dict(stored).to_json_dict() == stored
