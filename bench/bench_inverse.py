@@ -130,7 +130,7 @@ def _real_sit_to_stand() -> list[tuple[str, float, str]]:
 
 
 def _plates() -> list[tuple[str, float, str]]:
-    """The measured-plate sit-to-stand of OpenCap LabValidation subject 4 (issue 23):
+    """The measured-plate sit-to-stand of OpenCap LabValidation subject 4:
     ``tools/inverse/plates_validation.py``'s figures (peak after seat-off and RMS against OpenSim 4.6's
     golden, our ground-reaction estimate against the plates), worst over the trials first."""
     import importlib.util

@@ -2,7 +2,7 @@
 
 Load case: the co-simulated sit-to-stand of a JW-like patient (1.68 m, 66.7 kg, 88 years; computed
 once, not timed), DM implant, ``dm`` ligaments (the CLI's defaults). ``knee.evaluate``: the 12-DoF
-solve of every frame from DM's default pose plus the indices and band means (issue 22 target
+solve of every frame from DM's default pose plus the indices and band means (target
 <= 1 s); ``knee.sensitivity``: the 24 perturbations + baseline (<= 10 s); ``knee.optimise``: eq.
 5.16 with Table 5.3's preset 1, re-co-simulated at the optimum until the placement settles
 (``optimise_recosimulated``, as the CLI runs it; <= 30 s). One thread. Also printed: frames,

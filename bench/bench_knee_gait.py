@@ -1,10 +1,10 @@
-"""JW's gait, Knee Grand Challenge scoring (issue 22 item 1): ``knee.gc_jw.*``.
+"""JW's gait, Knee Grand Challenge scoring: ``knee.gc_jw.*``.
 
 ``gait_validation.validate_gait("dm")``: static optimisation of JW's 44 muscles on his own net joint
 loads, the 12-DoF knee on the six cycles, ligament slack lengths calibrated by eq. 5.10 on og1–og3;
 the figures are the means over the validation cycles og4, og5, og7 of the RMS error (N) and R²
 (squared Pearson r) of the predicted against the measured medial and lateral contact forces. Goal
-(issue 22): RMS <= 150 N, R² >= 0.9 medial / >= 0.8 lateral; the Grand Challenge winners had
+(docs/validation.md): RMS <= 150 N, R² >= 0.9 medial / >= 0.8 lateral; the Grand Challenge winners had
 229–312 N / 238–326 N and R² 0.91 / 0.70 at best (Kinney et al. 2013). ``knee.gc_jw.run_s``: wall
 clock of the whole call (reading the data, SO, calibration, six cycles), one run (it takes minutes),
 one core. Needs ../shared/data.

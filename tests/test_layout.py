@@ -54,3 +54,17 @@ def test_cli_entry_point_is_installed():
     exe = Path(sys.executable).parent / "arthroplan"
     out = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and "hip" in out.stdout and "predict" in out.stdout
+
+
+def test_product_code_names_no_tracker_issue():
+    """The code says what a thing is for, not which tracker issue asked for it ("issue 22" means nothing
+    to a reader of the source; the docs and commit messages carry that history)."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    pattern = re.compile(r"\bissues? #?\d+", re.IGNORECASE)
+    files = [p for folder in ("engine", "worker", "backend", "bench", "tools") for p in (root / folder).rglob("*.py")]
+    files += [p for p in (root / "frontend" / "src").rglob("*.ts") if p.name != "schema.d.ts"]
+    found = [f"{p.relative_to(root)}:{n}" for p in files
+             for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1) if pattern.search(line)]
+    assert len(files) > 100 and found == []

@@ -1,6 +1,6 @@
 """What a recorded motion's hip forces rest on: the ground reactions (measured by force plates or
 estimated from the motion) and how far each kind was validated, in words for the plan page and the
-report (issue 23: "recorded motions: which reactions were measured").
+report (for a recorded motion, the page says which reactions were measured).
 
 The figures are those of the measured-plate validation (OpenCap LabValidation subject 4, five
 normal rises of STS1; docs/validation.md "Measured plates: OpenCap LabValidation subject 4"):

@@ -218,7 +218,7 @@ def _run_optimise(args: argparse.Namespace) -> int:
     if co_simulation is not None and co_simulation["recosimulate"] is not None:
         if not placement.is_reference:
             raise UsageError("--placement: the re-co-simulated optimisation starts from the reference placement")
-        # §5.7: the loads re-co-simulated at the optimum until the placement settles (issue 22)
+        # §5.7: the loads re-co-simulated at the optimum until the placement settles
         result = optimise_recosimulated(case, co_simulation["recosimulate"], weights, tuple(args.targets),
                                         args.bounds_mm, args.bounds_deg, max_iterations=args.max_iterations,
                                         initial=co_simulation["initial"])

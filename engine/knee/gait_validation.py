@@ -70,7 +70,7 @@ CALIBRATION_BUNDLES = None
 #: every how many frames of the calibration cycles enter eq. 5.10's integral (cost of the fit)
 CALIBRATION_STRIDE = 2
 DM_OSIM = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "tka-grand-challenge-dm" / "DM.osim"
-#: the goal of issue 22 on the validation cycles
+#: the goal on the validation cycles (better than every Grand Challenge winner, Kinney et al. 2013)
 GOAL_RMS_N = 150.0
 GOAL_R2_MEDIAL = 0.9
 GOAL_R2_LATERAL = 0.8

@@ -198,7 +198,7 @@ def load_ligaments(which: str = "thesis", dm=None, slack: str = "dm_reference") 
     """``"thesis"`` (Table 5.1's 20 bundles, DM attachments), ``"dm"`` (DM's 149 strands) or a calibrated
     set of ``CALIBRATED_SETS`` (``"jw_calibrated"``: ``dm`` calibrated on measured gait forces).
 
-    ``slack`` (thesis set only): ``"dm_reference"`` (the default, issue 22) = each bundle's slack
+    ``slack`` (thesis set only): ``"dm_reference"`` (the default) = each bundle's slack
     length set so that, at DM's default pose, its strain is the mean strain of its DM strands
     (straight lines), as OpenSim JAM sets slack lengths from reference strains; ``"table"`` = Table
     5.1's slack lengths as printed. Table 5.1's lengths belong to the thesis's landmark geometry: on

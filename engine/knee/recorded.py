@@ -1,5 +1,5 @@
-"""The 12-DoF knee on a recorded motion with measured ground reactions (issue 23, "the knee the same
-way": the first knee check on a measured motion with measured plates).
+"""The 12-DoF knee on a recorded motion with measured ground reactions (the first knee check on a
+measured motion with measured plates).
 
 *Predictive Dynamic Simulation of Human Movement Following Hip and Knee Replacement*, PhD thesis,
 §5.4.3 (Fig. 5.5). What differs from ``cosimulation.co_simulate`` is only where the leg's loads come

@@ -18,7 +18,7 @@ so that f_p = 0 at l~ = 1 + e_zero and 1 at l~ = 1 + e_one, as in the model. Lum
 (glmax = glmax1-3, addmagIsch + addmagDist; see ``engine.muscles``) take the F_max-weighted
 mean strains of their bundles.
 
-Deep hip flexion (issue 23). Uhlrich et al. calibrated these curves to Silder's data between
+Deep hip flexion. Uhlrich et al. calibrated these curves to Silder's data between
 -15 and 40 deg hip flexion and 0-75 deg knee flexion only; beyond that the model extrapolates.
 With the knee straight the hamstrings then give, per leg at 80 deg hip flexion, a passive hip
 extension moment of 132 N m in OpenSim 4.6 (105 N m here), where the passive joint moments

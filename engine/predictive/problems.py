@@ -88,7 +88,7 @@ __all__ = [
 ]
 
 #: 2: each hip unit's own calibrated passive curve (``passive_curves``); 3: the hamstrings'
-#: passive curves recalibrated in deep hip flexion and the stoop's hamstring range (issue 23)
+#: passive curves recalibrated in deep hip flexion and the stoop's hamstring range
 MODEL_VERSION = "sagittal-6dof-21hip-3"
 #: end of the problem (thesis: t_f = 6 s, "sufficiently large" not to force the duration)
 QUIET_STANDING_UNTIL_S = 6.0

@@ -1,6 +1,6 @@
 """OFFLINE (needs ``opensim==4.6``, installed by ``make bench``): why the right hip of the
 measured-plate sit-to-stand (OpenCap LabValidation subject 4, STS1, rise 1) misses the OpenSim goal
-while the left meets it — issue 23, docs/validation.md "Against OpenSim 4.6".
+while the left meets it — docs/validation.md "Against OpenSim 4.6".
 
     PYTHONPATH=. .venv/bin/python tools/inverse/lumping_probe.py [--trial STS1] [--t0 0.88 --t1 1.12] [--units thesis]
 
