@@ -6,7 +6,8 @@ from __future__ import annotations
 import types
 from typing import Annotated, Any, Generic, TypeVar, Union, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, create_model
+from pydantic import BaseModel, ConfigDict, TypeAdapter
+from typing_extensions import TypedDict
 
 from backend.core.fields import (  # noqa: F401  (re-exported)
     LINE_PATTERN,
@@ -46,12 +47,16 @@ class ORMModel(BaseModel):
     model_config = ConfigDict(from_attributes=True, json_schema_serialization_defaults_required=True)
 
 
-def stored(model: type[BaseModel]) -> type[BaseModel]:
-    """``model``'s fields with their bare types, in the same order, to check and serialise rows read
-    back from the database: the same JSON as ``model`` gives, without re-running its Python field checks
-    (ranges, text rules; they ran when the data was written), which cost more than the query."""
-    return create_model(f"{model.__name__}Stored",
-                        **{name: (_bare(field.annotation), ...) for name, field in model.model_fields.items()})
+def stored_page(model: type[BaseModel]) -> TypeAdapter:
+    """The serialiser of a ``Page[model]`` whose items are rows read back from the database: dicts of
+    ``model``'s fields, in its order (the JSON's order), given to ``dump_json`` as they are. Each field is
+    serialised by its bare type, as ``model`` does it (the same JSON), without validating the rows again:
+    their checks (ranges, text rules) ran when the data was written, and re-running them in Python, or
+    even pydantic's type checks alone, cost as much as serialising the page."""
+    row = TypedDict(f"{model.__name__}Stored",  # type: ignore[misc]
+                    {name: _bare(field.annotation) for name, field in model.model_fields.items()})
+    return TypeAdapter(TypedDict(f"{model.__name__}StoredPage",  # type: ignore[misc]
+                                 {"data": list[row], "count": int, "next_cursor": str | None}))
 
 
 def _bare(annotation: Any) -> Any:

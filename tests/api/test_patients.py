@@ -126,6 +126,7 @@ def test_a_listed_patient_is_the_patient_read_by_id(client, tenant):
     by_id = {item["id"]: item for item in listed.json()["data"]}
     read = [client.get(f"{URL}/{patient_id}", headers=tenant.surgeon).json() for patient_id in ids]
     assert [by_id[patient_id] for patient_id in ids] == read
+    assert [list(by_id[patient_id]) for patient_id in ids] == [list(item) for item in read]  # the same order
     oldest = min(read, key=lambda item: item["created_at"])
     past_the_end = encode_cursor(datetime.fromisoformat(oldest["created_at"]), uuid.UUID(oldest["id"]))
     empty = client.get(URL, params={"cursor": past_the_end}, headers=tenant.surgeon).json()

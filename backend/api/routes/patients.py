@@ -7,7 +7,6 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
-from pydantic import TypeAdapter
 from sqlalchemy import bindparam, or_, select
 
 from backend.api.audit import audit
@@ -17,7 +16,7 @@ from backend.api.pagination import Cursor, Limit, paginate_rows
 from backend.core.errors import FieldError
 from backend.db.models import Patient, Plan
 from backend.fhir_import import FhirMappingError, patient_create_from_fhir
-from backend.schemas.common import Page, stored
+from backend.schemas.common import Page, stored_page
 from backend.schemas.integrations import FhirImport
 from backend.schemas.patients import PatientCreate, PatientPublic, PatientUpdate
 
@@ -28,12 +27,13 @@ def _duplicate(external_id: str) -> FieldError:
     return FieldError(("body", "external_id"), f"a patient with MRN {external_id!r} already exists in your organisation", 409)
 
 
-#: the list's rows checked and serialised by pydantic's core in one pass each; FastAPI would validate
+#: the list's page serialised from its rows by pydantic's core (``stored_page``); FastAPI would validate
 #: each row with ``PatientPublic``'s Python checks, then once more, and serialise on another thread
-PATIENT_PAGE = TypeAdapter(Page[stored(PatientPublic)])
+PATIENT_PAGE = stored_page(PatientPublic)
 #: the list's statements, built once (``paginate_rows``): the organisation's patients, and those whose
-#: MRN or notes contain a ``pattern``
-_MINE = select(*Patient.__table__.columns).where(Patient.organisation_id == bindparam("organisation_id"))
+#: MRN or notes contain a ``pattern``; the columns in ``PatientPublic``'s order, the JSON's
+_MINE = (select(*(Patient.__table__.c[name] for name in PatientPublic.model_fields))
+         .where(Patient.organisation_id == bindparam("organisation_id")))
 _MINE_MATCHING = _MINE.where(or_(Patient.external_id.ilike(bindparam("pattern")),
                                  Patient.notes.ilike(bindparam("pattern"))))
 
@@ -51,7 +51,7 @@ async def list_patients(
     else:
         rows, count, next_cursor = await paginate_rows(access, _MINE, Patient, limit, cursor,
                                                        organisation_id=organisation_id)
-    page = PATIENT_PAGE.validate_python({"data": rows, "count": count, "next_cursor": next_cursor})
+    page = {"data": rows, "count": count, "next_cursor": next_cursor}
     return Response(PATIENT_PAGE.dump_json(page), media_type="application/json")
 
 
