@@ -10,11 +10,12 @@ from functools import lru_cache
 from typing import Annotated, Any
 
 from fastapi import Query
-from sqlalchemy import Select, and_, bindparam, func, or_, select
+from sqlalchemy import Select, and_, bindparam, func, or_, select, type_coerce
 from sqlalchemy.orm import Session
 
 from backend.api.deps import ReadAccess
 from backend.core.errors import FieldError
+from backend.db.models import UTCDateTime
 
 Limit = Annotated[int, Query(ge=1, le=200, description="Page size")]
 Cursor = Annotated[str | None, Query(max_length=500, pattern=r"^[A-Za-z0-9_-]*$",
@@ -60,7 +61,7 @@ async def paginate_rows(access: ReadAccess, stmt: Select, model: Any, limit: int
     ``params``: the page statement is then built once per process too, since building a statement and
     its cache key costs more than running it. Runs where ``access`` runs its statements (the event
     loop on PostgreSQL), without the ORM's per-row work."""
-    page, counted = _page_statements(stmt, model, bool(cursor))
+    page, counted = _page_statements(stmt, model, bool(cursor), access.connection is not None)
     values = {**params, "page_limit": limit + 1}
     if cursor:
         values["after_created_at"], values["after_id"] = decode_cursor(cursor)
@@ -74,9 +75,16 @@ async def paginate_rows(access: ReadAccess, stmt: Select, model: Any, limit: int
 
 
 @lru_cache
-def _page_statements(stmt: Select, model: Any, after: bool) -> tuple[Select, Select]:
-    """(the page with its count, the count alone) for ``paginate_rows``; ``stmt`` by identity."""
+def _page_statements(stmt: Select, model: Any, after: bool, zone_kept: bool) -> tuple[Select, Select]:
+    """(the page with its count, the count alone) for ``paginate_rows``; ``stmt`` by identity.
+    ``zone_kept``: on the read engine (PostgreSQL, whose ``timestamptz`` comes back with its zone) the
+    ``UTCDateTime`` columns are read as their bare type: the zone it restores is the one SQLite drops,
+    and its processor, called for each timestamp of each row, would return each value unchanged."""
     counted = select(func.count()).select_from(stmt.order_by(None).subquery())
+    if zone_kept:
+        stmt = stmt.with_only_columns(*(type_coerce(column, column.type.impl).label(column.key)
+                                        if isinstance(column.type, UTCDateTime) else column
+                                        for column in stmt.selected_columns))
     if after:
         stmt = stmt.where(_older_than(model, bindparam("after_created_at"), bindparam("after_id")))
     page = (stmt.add_columns(counted.scalar_subquery().correlate(None).label("page_count"))
