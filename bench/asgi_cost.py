@@ -19,9 +19,7 @@ import importlib.util
 import os
 import subprocess
 import sys
-import tempfile
 import time
-import uuid
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -33,14 +31,13 @@ CONCURRENCY = 8
 CALLGRIND = os.environ.get("ARTHROPLAN_ASGI_CALLGRIND") == "1"
 
 
+def _callgrind_control(*options: str) -> None:
+    """``callgrind_control`` on this process, blocking: the requests wait while it acts."""
+    subprocess.run(["callgrind_control", *options, str(os.getpid())], check=True, capture_output=True)
+
+
 def main(kind: str, requests: int) -> None:
-    var = tempfile.mkdtemp(prefix="asgi-cost-")
-    database_url = f"sqlite:///{var}/a.db" if kind == "sqlite" else bench_api._postgres_url()
-    assert database_url, "PostgreSQL is not answering at 127.0.0.1:5432"
-    os.environ.update({"ARTHROPLAN_VAR_DIR": var, "ARTHROPLAN_ENV": "test", "DATABASE_URL": database_url,
-                       "ARTHROPLAN_SECRET_KEY": uuid.uuid4().hex})
-    try:
-        email, _ = bench_api._prepare(dict(os.environ))
+    with bench_api.in_process_database(kind, "asgi-cost-") as (email, _):
         sys.path.insert(0, str(HERE.parent))
         import uvloop
         from sqlalchemy import select
@@ -82,12 +79,12 @@ def main(kind: str, requests: int) -> None:
             for _ in range(100 if not CALLGRIND else 20):
                 await one()
             if CALLGRIND:
-                subprocess.run(["callgrind_control", "-i", "on", str(os.getpid())], check=True, capture_output=True)
+                _callgrind_control("-i", "on")
                 for _ in range(20):
                     await one()
-                subprocess.run(["callgrind_control", "-z", str(os.getpid())], check=True, capture_output=True)
+                _callgrind_control("-z")
                 await run(requests)
-                subprocess.run(["callgrind_control", "-d", str(os.getpid())], check=True, capture_output=True)
+                _callgrind_control("-d")
                 print(f"ASGI {kind}: {requests // CONCURRENCY * CONCURRENCY} requests counted "
                       "(instructions: the dump's summary)")
                 return
@@ -102,12 +99,6 @@ def main(kind: str, requests: int) -> None:
                   f"median {per_request_ms[10]:.3f} ({20 * chunk} requests, load {os.getloadavg()[0]:.2f})")
 
         uvloop.run(measure())
-    finally:
-        if kind != "sqlite":
-            from backend.db.session import get_engine
-
-            get_engine().dispose()
-            bench_api._drop(database_url)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ request much less so."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import resource
 import shutil
@@ -27,6 +28,7 @@ import tempfile
 import threading
 import time
 import uuid
+from collections.abc import Iterator
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -224,6 +226,26 @@ def run() -> list[tuple[str, float, str]]:
             finally:
                 _drop(pg)
     return figures
+
+
+@contextlib.contextmanager
+def in_process_database(kind: str, prefix: str) -> Iterator[tuple[str, str]]:
+    """For a tool that runs the app in its own process: a fresh database (``sqlite`` or ``postgresql``)
+    with ``_prepare``'s data, set in this process's environment; yields (the surgeon's e-mail, the API
+    key); afterwards the engine is disposed and a PostgreSQL database dropped."""
+    var = tempfile.mkdtemp(prefix=prefix)
+    database_url = f"sqlite:///{var}/a.db" if kind == "sqlite" else _postgres_url()
+    assert database_url, "PostgreSQL is not answering at 127.0.0.1:5432"
+    os.environ.update({"ARTHROPLAN_VAR_DIR": var, "ARTHROPLAN_ENV": "test", "DATABASE_URL": database_url,
+                       "ARTHROPLAN_SECRET_KEY": uuid.uuid4().hex})
+    try:
+        yield _prepare(dict(os.environ))
+    finally:
+        if kind != "sqlite":
+            session_module = sys.modules.get("backend.db.session")
+            if session_module is not None:
+                session_module.get_engine().dispose()
+            _drop(database_url)
 
 
 def _drop(url: str) -> None:

@@ -23,10 +23,8 @@ import os
 import pstats
 import subprocess
 import sys
-import tempfile
 import threading
 import time
-import uuid
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -81,13 +79,7 @@ def main(kind: str, paths: list[str]) -> None:
     import httpx
     import uvicorn
 
-    var = tempfile.mkdtemp(prefix="profile-api-")
-    database_url = f"sqlite:///{var}/a.db" if kind == "sqlite" else bench_api._postgres_url()
-    assert database_url, "PostgreSQL is not answering at 127.0.0.1:5432"
-    os.environ.update({"ARTHROPLAN_VAR_DIR": var, "ARTHROPLAN_ENV": "test", "DATABASE_URL": database_url,
-                       "ARTHROPLAN_SECRET_KEY": uuid.uuid4().hex})
-    try:
-        email, api_key = bench_api._prepare(dict(os.environ))
+    with bench_api.in_process_database(kind, "profile-api-") as (email, api_key):
         sys.path.insert(0, str(HERE.parent))
         from sqlalchemy import event
 
@@ -163,10 +155,6 @@ def main(kind: str, paths: list[str]) -> None:
             print(out.getvalue())
         server.should_exit = True
         time.sleep(0.5)
-    finally:
-        if kind != "sqlite":
-            get_engine().dispose()
-            bench_api._drop(database_url)
 
 
 if __name__ == "__main__":
