@@ -42,6 +42,10 @@ CUTOFF_HZ = 6.0
 PELVIS = ("pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz")
 PRE_S, POST_S = 0.2, 0.1  # each rise: from 0.2 s before seat-off to 0.1 s after standing
 STEP = 2  # every 2nd frame (50 Hz): OpenSim's wrapped-path SO takes ~5 s a frame on the loaded machine
+#: lower bound of every muscle's activation in the SO; None: the model's own (its Millard muscles'
+#: minimum_activation, 0.01, which OpenSim's SO takes as the lower bound); ``--min-activation 0``
+#: writes ``opensim_<trial>_min_activation_0.json`` (docs/validation.md: the floor's co-contraction)
+MIN_ACTIVATION: float | None = None
 LEG = ("hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle", "subtalar_angle", "mtp_angle")
 
 
@@ -55,6 +59,12 @@ def feet_setup(trial: str, folder: Path) -> Path:
 def _model() -> osim.Model:
     model = osim.Model(str(MODEL))
     forces = model.getForceSet()
+    if MIN_ACTIVATION is not None:
+        for i in range(forces.getSize()):
+            muscle = osim.Millard2012EquilibriumMuscle.safeDownCast(forces.get(i))
+            if muscle is not None:
+                muscle.set_minimum_activation(MIN_ACTIVATION)
+                muscle.setMinControl(MIN_ACTIVATION)
     for i in range(forces.getSize()):
         actuator = osim.CoordinateActuator.safeDownCast(forces.get(i))
         if actuator is not None:  # lumbar and arms: nothing else moves them
@@ -117,7 +127,9 @@ def _window(run: str, motion_file: Path, xml: Path, t0: float, t1: float, work: 
     return np.array(table.getIndependentColumn()), column("r"), column("l"), failed, reserves
 
 
-def run(trial: str) -> Path:
+def prepare(trial: str, work: Path) -> tuple[Path, Path, list[tuple[float, float]], object]:
+    """The IK file, the ExternalLoads XML of the plates and the engine's seat reaction (in ``work``),
+    each rise's window (0.2 s before seat-off to 0.1 s after standing) and the engine's model."""
     sys.path.insert(0, str(ROOT))
     from engine.inverse.dynamics import ExternalWrench
     from engine.inverse.filtering import smooth_and_differentiate
@@ -125,9 +137,6 @@ def run(trial: str) -> Path:
     from engine.inverse.readers import read_external_loads, read_motion
     from engine.inverse.seat import seat_reaction
 
-    work = Path(tempfile.mkdtemp(prefix=f"opensim_plates_{trial}_"))
-    osim.Logger.removeFileSink()
-    osim.Logger.addFileSink(str(work / "opensim.log"))
     motion_file = DATA / "IK" / f"{trial}_ik.mot"
     setup = feet_setup(trial, work)
     model, _ = load_model(MODEL, None, None)
@@ -143,9 +152,17 @@ def run(trial: str) -> Path:
     # the same loads as the engine applies, sampled on the motion's frames
     xml = _loads_files(time_s, [ExternalWrench(w.body, w.force_ground_N, w.point_ground_m, w.torque_ground_Nm)
                                 for w in loads], work)  # fmt: skip
-    keep: list = []
     windows = [(max(float(time_s[0]), t_off - PRE_S), min(float(time_s[-1]), t_up + POST_S))
                for t_off, t_up in zip(seat.phases.seat_off_s, seat.phases.standing_s)]  # fmt: skip
+    return motion_file, xml, windows, model, seat
+
+
+def run(trial: str) -> Path:
+    work = Path(tempfile.mkdtemp(prefix=f"opensim_plates_{trial}_"))
+    osim.Logger.removeFileSink()
+    osim.Logger.addFileSink(str(work / "opensim.log"))
+    motion_file, xml, windows, model, seat = prepare(trial, work)
+    keep: list = []
     time, right, left, failed, reserves = [], [], [], [], {}
     for k, (t0, t1) in enumerate(windows):
         t, r, l_, f, res = _window(f"{trial}_{k}", motion_file, xml, t0, t1, work, keep)
@@ -153,11 +170,12 @@ def run(trial: str) -> Path:
         for c, v in res.items():
             reserves[c] = max(reserves.get(c, 0.0), v)
     time, right, left = np.concatenate(time), np.concatenate(right), np.concatenate(left)
-    out = OUT / f"opensim_{trial}.json"
+    suffix = "" if MIN_ACTIVATION is None else f"_min_activation_{MIN_ACTIVATION:g}"
+    out = OUT / f"opensim_{trial}{suffix}.json"
     OUT.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "opensim": osim.GetVersionAndDate(), "model": MODEL.name, "trial": trial, "mass_kg": float(model.mass_kg),
-        "exponent": 3.0, "muscle_physiology": False, "seat_off_s": seat.phases.seat_off_s,
+        "exponent": 3.0, "muscle_physiology": False, "min_activation": MIN_ACTIVATION, "seat_off_s": seat.phases.seat_off_s,
         "windows_s": windows, "step_frames": STEP, "frames_without_solution": len(failed), "failed_time_s": failed, "max_reserve_Nm": reserves,
         "time_s": time.round(4).tolist(),
         "hip_r_on_femur_femur_N": right.round(1).tolist(),
@@ -175,7 +193,12 @@ def run(trial: str) -> Path:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", nargs="+", default=["STS1", "STSweakLegs1", "STSAsym1"])
-    for trial in parser.parse_args().trials:
+    parser.add_argument("--min-activation", type=float, default=None,
+                        help="every muscle's activation lower bound (default: the model's own, 0.01)")
+    args = parser.parse_args()
+    global MIN_ACTIVATION
+    MIN_ACTIVATION = args.min_activation
+    for trial in args.trials:
         run(trial)
 
 
