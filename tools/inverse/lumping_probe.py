@@ -10,7 +10,9 @@ hip (3), knee and ankle, once per model muscle (OpenSim's 40 per leg) and once w
 into the engine's units (``strengths.model_units`` of the unit set ``--units``: by default the
 recorded-motion set, glmax as its three bundles; ``thesis`` for the 21 units with one glmax; one
 activation per unit, F_max summed, moment arms F_max-weighted) — the only difference being the lumping. Prints the hip-crossing muscle force
-of both and the units that move most. Before it, the two inputs it shares with ``hip_forces``
+of both and the units that move most, and the per-muscle solution again with every activation
+≥ ``--min-activation`` (default 0.01, the model's Millard ``minimum_activation``, which OpenSim's SO
+takes as each muscle's lower bound). Before it, the two inputs it shares with ``hip_forces``
 are checked: our net joint moments against OpenSim's (RMS over the window, N·m) and the engine's
 fitted moment arms (``engine.muscles.moment_arms_m``, scaled by femur length) against OpenSim's,
 F_max-weighted over the hip units (N·m per unit activation), at the window's second frame.
@@ -61,12 +63,13 @@ def opensim_id(trial: str, t0: float, t1: float, work: Path, keep: list) -> tupl
     return np.array(table.getIndependentColumn()), table
 
 
-def static_optimisation(arms_m: np.ndarray, max_force_N: np.ndarray, moment_Nm: np.ndarray) -> np.ndarray:
-    """min Σ a³ s.t. Σ F_max a r = M, 0 ≤ a ≤ 1 (eq. 3.13): muscle forces, N."""
+def static_optimisation(arms_m: np.ndarray, max_force_N: np.ndarray, moment_Nm: np.ndarray,
+                        min_activation: float = 0.0) -> np.ndarray:
+    """min Σ a³ s.t. Σ F_max a r = M, a_min ≤ a ≤ 1 (eq. 3.13 with a_min = 0): muscle forces, N."""
     n = len(max_force_N)
     weighted = arms_m * max_force_N[:, None]
     constraint = {"type": "eq", "fun": lambda a: weighted.T @ a - moment_Nm, "jac": lambda a: weighted.T}
-    res = minimize(lambda a: np.sum(a**3), np.full(n, 0.1), jac=lambda a: 3 * a**2, bounds=[(0, 1)] * n,
+    res = minimize(lambda a: np.sum(a**3), np.full(n, 0.1), jac=lambda a: 3 * a**2, bounds=[(min_activation, 1)] * n,
                    constraints=[constraint], method="SLSQP", options={"maxiter": 500, "ftol": 1e-10})
     if not res.success:
         raise RuntimeError(f"static optimisation failed: {res.message}")
@@ -79,6 +82,9 @@ def main() -> None:
     parser.add_argument("--t0", type=float, default=0.88)
     parser.add_argument("--t1", type=float, default=1.12)
     parser.add_argument("--units", choices=tuple(muscles.UNIT_SET_SUFFIXES), default=muscles.RECORDED_UNIT_SET)
+    parser.add_argument("--min-activation", type=float, default=0.01,
+                        help="also solve per model muscle with this activation floor (the model's Millard "
+                             "minimum_activation, which OpenSim's SO takes as the lower bound)")
     args = parser.parse_args()
     keep: list = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -117,6 +123,7 @@ def main() -> None:
             moment = np.array([np.interp(t, id_times, id_table.getDependentColumn(c + "_moment").to_numpy())
                                for c in coordinates])  # fmt: skip
             per_muscle = static_optimisation(arms, f_max, moment)
+            floored = static_optimisation(arms, f_max, moment, args.min_activation)
             unit_f_max = np.array([sum(max_force[n] for n in members[u]) for u in units])
             unit_arms = np.array([sum(max_force[n] * arms[row_of[n]] for n in members[u]) for u in units])
             lumped = static_optimisation(unit_arms / unit_f_max[:, None], unit_f_max, moment)
@@ -126,7 +133,8 @@ def main() -> None:
             moved = sorted(((abs(f - sum(per_muscle[row_of[n]] for n in members[u])), u) for u, f in zip(units, lumped)),
                            reverse=True)[:3]  # fmt: skip
             print(f"  t={t:.2f} s  moments {np.round(moment, 1)} N·m  {a:6.0f} / {b:6.0f}  ×{b / a:.3f}  "
-                  f"most moved: {', '.join(u for _, u in moved)}")
+                  f"most moved: {', '.join(u for _, u in moved)}; per muscle with activation ≥ "
+                  f"{args.min_activation:g}: {floored[crossing].sum():6.0f}")
 
 
 def _check_inputs(args, id_times, id_table, pose, model_muscles, max_force, state, coordinate_set) -> None:

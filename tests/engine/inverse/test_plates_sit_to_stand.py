@@ -42,8 +42,21 @@ def _run(plates_dir: Path, tmp: Path, trial: str, side: str = "right", measured:
 
 
 @pytest.fixture(scope="module")
-def sts1(plates_dir, tmp_path_factory):
-    return _run(plates_dir, tmp_path_factory.mktemp("sts1"), "STS1")
+def measured_run(plates_dir, tmp_path_factory):
+    """``(trial, side) -> _run(...)`` with the plates, each computed once for the module."""
+    cache: dict = {}
+
+    def run(trial: str, side: str = "right"):
+        if (trial, side) not in cache:
+            cache[(trial, side)] = _run(plates_dir, tmp_path_factory.mktemp(f"{trial}_{side}"), trial, side)
+        return cache[(trial, side)]
+
+    return run
+
+
+@pytest.fixture(scope="module")
+def sts1(measured_run):
+    return measured_run("STS1")
 
 
 @pytest.fixture(scope="module")
@@ -96,8 +109,14 @@ def test_the_cli_prints_each_rise(plates_dir, tmp_path, capsys):
     assert capsys.readouterr().out.count("seat-off at") == 5
 
 
-def _golden(trial: str) -> dict:
-    return json.loads((GOLDEN / f"opensim_{trial}.json").read_text())
+def _golden(trial: str, suffix: str = "") -> dict:
+    return json.loads((GOLDEN / f"opensim_{trial}{suffix}.json").read_text())
+
+
+#: OpenSim's SO with every muscle's activation lower bound 0 instead of the model's Millard
+#: ``minimum_activation`` 0.01 (``make_opensim_plates_sts_golden.py --min-activation 0``): the same
+#: problem as ours (eq. 3.15, f ≥ 0)
+WITHOUT_FLOOR = "_min_activation_0"
 
 
 def test_against_opensim_static_optimisation_and_joint_reaction(sts1):
@@ -118,21 +137,21 @@ def test_against_opensim_static_optimisation_and_joint_reaction(sts1):
 
 
 @pytest.mark.parametrize("trial", ["STS1", "STSweakLegs1", "STSAsym1"])
-def test_the_right_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial):
+def test_the_right_hips_meet_the_opensim_peak_goal(measured_run, trial):
     """Right hips, glmax as its three bundles (``engine.muscles.RECORDED_UNIT_SET``): peaks −2…−0,
     −3…+2 and −6…−1 % of OpenSim's (the thesis set's lumped glmax: +3…+13, +12…+34, −1…+15 %);
     RMS over the rising frames 0.52, 0.49, 0.34 BW (goal ≤ 0.3 missed: the strict xfail below)."""
-    c = opensim_comparison(_run(plates_dir, tmp_path, trial), _golden(trial))
+    c = opensim_comparison(measured_run(trial), _golden(trial))
     assert len(c["peak_error_pct"]) == 5
     assert np.abs(c["peak_error_pct"]).max() <= 10.0
 
 
 @pytest.mark.parametrize("trial, rms_bw", [("STS1", 0.3), ("STSweakLegs1", 0.3), ("STSAsym1", 0.38)])
-def test_the_left_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial, rms_bw):
+def test_the_left_hips_meet_the_opensim_peak_goal(measured_run, trial, rms_bw):
     """Left hips: peaks within −3…−0 % of OpenSim's in every trial; RMS over the rising frames 0.25,
     0.28 BW (goal ≤ 0.3 met) and 0.37 BW on the asymmetric rise (goal missed by 0.07 BW). With the
     thesis set's lumped glmax: +0…+3 %, RMS 0.26, 0.22 and 0.35 BW."""
-    c = opensim_comparison(_run(plates_dir, tmp_path, trial, side="left"), _golden(trial))
+    c = opensim_comparison(measured_run(trial, "left"), _golden(trial))
     assert len(c["peak_error_pct"]) == 5
     assert np.abs(c["peak_error_pct"]).max() <= 10.0
     if trial == "STS1":  # the normal rises, as the plan page and the report state them
@@ -141,15 +160,59 @@ def test_the_left_hips_meet_the_opensim_peak_goal(plates_dir, tmp_path, trial, r
     assert c["rms_bw"] <= rms_bw
 
 
-@pytest.mark.xfail(strict=True, reason="issue 23 goal, measured on the right hip of STS1 with glmax as its three "
-                   "bundles: peak errors −2…−0 % (goal met on every hip of every trial), RMS 0.52 BW over the rising "
-                   "frames (STSweakLegs1 0.49, STSAsym1 0.34; left hips 0.25, 0.28, 0.37): ours up to 1.4 BW below "
-                   "OpenSim's in the second half of each rise (STS1 rise 1, 1.01–1.13 s: 2.9–1.5 vs 4.0–2.3 BW), not "
-                   "explained yet; with the lumped glmax peaks +3…+13 %, RMS 0.42 BW; docs/validation.md")
+@pytest.mark.xfail(strict=True, reason="issue 23 goal against OpenSim's default set-up, measured on the right hip of "
+                   "STS1 with glmax as its three bundles: peak errors −2…−0 % (goal met on every hip of every trial), "
+                   "RMS 0.52 BW over the rising frames (STSweakLegs1 0.49, STSAsym1 0.34; left hips 0.25, 0.28, 0.37): "
+                   "ours up to 1.4 BW below OpenSim's in the second half of each rise. Measured cause: OpenSim's SO "
+                   "keeps every muscle at ≥ 1 % activation (the model's Millard minimum_activation 0.01); that floor's "
+                   "small internal-rotation moment is balanced by biceps femoris + rectus femoris co-contraction and "
+                   "raises OpenSim's hip force by 0.1–0.7 BW; without it the goal is met on every hip (next test). "
+                   "With the lumped glmax peaks +3…+13 %, RMS 0.42 BW; docs/validation.md")
 def test_against_opensim_goal_peak_10pct_rms_0_3_bw(sts1):
     c = opensim_comparison(sts1, _golden("STS1"))
     assert np.abs(c["peak_error_pct"]).max() <= 10.0
     assert c["rms_bw"] <= 0.3
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+@pytest.mark.parametrize("trial", ["STS1", "STSweakLegs1", "STSAsym1"])
+def test_against_opensim_without_its_activation_floor_the_goal_is_met(measured_run, trial, side):
+    """The issue-23 goal (peak within 10 %, RMS ≤ 0.3 BW over the rise) against OpenSim's SO with
+    every muscle's activation bound at 0 instead of the model's 1 % floor, i.e. the same problem
+    as ours (eq. 3.15): right hips RMS 0.16, 0.16, 0.18 BW (STS1, STSweakLegs1, STSAsym1; against
+    OpenSim's default 0.52, 0.49, 0.34), peaks +1…+4, +3…+5, +1…+3 %; left hips 0.20, 0.10, 0.10 BW
+    (default 0.25, 0.28, 0.37), +1…+2, +1…+3, +1…+3 %."""
+    c = opensim_comparison(measured_run(trial, side), _golden(trial, WITHOUT_FLOOR))
+    assert len(c["peak_error_pct"]) == 5
+    assert np.abs(c["peak_error_pct"]).max() <= 10.0
+    assert c["rms_bw"] <= 0.3
+    assert c["median_angle_deg"] < 2.5
+
+
+@pytest.mark.parametrize("trial", ["STS1", "STSweakLegs1", "STSAsym1"])
+def test_opensims_activation_floor_raises_its_own_hip_force_after_seat_off(trial):
+    """OpenSim against itself, right hip, frames both set-ups solved: its default 1 % activation
+    floor adds 0.11–0.15 BW on every frame of the rise windows and on average 0.48, 0.49, 0.32 BW
+    0.1–0.5 s after seat-off (STS1 by time after seat-off, 0–0.1 / 0.1–0.2 / 0.2–0.3 / 0.3–0.5 s:
+    +0.14 / +0.60 / +0.63 / +0.36 BW; our deficit against the default there: −0.05 / −0.51 / −0.53 /
+    −0.38 BW)."""
+    floor, free = _golden(trial), _golden(trial, WITHOUT_FLOOR)
+    assert free["min_activation"] == 0.0 and floor.get("min_activation") is None
+
+    def by_time(g):
+        failed = np.round(g["failed_time_s"], 2)
+        return {t: f for t, f in zip(np.round(g["time_s"], 2), g["hip_r_on_femur_femur_N"]) if t not in failed}
+
+    a, b = by_time(floor), by_time(free)
+    common = sorted(set(a) & set(b))
+    bw = floor["mass_kg"] * 9.81
+    difference = np.array([np.linalg.norm(a[t]) - np.linalg.norm(b[t]) for t in common]) / bw
+    offs = np.array(floor["seat_off_s"])
+    after = np.array([t - offs[offs <= t + 1e-6].max() if (offs <= t + 1e-6).any() else -1.0 for t in common])
+    late = (after >= 0.1) & (after < 0.5)
+    assert len(common) > 150
+    assert 0.2 < difference[late].mean() < 0.6
+    assert difference.min() > 0.05  # the floor only adds force
 
 
 def test_opensim_on_the_same_rises_is_above_orthoload_too(orthoload_bw):
