@@ -132,7 +132,8 @@ def _real_sit_to_stand() -> list[tuple[str, float, str]]:
 def _plates() -> list[tuple[str, float, str]]:
     """The measured-plate sit-to-stand of OpenCap LabValidation subject 4 (issue 23):
     ``tools/inverse/plates_validation.py``'s figures (peak after seat-off and RMS against OpenSim 4.6's
-    golden, our ground-reaction estimate against the plates), worst over the trials first."""
+    golden and against its run without the 1 % activation floor, our ground-reaction estimate against
+    the plates), worst over the trials first."""
     import importlib.util
 
     path = Path(__file__).resolve().parents[1] / "tools" / "inverse" / "plates_validation.py"

@@ -30,6 +30,9 @@ DATA = ROOT.parent / "shared" / "data" / "opencap-labvalidation-subject4"
 MODEL = DATA / "Models" / "optimized_scale_and_markers.osim"
 GOLDEN = ROOT / "tests" / "engine" / "inverse" / "data" / "sts_plates"
 TRIALS = ("STS1", "STSweakLegs1", "STSAsym1")
+#: golden suffix of OpenSim's SO with every muscle's activation bound at 0 instead of the model's 1 %
+#: floor (``make_opensim_plates_sts_golden.py --min-activation 0``; docs/validation.md)
+WITHOUT_FLOOR = "_min_activation_0"
 
 
 def feet_setup_xml(trial: str) -> str:
@@ -213,6 +216,15 @@ def figures() -> list[tuple[str, float, str]]:
             lines.append((f"hip.plates.{trial}.rms_vs_opensim_BW", c["rms_bw"], "BW"))
             worst["peak_after_seatoff_err_pct"] = max(worst.get("peak_after_seatoff_err_pct", 0.0), err)
             worst["rms_vs_opensim_BW"] = max(worst.get("rms_vs_opensim_BW", 0.0), c["rms_bw"])
+        free_file = GOLDEN / f"opensim_{trial}{WITHOUT_FLOOR}.json"
+        if free_file.is_file():  # OpenSim's SO with every activation bound at 0, as ours (eq. 3.15)
+            c = opensim_comparison(m, json.loads(free_file.read_text()))
+            err = float(np.max(np.abs(c["peak_error_pct"])))
+            lines.append((f"hip.plates.{trial}.peak_after_seatoff_err_vs_opensim_without_floor_pct", err, "%"))
+            lines.append((f"hip.plates.{trial}.rms_vs_opensim_without_floor_BW", c["rms_bw"], "BW"))
+            for key, value in (("peak_after_seatoff_err_vs_opensim_without_floor_pct", err),
+                               ("rms_vs_opensim_without_floor_BW", c["rms_bw"])):
+                worst[key] = max(worst.get(key, 0.0), value)
         g = grf_comparison(m, e)
         for key, unit in (("vertical_rms_pctBW", "%BW"), ("cop_rms_cm", "cm")):
             value = max(g[f"{key}_r"], g[f"{key}_l"])
@@ -240,10 +252,12 @@ def main() -> None:
             est = e.rise_peaks()
             print("  estimated reactions: seat-offs " + ", ".join(f"{t:.2f}" for t, _, _ in est)
                   + "; peaks " + ", ".join(f"{p:.2f}" for _, p, _ in est) + " BW")  # fmt: skip
-            golden_file = GOLDEN / f"opensim_{trial}.json"
-            if golden_file.is_file():
+            for label, suffix in (("vs OpenSim", ""), ("vs OpenSim without its 1 % activation floor", WITHOUT_FLOOR)):
+                golden_file = GOLDEN / f"opensim_{trial}{suffix}.json"
+                if not golden_file.is_file():
+                    continue
                 c = opensim_comparison(m, json.loads(golden_file.read_text()))
-                print("  vs OpenSim: peaks (ours/theirs) " + ", ".join(f"{a:.2f}/{b:.2f}" for a, b in c["peaks_ours_theirs_bw"])
+                print(f"  {label}: peaks (ours/theirs) " + ", ".join(f"{a:.2f}/{b:.2f}" for a, b in c["peaks_ours_theirs_bw"])
                       + " BW; errors " + ", ".join(f"{x:+.0f}" for x in c["peak_error_pct"])
                       + f" %; RMS {c['rms_bw']:.2f} BW over {c['frames']} rising frames; direction median {c['median_angle_deg']:.1f} deg;"
                       f" {c['unsolved']} frames without OpenSim solution")  # fmt: skip

@@ -19,7 +19,7 @@ from engine.inverse import HipForcesSettings, hip_forces
 from engine.inverse.reactions import PLATES_VALIDATION
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tools" / "inverse"))
-from plates_validation import feet_setup_xml, grf_comparison, opensim_comparison  # noqa: E402
+from plates_validation import WITHOUT_FLOOR, feet_setup_xml, grf_comparison, opensim_comparison  # noqa: E402
 
 GOLDEN = Path(__file__).parent / "data" / "sts_plates"
 
@@ -112,11 +112,6 @@ def test_the_cli_prints_each_rise(plates_dir, tmp_path, capsys):
 def _golden(trial: str, suffix: str = "") -> dict:
     return json.loads((GOLDEN / f"opensim_{trial}{suffix}.json").read_text())
 
-
-#: OpenSim's SO with every muscle's activation lower bound 0 instead of the model's Millard
-#: ``minimum_activation`` 0.01 (``make_opensim_plates_sts_golden.py --min-activation 0``): the same
-#: problem as ours (eq. 3.15, f ≥ 0)
-WITHOUT_FLOOR = "_min_activation_0"
 
 
 def test_against_opensim_static_optimisation_and_joint_reaction(sts1):
