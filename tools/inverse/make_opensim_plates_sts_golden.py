@@ -1,7 +1,7 @@
 """OFFLINE (needs ``opensim==4.6``, installed by ``make bench``): OpenSim's own static optimisation
 and joint reaction on the measured-plate sit-to-stand trials of OpenCap LabValidation subject 4.
 
-    .venv/bin/python tools/inverse/make_opensim_plates_sts_golden.py [--trials STS1 ...]
+    .venv/bin/python tools/inverse/make_opensim_plates_sts_golden.py [--trials STS1 ...] [--min-activation 0]
 
 Same model (``Models/optimized_scale_and_markers.osim``, Rajagopal with its 80 wrapped muscles),
 same motion (``IK/<trial>_ik.mot``, 6 Hz) and the same loads as ``hip_forces`` with measured
@@ -16,7 +16,11 @@ muscles at full activation); then JointReaction of hip_r and hip_l on the femur,
 Each rise only (0.2 s before seat-off to 0.1 s after standing, every 2nd frame: OpenSim's SO
 with wrapped paths is slow). Writes ``tests/engine/inverse/data/sts_plates/opensim_<trial>.json``
 (forces rounded to 0.1 N) with the times OpenSim's optimiser found no solution and the largest
-reserve per leg coordinate.
+reserve per leg coordinate. Every muscle's activation is bounded below by the model's Millard
+``minimum_activation`` (0.01), which OpenSim's SO takes as the lower bound; ``--min-activation 0``
+bounds it at 0 instead (the problem of eq. 3.15, as ours) and writes
+``opensim_<trial>_min_activation_0.json`` (docs/validation.md, "The RMS gap is OpenSim's 1 %
+activation floor"); ~40–60 s a rise on the loaded machine.
 """
 
 from __future__ import annotations
