@@ -203,6 +203,7 @@ def test_a_lost_subtask_is_queued_again_then_failed_after_its_attempts(live, ten
     failed instead (the parent then fails the job); one within its lease is left alone."""
     from backend.db.models import Job, JobStatus, KneeLoadCase, KneeSubtask
     from backend.db.session import session_scope
+    from engine.knee.implant import default_implant
     from tests.conftest import activate
     from worker.runners.knee.fanout import MAX_ATTEMPTS, _requeue_lost
 
@@ -213,7 +214,7 @@ def test_a_lost_subtask_is_queued_again_then_failed_after_its_attempts(live, ten
         session.add(job)
         session.flush()
         case = KneeLoadCase(job_id=job.id, organisation_id=tenant.organisation_id, loads={}, ligaments="dm",
-                            initial_unknowns={"values": []})
+                            initial_unknowns={"values": []}, implant=default_implant().to_json_dict())
         session.add(case)
         session.flush()
         now = datetime.now(UTC)

@@ -38,7 +38,7 @@ def _upload(client, tenant, shared_data) -> dict:
 
 def _seed_loads_job(stack, tenant, implant_id: str, loads) -> uuid.UUID:
     """A succeeded knee_evaluation with the synthetic loads stored (no warm start), for ``loads_job_id``."""
-    from backend.db.models import Job, JobStatus, KneeLoadCase
+    from backend.db.models import Job, JobStatus, KneeImplant, KneeLoadCase
     from backend.db.session import session_scope
     from tests.conftest import activate
 
@@ -53,7 +53,8 @@ def _seed_loads_job(stack, tenant, implant_id: str, loads) -> uuid.UUID:
         session.add(job)
         session.flush()
         session.add(KneeLoadCase(job_id=job.id, organisation_id=tenant.organisation_id, loads=loads.to_dict(),
-                                 ligaments="dm", initial_unknowns={"values": []}))
+                                 ligaments="dm", initial_unknowns={"values": []},
+                                 implant=session.get(KneeImplant, uuid.UUID(implant_id)).geometry))
         return job.id
 
 
