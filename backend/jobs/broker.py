@@ -11,6 +11,7 @@ from celery import Celery
 from kombu import Exchange, Queue
 
 from backend.core.config import Settings, get_settings
+from backend.jobs.filesystem_transport import TRANSPORT as WHOLE_MESSAGE_FILESYSTEM
 from backend.jobs.queues import DEFAULT_QUEUE, QUEUES
 
 #: hard ceiling for one job; the longest predictive solve is minutes, not hours
@@ -38,6 +39,8 @@ def make_celery(settings: Settings, include: Sequence[str] = ()) -> Celery:
         # Redelivery of an unacknowledged message only after the longest job could have finished.
         transport_options = {"visibility_timeout": 2 * JOB_TIME_LIMIT_S}
     app.conf.update(
+        # the filesystem transport with whole-message writes (backend.jobs.filesystem_transport)
+        broker_transport=WHOLE_MESSAGE_FILESYSTEM if settings.embedded_broker else None,
         broker_transport_options=transport_options,
         broker_connection_retry_on_startup=True,
         task_ignore_result=True,
