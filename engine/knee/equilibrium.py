@@ -23,13 +23,14 @@ Method: Levenberg–Marquardt-damped Newton on the scaled residual (forces / bod
 (body weight × 0.05 m)), with a forward-difference Jacobian evaluated as one vectorised batch of 12
 states, and a line search over five step lengths (also one batch). A frame converges when every
 scaled residual is below ``tolerance`` (default 1e-3: 0.1 % of body weight). Frames are solved
-outward from the least-flexed one, each from a secant prediction of its two solved neighbours, or
-failing that from its neighbour with flexion jumps above ``max_flexion_step_deg`` bridged by
-intermediate solves. Given a previous solution (``initial``: a perturbed placement), all frames
-are solved at once as one batch; a frame whose answer moved more than 15° or 10 mm from its guess
-is re-solved by continuation (a poor guess can reach a spurious equilibrium, e.g. the patella
-proximal of the trochlea). An unconverged frame keeps its
-``converged=False`` flag and is excluded by ``KneeFrames.usable``.
+outward from the least-flexed one, each from a secant prediction of its two solved neighbours
+(kept only if it converged within 15° / 10 mm of its neighbour's answer: where the neighbours differ
+much, as across seat-off, the prediction can land on a second equilibrium), or failing that from its
+neighbour with flexion jumps above ``max_flexion_step_deg`` bridged by intermediate solves. Given a
+previous solution (``initial``: a perturbed placement), all frames are solved at once as one batch;
+a frame whose answer moved more than 15° or 10 mm from its guess is re-solved by continuation (a
+poor guess can reach a spurious equilibrium, e.g. the patella proximal of the trochlea). An
+unconverged frame keeps its ``converged=False`` flag and is excluded by ``KneeFrames.usable``.
 
 Simplifications (documented choices): muscle lines are straight from the knee body's path point to
 the adjacent path point (DM's wrap surfaces are not used); the rectus femoris origin (pelvis) and
@@ -587,7 +588,11 @@ def solve_frames(
             # secant predictor along the frames, then a direct solve; bridging below if it fails
             guess = 2 * x_all[neighbour] - x_all[before]
             x, ok_k, it, res = solve_one(model, flexion[k], _frame_loads(loads, k, weight), guess, options)
-            if ok_k:
+            # the predictor extrapolates the neighbours' change; where they differ much (seat-off) it
+            # can throw the solve onto a second equilibrium far from the neighbour (measured: the patella
+            # 20 mm posterior of the groove in seated frames, jw_calibrated), so the answer must stay
+            # as near its neighbour as a warm start must stay near its guess
+            if ok_k and np.all(np.abs(x - x_all[neighbour]) <= _FAR_FROM_GUESS):
                 x_all[k], ok[k], iterations[k], worst[k] = x, True, iterations[k] + it, res
                 continue
             iterations[k] += it
