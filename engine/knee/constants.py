@@ -26,8 +26,8 @@ LIGAMENT_SETS = ("jw_calibrated", "dm", "thesis")
 #: files: ``ligaments.CALIBRATED_SETS``)
 CALIBRATED_LIGAMENT_SETS = ("jw_calibrated",)
 #: the set of a patient without measured knee forces (the CLI's, the co-simulation's and the knee jobs'
-#: default). Not ``jw_calibrated`` (measured 2026-12-25): for a JW-like patient (male body table) its
-#: co-simulated rise does not settle, the seated frames before seat-off (98-101°) cycling with period 3
-#: (docs/validation.md, "The product's default ligament set"; the strict xfail
-#: ``test_cosimulation.py::test_jw_calibrated_co_simulation_converges_like_dm``)
+#: default). Still ``dm``: ``jw_calibrated`` now converges like it for a JW-like patient (5 passes each, measured
+#: 2026-12-25, ``test_cosimulation.py::test_jw_calibrated_co_simulation_converges_like_dm``), but the figures the
+#: page and the PDF state (``validation_statements``), the §5.7 directions and the sensitivity tables are
+#: measured on ``dm`` and not yet re-measured on it (docs/validation.md, "The product's default ligament set")
 DEFAULT_LIGAMENT_SET = "dm"

@@ -13,9 +13,9 @@ Each measured figure is checked against what the model gives now by the test tha
   test_per_millimetre_the_lateral_ligaments_are_the_stiffer_on_dms_attachments``;
 - the knee on one adult's recorded rises with measured plates: ``tests/engine/inverse/test_plates_knee.py::
   test_stated_recorded_rise_figures_are_measured``;
-- that the set calibrated on JW's gait does not settle in the co-simulated rise of a patient like his:
-  ``tests/engine/knee/test_cosimulation.py::test_jw_calibrated_co_simulation_converges_like_dm`` (a strict
-  xfail carrying the measured passes) and ``::test_jw_calibrated_movement_converges``;
+- that the set calibrated on JW's gait settles in the co-simulated rise of a patient like his as DM's set
+  does (measured 2026-12-25: 5 passes each): ``tests/engine/knee/test_cosimulation.py::
+  test_jw_calibrated_co_simulation_converges_like_dm`` and ``::test_jw_calibrated_movement_converges``;
 - how many of the thesis's stated directions hold: ``tests/engine/knee/test_knee_placement_directions.py::
   test_stated_count_of_directions_that_hold`` (with the strict xfails of the cases that do not).
 
@@ -124,8 +124,7 @@ def limitations() -> list[str]:
         "By default the DM model's ligaments at their nominal slack lengths; the patient's own measured knee "
         "forces, when given, calibrate them for the plan. The set calibrated on the measured knee forces of the "
         "thesis's patient walking can be chosen instead: its calibration is on gait, not on rising from a chair "
-        "(a use across activities), and for a patient like the thesis's its co-simulated rise does not settle "
-        "in the seated frames before seat-off, which is why it is not the default."),
+        "(a use across activities), and the figures stated here were measured with the DM model's ligaments."),
         ("Loads: a predicted sit-to-stand of a sagittal, symmetric model (thesis chapter 4) co-simulated with a "
         "knee model free in 12 directions (tibia and kneecap, 6 each), with the frontal-plane knee load of a "
         "symmetric stance added and the muscle tensions scaled so that this knee carries the knee moment. For a "

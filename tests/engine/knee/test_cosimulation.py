@@ -61,8 +61,8 @@ def jw(dm):
 @pytest.fixture(scope="module")
 def jw_thesis(jw, dm):
     """Table 5.1's bundles, slack lengths re-referenced to DM's strains (the default since issue 22),
-    on the same prediction: Psi settles in 14 passes (measured), one seated frame before seat-off
-    (0.48 s, the knee nearly unloaded at 100 deg) does not converge, every frame of the movement does."""
+    on the same prediction: Psi settles in 6 passes and every frame converges (measured 2026-12-25, the
+    same before and after the 12-DoF solve's neighbour check)."""
     return co_simulate(JW, age_years=JW_AGE, dm=dm, solution=jw[0].prediction, ligaments="thesis",
                        max_iterations=16)
 
@@ -222,26 +222,39 @@ def test_jw_both_compartments_carry_load_in_standing(jw, jw_thesis, ligaments):
     assert np.all((share > 0.5) & (share < 0.8)), share
 
 
-@pytest.mark.xfail(strict=True, reason="measured 2026-12-25: sek-not-converged after 10 passes (5 for dm); from "
-                   "pass 4 the seated frames before seat-off (0.57-0.80 s, 98-101 deg) cycle with period 3: the "
-                   "frame at 0.735 s (100.1 deg) fails in 4 of 10 passes (residual 0.2), the unbalanced flexion "
-                   "moment returns to 43 N m, the flexion balance's tension scale reaches 8.3 and the frame at "
-                   "0.568 s keeps -120 N m and 3.71 BW; 30 passes repeat the cycle. Why dm stays "
-                   "DEFAULT_LIGAMENT_SET (docs/validation.md, 'The product's default ligament set')")
 def test_jw_calibrated_co_simulation_converges_like_dm(jw, jw_calibrated):
-    """Issue 22 asks for the calibrated set as the product's default: it would have to converge as dm does
-    for the thesis's patient (the loop settled, every frame converged, no more passes than dm's)."""
-    from engine.knee.constants import DEFAULT_LIGAMENT_SET
-
-    assert DEFAULT_LIGAMENT_SET == "dm"
+    """Issue 22 asks for the calibrated set as the product's default: it has to converge as dm does for
+    the thesis's patient (the loop settled, every frame converged, no more passes than dm's). Measured
+    2026-12-25: 5 passes (dm 5), largest unbalanced flexion moment per pass 7.8, 2.1, 0.88, 0.51, 0.24 N m.
+    Before the 12-DoF solve kept a secant-predicted frame only near its neighbour (``equilibrium.
+    solve_frames``) it did not: the seated frames continued from seat-off landed on a second equilibrium
+    (the patella 20 mm posterior of the groove), the flexion balance scaled their tensions up to 8.3
+    and they cycled with period 3 for 30 passes (docs/validation.md, "The product's default ligament set")."""
     assert jw_calibrated.converged, jw_calibrated.status
+    assert jw_calibrated.frames.converged.all()
     assert jw_calibrated.iterations <= jw[0].iterations
 
 
+@pytest.mark.parametrize("ligaments", ["dm", "jw_calibrated"])
+def test_jw_seated_frames_keep_the_patella_in_the_groove(jw, jw_calibrated, ligaments):
+    """The seated frames before seat-off (97-101 deg of flexion) at the fixed point: the patella within
+    10 mm of one front-to-back position (measured: dm -4.5 to 1.1 mm, jw_calibrated -6.1 to -0.8 mm in
+    femur_r's x; on the second equilibrium it sat at -24 to -36 mm), and the flexion balance's tension
+    scale within the muscles' strengths (measured largest: dm 1.15, jw_calibrated 1.26; 8.3 on the
+    second equilibrium)."""
+    result = jw[0] if ligaments == "dm" else jw_calibrated
+    seated = result.frames.time_s < result.loads.movement_window_s[0]
+    assert seated.sum() >= 20
+    pf_tx_mm = 1e3 * result.frames.pf_q[seated, 3]
+    assert pf_tx_mm.max() - pf_tx_mm.min() <= 10.0, pf_tx_mm
+    assert pf_tx_mm.min() > -10.0, pf_tx_mm
+    assert result.motion_loads.within_strength.all()
+    assert result.motion_loads.tension_scale.max() < 1.5
+
+
 def test_jw_calibrated_movement_converges(jw, jw_calibrated):
-    """What does hold with ``jw_calibrated`` (measured 2026-12-25), although Psi does not settle: every
-    frame of the last pass converged, the seat-off peak 3.12 BW at 95 deg (dm 3.06) and the medial share near
-    extension 0.65-0.72 (dm 0.69-0.74): both compartments loaded."""
+    """With ``jw_calibrated`` (measured 2026-12-25): every frame converged, the seat-off peak 3.05 BW at
+    95 deg (dm 3.06), the medial share near extension 0.65-0.72 (dm 0.69-0.74): both compartments loaded."""
     result = jw_calibrated
     moving = movement_mask(result.loads)
     assert result.frames.converged[moving].all() and result.frames.converged.all()
@@ -250,6 +263,7 @@ def test_jw_calibrated_movement_converges(jw, jw_calibrated):
     low, high = stated.CHAIR_RISE_PEAK_FORCE_BW
     assert low <= total[peak] <= high, total[peak]
     assert abs(result.frames.knee_flexion_deg[peak] - stated.PEAK_FORCE_FLEXION_DEG) <= 1.0
+    assert int(np.argmax(total)) == peak  # no seated frame above the seat-off peak (3.71 BW before)
     share = result.medial_fraction()[result.frames.knee_flexion_deg < 10.0]
     assert np.all((share > 0.5) & (share < 0.8)), share
 
