@@ -88,11 +88,14 @@ def test_kombus_own_transport_dies_on_that_file(folders):
         queue.close()
 
 
-def test_the_product_broker_uses_it():
+def test_the_product_broker_uses_it(tmp_path):
+    """The embedded broker (no ``BROKER_URL``) takes this transport; a Redis URL keeps kombu's Redis."""
     from backend.core.config import get_settings
     from backend.jobs.broker import make_celery
 
-    settings = get_settings()
-    assert settings.embedded_broker
-    with make_celery(settings).connection_for_write() as connection:
+    embedded = get_settings().model_copy(update={"broker_url": "filesystem://", "var_dir": tmp_path})
+    assert embedded.embedded_broker
+    with make_celery(embedded).connection_for_write() as connection:
         assert isinstance(connection.transport, filesystem_transport.Transport)
+    redis = embedded.model_copy(update={"broker_url": "redis://127.0.0.1:6379/0"})
+    assert make_celery(redis).conf.broker_transport is None
