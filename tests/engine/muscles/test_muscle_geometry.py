@@ -278,3 +278,17 @@ def test_committed_bundle_tables_reproduce_from_committed_samples(samples):
                                            exps, False)
         committed = table.length_coefficients_m[[rows[tuple(e)] for e in exps], u]
         np.testing.assert_allclose(committed, coefficients, rtol=1e-8, atol=1e-12)
+
+
+def test_the_glmax_bundles_set_is_the_thesis_set_but_for_glmax():
+    """The two generated unit sets state each shared unit once in substance: every unit other than
+    glmax has the same parameters in both, and glmax's three bundles together have its strength."""
+    from engine.muscles import hip_units
+
+    thesis = {m.name: m for m in hip_units("thesis")}
+    bundles = {m.name: m for m in hip_units(BUNDLES)}
+    shared = set(thesis) - {"glmax"}
+    assert shared < set(bundles) and set(bundles) - shared == {"glmax1", "glmax2", "glmax3"}
+    assert all(bundles[name] == thesis[name] for name in shared)
+    total_n = sum(bundles[f"glmax{i}"].max_isometric_force_N for i in (1, 2, 3))
+    assert total_n == pytest.approx(thesis["glmax"].max_isometric_force_N, rel=1e-9)
