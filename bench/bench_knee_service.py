@@ -105,11 +105,13 @@ def _plan(client, headers, patient_id):  # noqa: ANN001, ANN202
     plan = client.post("/api/v1/plans", headers=headers, json={
         "patient_id": patient_id, "knee": {"preset": 4, "max_iterations": 5}}).json()
     plan = _wait(client, headers, f"/api/v1/plans/{plan['id']}")
-    if plan["status"] != "succeeded":
+    # a plan whose every step ran has a result to read; "needs review" (here: the placement search
+    # stops at its 5 iterations) is such a plan, and its reasons are printed with the time
+    if plan["status"] not in ("succeeded", "needs_review"):
         raise RuntimeError(f"TKA plan {plan['status']}: {plan['progress_message']}")
     result = client.get(f"/api/v1/plans/{plan['id']}/result", headers=headers)
     elapsed = time.perf_counter() - started
-    print(f"TKA plan: {elapsed:.1f} s, steps {[j['plan_step'] for j in plan['jobs']]}")
+    print(f"TKA plan: {elapsed:.1f} s, {plan['progress_message']}; steps {[j['plan_step'] for j in plan['jobs']]}")
     return elapsed, result.json()
 
 

@@ -260,6 +260,34 @@ FINISHED_WORDS = {PlanStatus.succeeded: "Plan complete",
 RESULT_STATUSES = (PlanStatus.succeeded, PlanStatus.needs_review)
 
 
+#: an undefined index in words: why it is undefined
+UNDEFINED_WORDS = {"I_LD": ("a compartment carries no load", "the load distribution"),
+                   "I_LB": ("one side's ligaments are all slack", "the ligament balance")}
+
+
+def _sensitivity_reasons(effects: list[dict]) -> list[str]:
+    """Why the sensitivity study needs review, per small move of a component (an effect is one move's
+    change in one flexion band): moves whose knee positions could not be solved, and moves solved
+    everywhere but with an index undefined at some positions (the band means leave those out)."""
+    moves: dict[tuple, dict] = {}
+    for e in effects:
+        move = moves.setdefault((e.get("component"), e.get("dof"), e.get("step")), {"unsolved": False, "undefined": set()})
+        move["unsolved"] |= not e.get("solver_converged", e.get("converged", True))
+        move["undefined"] |= {name for name, frames in (e.get("undefined_frames") or {}).items() if frames}
+    reasons = []
+    unsolved = sum(m["unsolved"] for m in moves.values())
+    if unsolved:
+        reasons.append(f"{unsolved} of the {len(moves)} small moves of the sensitivity study "
+                       f"{'leaves' if unsolved == 1 else 'leave'} knee positions that could not be solved (the band "
+                       "means leave them out)")
+    for name, (condition, index) in UNDEFINED_WORDS.items():
+        count = sum(name in m["undefined"] and not m["unsolved"] for m in moves.values())
+        if count:
+            reasons.append(f"in {count} of the {len(moves)} small moves of the sensitivity study {condition} at some "
+                           f"knee positions, where {index} is undefined (the band means leave those positions out)")
+    return reasons
+
+
 def review_reasons(jobs: list[Job]) -> list[str]:
     """Why a plan whose every step ran needs a surgeon's review: each solve that did not converge, in
     words (the knee's co-simulation, its 12-DoF solves, the placement optimiser; the hip's
@@ -280,9 +308,7 @@ def review_reasons(jobs: list[Job]) -> list[str]:
                            "could not be solved (the band means leave them out)")
     sensitivity = by_step.get("knee:sensitivity")
     if sensitivity is not None and not sensitivity.get("converged", True):
-        failed = sum(not e.get("converged", True) for e in sensitivity.get("effects") or [])
-        reasons.append(f"{failed} of {len(sensitivity.get('effects') or [])} effects of the sensitivity study rest on "
-                       "knee positions that could not be solved")
+        reasons += _sensitivity_reasons(sensitivity.get("effects") or [])
     placement = by_step.get("knee:placement")
     if placement is not None and not placement.get("converged", True):
         reasons.append("the search for the knee placement did not converge"

@@ -20,10 +20,21 @@ def _job(step: str, kind: str, status: JobStatus, result: dict | None = None, pr
                started_at=NOW - timedelta(seconds=started_s_ago) if started_s_ago is not None else None)
 
 
+def _effects(unsolved=(), undefined_I_LB=()) -> list[dict]:
+    """A sensitivity result's 72 effects: 24 small moves × 3 bands; the moves numbered in ``unsolved``
+    leave a position unsolved, those in ``undefined_I_LB`` are solved with I_LB undefined at frame 38."""
+    moves = [(c, d, s) for c in ("femoral", "tibial") for d in ("anterior", "superior", "lateral", "abduction",
+                                                                "internal", "flexion") for s in (1.0, -1.0)]
+    return [{"component": c, "dof": d, "step": s, "band": band, "solver_converged": k not in unsolved,
+             "undefined_frames": {"I_LD": [], "I_LB": [38] if k in undefined_I_LB else []},
+             "converged": k not in unsolved and k not in undefined_I_LB}
+            for k, (c, d, s) in enumerate(moves) for band in ("low", "mid", "high")]
+
+
 def _knee_jobs(co_converged=True, frames=(), sensitivity=True, placement=True) -> list[Job]:
     evaluation = {"co_simulation": {"converged": co_converged, "iterations": 10, "last_sek_change_mm": 3.09},
                   "unconverged_frames": list(frames), "frames": [{}] * 26}
-    effects = [{"converged": sensitivity or i % 3} for i in range(72)]
+    effects = _effects(unsolved=() if sensitivity else range(0, 24, 3))
     return [_job("knee:evaluation", "knee_evaluation", JobStatus.succeeded, evaluation),
             _job("knee:sensitivity", "knee_sensitivity", JobStatus.succeeded, {"converged": sensitivity, "effects": effects}),
             _job("knee:placement", "knee_placement", JobStatus.succeeded,
@@ -39,10 +50,25 @@ def test_each_unconverged_solve_is_a_reason_in_words():
     assert len(reasons) == 4, reasons
     assert "still moving by 3.09 mm (tolerance 0.1 mm)" in reasons[0]
     assert reasons[1].startswith("2 of 26 knee positions")
-    assert reasons[2].startswith("24 of 72 effects")
+    assert reasons[2].startswith("8 of the 24 small moves of the sensitivity study leave knee positions that could "
+                                 "not be solved")
     assert "iteration limit" in reasons[3]
     for text in reasons:  # surgeon-facing: no internal names
         assert not any(word in text for word in ("SEK", "IPOPT", "L-BFGS-B", "_mm", "knee:"))
+
+
+def test_a_solved_move_with_an_undefined_index_is_not_called_unsolved():
+    """A small move solved at every position but with one side's ligaments slack at some (I_LB
+    undefined there, thesis eq. 5.13's logarithm) is reported as that, not as positions that could not
+    be solved; a move both unsolved and undefined counts once, as unsolved."""
+    jobs = _knee_jobs()
+    jobs[1].result = {"converged": False, "effects": _effects(unsolved=(0,), undefined_I_LB=(0, 5, 7, 9))}
+    reasons = flow.review_reasons(jobs)
+    assert reasons == [
+        "1 of the 24 small moves of the sensitivity study leaves knee positions that could not be solved (the band "
+        "means leave them out)",
+        "in 3 of the 24 small moves of the sensitivity study one side's ligaments are all slack at some knee "
+        "positions, where the ligament balance is undefined (the band means leave those positions out)"]
 
 
 def test_progress_is_weighted_by_measured_cost_and_estimates_the_time_left():

@@ -152,6 +152,10 @@ def old_database(tmp_path, monkeypatch):
 
 
 ORGANISATION = "INSERT INTO organisations (id, name, created_at) VALUES (:id, 'o', '2026-12-20')"
+#: a finished knee sensitivity job with its stored result (:result, JSON)
+SENSITIVITY_JOB = ("INSERT INTO jobs (id, organisation_id, kind, parameters, status, progress, progress_message, "
+                   "result, queue, attempts, created_at, updated_at) VALUES (:id, :org, 'knee_sensitivity', '{}', "
+                   "'succeeded', 1.0, '', :result, 'default', 1, '2026-12-20', '2026-12-20')")
 
 
 def test_alembic_upgrade_rewrites_a_stored_result(old_database):
@@ -162,11 +166,7 @@ def test_alembic_upgrade_rewrites_a_stored_result(old_database):
     job = uuid.uuid4().hex
     with engine.begin() as conn:
         conn.execute(text(ORGANISATION), {"id": org})
-        conn.execute(text(
-            "INSERT INTO jobs (id, organisation_id, kind, parameters, status, progress, progress_message, "
-            "result, queue, attempts, created_at, updated_at) VALUES (:id, :org, 'knee_sensitivity', '{}', "
-            "'succeeded', 1.0, '', :result, 'default', 1, '2026-12-20', '2026-12-20')"),
-            {"id": job, "org": org, "result": json.dumps({"implant": "DM"})})
+        conn.execute(text(SENSITIVITY_JOB), {"id": job, "org": org, "result": json.dumps({"implant": "DM"})})
     upgrade("0011")
     with engine.connect() as conn:
         stored = json.loads(conn.execute(text("SELECT result FROM jobs")).scalar_one())
@@ -200,3 +200,33 @@ def test_a_load_case_stored_without_its_implant_gets_the_default_it_was_co_simul
         conn.execute(text("UPDATE knee_load_cases SET implant = NULL"))
     assert stored == default_implant().to_json_dict()
     assert Implant.from_json_dict(stored).to_json_dict() == stored
+
+
+def test_an_old_sensitivity_effect_keeps_what_was_said_of_it(old_database):
+    """Migration 0013: a sensitivity effect stored with only ``converged`` gets ``solver_converged`` equal
+    to it and no undefined frames (the plan then read an unconverged effect as unsolved positions; which
+    cause it was is not in the stored result), so the stored result reads under the new model and the plan
+    says of it what it said before; an effect that has the fields is left as it is."""
+    from sqlalchemy import text
+
+    from backend.jobs.kinds.knee_sensitivity import SensitivityEffect
+
+    upgrade, engine, org = old_database
+    upgrade("0012")
+    old = {"component": "femoral", "dof": "anterior", "step": 1.0, "band": "low", "d_I_LD": 0.1, "d_I_LB": None,
+           "d_alpha_VV_deg": 0.2, "n_frames": 9}
+    new = {**old, "band": "mid", "converged": False, "solver_converged": True,
+           "undefined_frames": {"I_LD": [], "I_LB": [38]}}
+    job = uuid.uuid4().hex
+    with engine.begin() as conn:
+        conn.execute(text(ORGANISATION), {"id": org})
+        conn.execute(text(SENSITIVITY_JOB), {"id": job, "org": org, "result": json.dumps({"converged": False, "effects": [
+                {**old, "converged": False}, {**old, "band": "high", "converged": True}, new]})})
+    upgrade("0013")
+    with engine.connect() as conn:
+        effects = json.loads(conn.execute(text("SELECT result FROM jobs")).scalar_one())["effects"]
+    assert [(e["solver_converged"], e["undefined_frames"]) for e in effects[:2]] == [
+        (False, {"I_LD": [], "I_LB": []}), (True, {"I_LD": [], "I_LB": []})]
+    assert effects[2] == new
+    for effect in effects:
+        SensitivityEffect.model_validate(effect)

@@ -44,7 +44,9 @@ def run(params: KneeSensitivityParameters, ctx: JobContext) -> KneeSensitivityRe
         effects += [SensitivityEffect(component=component, dof=dof, step=step, band=band,
                                       d_I_LD=deltas[band]["d_I_LD"], d_I_LB=deltas[band]["d_I_LB"],
                                       d_alpha_VV_deg=deltas[band]["d_alpha_VV_deg"],
-                                      n_frames=deltas[band]["n_frames"], converged=result.converged)
+                                      n_frames=deltas[band]["n_frames"], converged=result.converged,
+                                      solver_converged=result.solver_converged(baseline.movement),
+                                      undefined_frames=result.undefined_frames(baseline.movement))
                     for band in indices.BANDS]
     bands = {b: {k: baseline.bands[b][k] for k in indices.INDEX_NAMES} for b in indices.BANDS}
     return KneeSensitivityResult(

@@ -15,6 +15,7 @@ from backend.jobs.kinds.knee_evaluation import (
     KneeBands,
     KneeEvaluationParameters,
     KneeResultProvenance,
+    UndefinedFrames,
     check,
 )
 from backend.jobs.queues import SIMULATION_QUEUE
@@ -40,7 +41,12 @@ class SensitivityEffect(JobResultModel):
     d_I_LB: float | None
     d_alpha_VV_deg: float | None
     n_frames: int
-    converged: bool = Field(description="Every frame of the perturbed solve converged")
+    converged: bool = Field(description="Every movement frame of the perturbed solve converged and both indices "
+                            "are defined at each (``solver_converged`` and no ``undefined_frames``)")
+    solver_converged: bool = Field(description="Every movement frame of the perturbed solve converged in the "
+                                   "12-DoF solve")
+    undefined_frames: UndefinedFrames = Field(description="Solved movement frames of the perturbed solve where an "
+                                              "index is undefined (a compartment unloaded, one side's ligaments slack)")
 
 
 class SensitivityBaseline(JobResultModel):

@@ -5569,7 +5569,7 @@ export interface components {
             component: "femoral" | "tibial";
             /**
              * Converged
-             * @description Every frame of the perturbed solve converged
+             * @description Every movement frame of the perturbed solve converged and both indices are defined at each (``solver_converged`` and no ``undefined_frames``)
              */
             converged: boolean;
             /** D I Lb */
@@ -5586,10 +5586,17 @@ export interface components {
             /** N Frames */
             n_frames: number;
             /**
+             * Solver Converged
+             * @description Every movement frame of the perturbed solve converged in the 12-DoF solve
+             */
+            solver_converged: boolean;
+            /**
              * Step
              * @description ±1 mm (translations) or ±3 deg (rotations)
              */
             step: number;
+            /** @description Solved movement frames of the perturbed solve where an index is undefined (a compartment unloaded, one side's ligaments slack) */
+            undefined_frames: components["schemas"]["UndefinedFrames"];
         };
         /**
          * SpinopelvicMobility

@@ -108,6 +108,15 @@ class SubtaskResult:
         return {"converged": self.converged, "frames_converged": self.frames_converged, "I_LD": self.I_LD,
                 "I_LB": self.I_LB, "alpha_VV_deg": self.alpha_VV_deg, "solve_time_s": self.solve_time_s}
 
+    def solver_converged(self, movement) -> bool:
+        """Every frame of the movement (``movement``: (n,) bool) solved by the 12-DoF solver."""
+        return bool(np.all(np.asarray(self.frames_converged, bool)[np.asarray(movement, bool)]))
+
+    def undefined_frames(self, movement) -> dict[str, list[int]]:
+        """Solved movement frames where I_LD / I_LB are undefined (null), as ``KneeEvaluation.undefined_frames``."""
+        use = np.asarray(self.frames_converged, bool) & np.asarray(movement, bool)
+        return {name: [int(k) for k in np.flatnonzero(use) if getattr(self, name)[k] is None] for name in ("I_LD", "I_LB")}
+
     def as_series(self, time_s):
         """What the optimiser's cost reads (eq. 5.16): the engine's ``IndexSeries`` on the load
         case's frame times ``time_s`` (s)."""
