@@ -18,7 +18,9 @@ ones (rectus femoris, the hamstrings, gracilis, sartorius) are Hill-type hip uni
 knee MTGs stand for the rest (what Anderson's totals in the MTGs did: docs/validation.md,
 "Predictive problems").
 Activations are the controls, as in the thesis (no activation dynamics): this keeps the state at
-12 and the problem small, and the effort term ||a||^2 of J1/J2 is defined on them directly.
+12 and the problem small, and the effort term ||a||^2 of J1/J2 is defined on them directly. An
+experiment (``ActivationDynamics``, off by default; not in the thesis) makes them states that follow
+an excitation with first-order dynamics (De Groote et al. 2016).
 """
 
 from __future__ import annotations
@@ -72,6 +74,57 @@ class TorqueGenerator:
         stretch = -self.direction * (angle_rad - self.passive_onset_rad) / self.passive_scale_rad
         passive = self.passive_fraction * ca.log(1.0 + ca.exp(stretch)) ** 2
         return self.direction * tau0 * (activation * active_angle * active_speed + passive)
+
+
+@dataclass(frozen=True)
+class ActivationDynamics:
+    """First-order activation dynamics of De Groote et al. (2016, Ann Biomed Eng 44:2922, eq. 1 without
+    its tanh smoothing; the form of Raasch et al. 1997 and Thelen 2003), excitation e in [0, 1]:
+
+        da/dt = (e - a) / (tau_act (0.5 + 1.5 a))     for e >= a,
+        da/dt = (e - a) (0.5 + 1.5 a) / tau_deact     for e < a.
+
+    Not in the thesis (its activations are controls). The rate is monotone in e, so with e as a free
+    control in [0, 1] the reachable rates at activation a are exactly
+    [``rate_1_s(0, a)``, ``rate_1_s(1, a)``]: the transcription takes the rate as the variable and
+    bounds it so (``rate_bounds_1_s``), which is the same dynamics without an excitation variable.
+    The time constants are OpenSim's ``DeGrooteFregly2016Muscle`` defaults (15 and 60 ms).
+    """
+
+    activation_time_constant_s: float = 0.015
+    deactivation_time_constant_s: float = 0.060
+
+    def __post_init__(self) -> None:
+        if not (self.activation_time_constant_s > 0.0 and self.deactivation_time_constant_s > 0.0):
+            raise ValueError(f"activation dynamics: time constants {self.activation_time_constant_s}, "
+                             f"{self.deactivation_time_constant_s} s must be > 0")
+
+    def rate_1_s(self, excitation, activation):
+        """da/dt (1/s) for excitation e and activation a (numbers or CasADi symbols)."""
+        gain = 0.5 + 1.5 * activation
+        rising = (excitation - activation) / (self.activation_time_constant_s * gain)
+        falling = (excitation - activation) * gain / self.deactivation_time_constant_s
+        return ca.if_else(excitation >= activation, rising, falling) if isinstance(
+            excitation - activation, (ca.SX, ca.MX)) else (rising if excitation >= activation else falling)
+
+    def rate_bounds_1_s(self, activation):
+        """(slowest, fastest) da/dt at activation a: the rates with e = 0 and e = 1."""
+        gain = 0.5 + 1.5 * activation
+        return (-activation * gain / self.deactivation_time_constant_s,
+                (1.0 - activation) / (self.activation_time_constant_s * gain))
+
+    def excitation_margins(self, activation, rate_1_s):
+        """(a from below, from above): both >= 0 iff ``rate_1_s`` is reachable at ``activation`` with an
+        excitation in [0, 1]. They are the bounds of ``rate_bounds_1_s`` multiplied out (polynomial in
+        a, for the NLP): a (0.5 + 1.5 a) + tau_deact da/dt >= 0 and 1 - a - tau_act (0.5 + 1.5 a) da/dt >= 0."""
+        gain = 0.5 + 1.5 * activation
+        return (activation * gain + self.deactivation_time_constant_s * rate_1_s,
+                1.0 - activation - self.activation_time_constant_s * gain * rate_1_s)
+
+    @property
+    def rate_limits_1_s(self) -> tuple[float, float]:
+        """Bounds of da/dt over every a in [0, 1] (box bounds of the rate variable)."""
+        return -2.0 / self.deactivation_time_constant_s, 2.0 / self.activation_time_constant_s
 
 
 def _deg(x: float) -> float:

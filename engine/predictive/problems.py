@@ -54,7 +54,7 @@ import numpy as np
 
 from . import guesses as guess_library
 from . import hip_muscles
-from .actuators import BUTTOCK_CONTACT
+from .actuators import BUTTOCK_CONTACT, ActivationDynamics
 from .body import (
     BODY_PARAMETERS,
     JOINTS,
@@ -191,7 +191,10 @@ class ProblemSpec:
     ``seated_start``: starts seated at rest on the chair (the first phase in chair contact, the
     others clear of it: the lift-off constraints), else standing at rest; ``pick_up``: the stoop's
     hand target; ``hand_load_per_hand_kg``: carried in each hand in every phase (kg);
-    ``hamstring_limit_deg``: the hamstrings' range (see the field).
+    ``hamstring_limit_deg``: the hamstrings' range (see the field); ``activation_dynamics``: an
+    experiment, off (None) by default: the activations follow excitations with first-order dynamics
+    (``actuators.ActivationDynamics``; not in the thesis; measured: docs/validation.md, "A stoop a body
+    could do").
     Re-weight a goal with ``reweighted`` (``dataclasses.replace`` on the phase's goals).
     """
 
@@ -205,6 +208,7 @@ class ProblemSpec:
     #: (hip, knee) flexion in deg at which the hamstrings reach their longest: at every node no
     #: hamstring unit is longer than there (a straight-leg-raise range); None: no such limit
     hamstring_limit_deg: tuple[float, float] | None = None
+    activation_dynamics: ActivationDynamics | None = None
 
     def __post_init__(self) -> None:
         names = [ph.name for ph in self.phases]
@@ -489,7 +493,8 @@ def _build(spec: ProblemSpec, body: PatientBody | None, locked: tuple[tuple[str,
                                   final_posture_parameter=final_posture_parameter)
              for ph in spec.phases]
     tr = Transcription()
-    phases = [tr.add_phase(ph, n, bounds, layout.size, node_p) for ph, n in zip(spec.phases, nodes)]
+    phases = [tr.add_phase(ph, n, bounds, layout.size, node_p, spec.activation_dynamics)
+              for ph, n in zip(spec.phases, nodes)]
     first, last = phases[0], phases[-1]
     free = tr.free_dof
     tr.add_constraint("start.posture", first.q[free, 0] - parameters.part(p, "start_posture_rad")[free], 0.0, 0.0)
@@ -642,6 +647,7 @@ def _cold_guess(built: _Structure, start_rad: np.ndarray, final_rad: np.ndarray)
         values[f"{tag}_qd"] = np.gradient(q, t, axis=1)
         values[f"{tag}_qdd"] = np.zeros_like(q)
         values[f"{tag}_a"] = np.full((built.layout.size, ph.intervals + 1), 0.1)
+        values[f"{tag}_ad"] = np.zeros((built.layout.size, ph.intervals + 1))  # with activation dynamics
         values[f"{tag}_fx"] = np.zeros((1, ph.intervals + 1))
         values[f"{tag}_T"] = np.array([[T]])
     return values
@@ -811,6 +817,8 @@ def solve(prepared: PreparedProblem, *, warm_start: bool = True, on_progress: Pr
         values = _cold_guess(built, start_rad, final_rad)
     else:
         _shift_to_start(values, spec.phases, start_rad, final_rad if tilted else None)
+        for ph in spec.phases:  # a case stored without activation dynamics: its activations held
+            values.setdefault(f"{ph.name}_ad", np.zeros_like(values[f"{ph.name}_a"]))
     solver, monitor, solver_build_time = built.solver_factory(
         settings.warm_started() if guess.from_library else settings)
     started = time.perf_counter()

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .actuators import ActivationDynamics
 from .model import N_DOF
 from .musculoskeletal import Goals, NodeFunctions
 
@@ -95,6 +96,8 @@ class PhaseVariables:
     buttock_x_m: ca.MX | None = None
     strain: ca.MX | None = None
     chair_normal_bw: ca.MX | None = None
+    #: da/dt (1/s) at the nodes, with activation dynamics only
+    activation_rate: ca.MX | None = None
 
     @property
     def nodes(self) -> int:
@@ -143,7 +146,10 @@ class Transcription:
 
     # --- phases ---------------------------------------------------------------------------------
     def add_phase(self, spec: PhaseSpec, node: NodeFunctions, bounds: VariableBounds,
-                  n_activations: int, parameters: ca.MX) -> PhaseVariables:
+                  n_activations: int, parameters: ca.MX,
+                  activation_dynamics: ActivationDynamics | None = None) -> PhaseVariables:
+        """``activation_dynamics``: the activations become states (trapezoidal collocation of their
+        rate, continuous between phases) whose rate lies within ``ActivationDynamics.rate_bounds_1_s``."""
         n = spec.intervals + 1
         tag = spec.name
         q_lo = np.repeat(bounds.q_min_rad[:, None], n, 1)
@@ -182,6 +188,8 @@ class Transcription:
         # a locked joint is held by a constraint torque: its equation of motion is not imposed
         self.add_constraint(f"{tag}.dynamics", residual[free, :], 0.0, 0.0)
         self.add_constraint(f"{tag}.cop_and_unilateral_ground", cop, 0.0, np.inf)
+        if activation_dynamics is not None:
+            self.add_activation_dynamics(phase, activation_dynamics, bounds, h)
         integrand = node.cost.map(n)(*args)
         weights = np.zeros(n)  # trapezoidal quadrature weights on the (possibly graded) mesh
         weights[:-1] += 0.5 * fractions
@@ -191,8 +199,35 @@ class Transcription:
             prev = self.phases[-1]
             self.add_constraint(f"{tag}.continuity_q", phase.q[free, 0] - prev.q[free, -1], 0.0, 0.0)
             self.add_constraint(f"{tag}.continuity_qd", phase.qd[free, 0] - prev.qd[free, -1], 0.0, 0.0)
+            if activation_dynamics is not None:
+                active = self._active_rows(bounds)
+                self.add_constraint(f"{tag}.continuity_a", phase.a[active, 0] - prev.a[active, -1], 0.0, 0.0)
         self.phases.append(phase)
         return phase
+
+    @staticmethod
+    def _active_rows(bounds: VariableBounds) -> list[int]:
+        # a locked joint's activations are fixed at 0: rows on them alone would be empty
+        return [int(i) for i in np.flatnonzero(bounds.a_max > bounds.a_min)]
+
+    def add_activation_dynamics(self, phase: PhaseVariables, dynamics: ActivationDynamics,
+                                 bounds: VariableBounds, h: ca.MX) -> None:
+        """The rate variable ``{phase}_ad`` of ``phase.a``, trapezoidal collocation on the interval
+        lengths ``h`` (1 x N) and the excitation range (``ActivationDynamics.excitation_margins``)."""
+        tag, n = phase.spec.name, phase.nodes
+        active = self._active_rows(bounds)
+        slowest, fastest = dynamics.rate_limits_1_s
+        limit = np.zeros((bounds.a_min.size, 1))
+        lo, hi = limit.copy(), limit.copy()
+        lo[active], hi[active] = slowest, fastest
+        phase.activation_rate = self.variable(f"{tag}_ad", (bounds.a_min.size, n), lo.repeat(n, 1), hi.repeat(n, 1))
+        a, ad = phase.a[active, :], phase.activation_rate[active, :]
+        h_rows = ca.repmat(h, len(active), 1)
+        self.add_constraint(f"{tag}.collocation_a", a[:, 1:] - a[:, :-1] - h_rows / 2 * (ad[:, 1:] + ad[:, :-1]),
+                            0.0, 0.0)
+        # an excitation in [0, 1] reaches the rate
+        self.add_constraint(f"{tag}.excitation_in_range", ca.vertcat(*dynamics.excitation_margins(a, ad)),
+                            0.0, np.inf)
 
     # --- the NLP --------------------------------------------------------------------------------
     @property
