@@ -130,3 +130,16 @@ def test_a_stoop_with_activation_dynamics_keeps_every_excitation_in_range():
         gain = 0.5 + 1.5 * a
         excitation = np.where(rate >= 0, a + TAU_ACT_S * gain * rate, a + TAU_DEACT_S * rate / gain)
         assert excitation.min() >= -1e-6 and excitation.max() <= 1.0 + 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 23: Solution's series drop each later phase's first node; without "
+                   "activation dynamics the activations jump there, and the default stoop's reported peak 4.97 BW "
+                   "leaves out 5.53 BW at the same instant (measured 2026-12-25, docs/validation.md 'Activation "
+                   "dynamics at the turn')")
+def test_the_reported_peak_hip_force_is_the_largest_at_any_node():
+    solution = solve(prepare(STOOP), warm_start=False)
+    assert solution.converged
+    every_node = max(float(np.linalg.norm(ph.hip_force_head_femur_N, axis=0).max()) for ph in solution.phases)
+    reported = solution.summary()["peak_hip_contact_force_bw"] * solution.body.weight_N
+    assert reported == pytest.approx(every_node, rel=1e-3)
