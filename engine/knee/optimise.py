@@ -322,15 +322,18 @@ def optimise(
     scale: float | None = None,
     initial: np.ndarray | None = None,
     movement_only: bool | None = None,
+    batch_evaluator: BatchEvaluatorFactory | None = None,
 ) -> OptimisationResult:
     """Minimise eq. 5.16 from ``start`` (the reference placement by default), the loads held fixed.
 
     The gradients' perturbed solves go to ``evaluate_batch`` (default: ``evaluate_many`` on the
-    movement's frames of ``case``, serially; a given one solves ``case`` as it is); ``on_iteration``
-    hears of each iteration (it may raise to stop the optimisation). ``scale``: λ (default
-    ``regularisation_scale`` of the start's index cost); ``initial`` (n, 11): a warm start;
-    ``movement_only``: solve only the movement's frames inside the optimisation (default: when no
-    ``evaluate_batch`` is given; False reproduces a batch evaluator's whole-loads solves exactly)."""
+    movement's frames of ``case``, serially; a given one solves ``case`` as it is) or to the evaluator
+    ``batch_evaluator(inner_case)`` makes for the case the optimiser solves (a service's fan-out: the
+    movement's frames, as the serial default); ``on_iteration`` hears of each iteration (it may raise
+    to stop the optimisation). ``scale``: λ (default ``regularisation_scale`` of the start's index
+    cost); ``initial`` (n, 11): a warm start; ``movement_only``: solve only the movement's frames
+    inside the optimisation (default: unless ``evaluate_batch`` is given; False reproduces a batch
+    evaluator's whole-loads solves exactly)."""
     t0 = time.perf_counter()
     weights, targets = tuple(float(w) for w in weights), tuple(float(t) for t in targets)
     if len(weights) != 3 or len(targets) != 3 or min(weights) < 0:
@@ -340,11 +343,16 @@ def optimise(
     window = case.loads.movement_window_s
     x0 = np.clip((start or Placement()).as_vector(), -limit, limit)
     before = evaluate_case(case, Placement.from_vector(x0), initial=initial)
+    if evaluate_batch is not None and batch_evaluator is not None:
+        raise ValueError("give evaluate_batch (it solves the case as given) or batch_evaluator, not both")
     movement_only = evaluate_batch is None if movement_only is None else movement_only
     if movement_only and evaluate_batch is not None:
-        raise ValueError("movement_only needs the default evaluator (a batch evaluator solves the case as given)")
+        raise ValueError("movement_only needs the default evaluator or a batch_evaluator (evaluate_batch solves the "
+                         "case as given)")
     inner, keep = _movement_case(case) if movement_only else (case, None)
     inner_initial = before.frames.unknowns if keep is None else before.frames.unknowns[keep]
+    if batch_evaluator is not None:
+        evaluate_batch = batch_evaluator(inner)
     if evaluate_batch is None:
         def evaluate_batch(placements, initial):
             return evaluate_many(inner, placements, initial=initial)
@@ -423,8 +431,8 @@ def optimise_recosimulated(
     """Eq. 5.16 with the loads re-co-simulated at the optimum until the placement settles (module
     docstring). ``case`` holds the loads co-simulated at the reference placement (``initial``: their
     unknowns). λ is fixed by the first round. ``batch_evaluator(round_case)``: each round's
-    ``evaluate_batch`` (``optimise``), made for that round's loads (a service's fan-out); None: the
-    serial default on the movement's frames. ``on_iteration`` hears every round's iterations (each
+    evaluator of the gradients' solves (``optimise``), made for the movement's frames of that round's
+    loads (a service's fan-out); None: the serial default on the same frames. ``on_iteration`` hears every round's iterations (each
     round counts from 1); ``on_recosimulation(n, final)`` before each re-co-simulation (n from 1;
     final: the one at the final placement, which only prices it, no optimisation follows). The round that confirms the placement (it moved less
     than ``tolerance``) starts at the previous optimum: its line search finding no lower cost there
@@ -433,11 +441,8 @@ def optimise_recosimulated(
     the placement to have settled within ``max_rounds`` re-co-simulations and each of them to have
     converged; ``recosimulation`` records every round."""
     t0 = time.perf_counter()
-    def batch(round_case):
-        return None if batch_evaluator is None else batch_evaluator(round_case)
-
     first = optimise(case, weights, targets, bounds_mm, bounds_deg, max_iterations, initial=initial,
-                     on_iteration=on_iteration, evaluate_batch=batch(case))
+                     on_iteration=on_iteration, batch_evaluator=batch_evaluator)
     scale = first.regularisation_scale
     window0 = case.loads.movement_window_s
     rounds = []
@@ -464,7 +469,7 @@ def optimise_recosimulated(
         final_eval, final_case = here, new_case
         nxt = optimise(new_case, weights, targets, bounds_mm, bounds_deg, max_iterations, start=current.placement,
                        scale=scale, initial=here.frames.unknowns, on_iteration=on_iteration,
-                       evaluate_batch=batch(new_case))
+                       batch_evaluator=batch_evaluator)
         evaluations += nxt.evaluations
         lbfgs_iterations += nxt.iterations
         trials_ok &= nxt.trial_solves_converged

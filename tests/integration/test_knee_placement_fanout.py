@@ -8,9 +8,14 @@ co-simulation runs once per test (the placement job re-runs its prediction once)
 
 from __future__ import annotations
 
+import json
 import uuid
 
+import numpy as np
 import pytest
+
+from engine.knee.evaluate import movement_mask
+from engine.knee.loads import KneeLoads
 
 from tests.conftest import activate, wait_for
 from tests.integration.conftest import job_when
@@ -105,7 +110,11 @@ def test_a_placement_fans_out_its_gradients_and_equals_the_serial_optimum(live, 
     # both rounds fanned their gradients out, each on its own loads: the stored ones, then the re-co-simulated
     batch_loads = load_cases(job_id)
     assert len(batch_loads) == fan_out["batches"] and len(set(batch_loads)) == 2
-    assert batch_loads[0] == load_cases(loads_job_id)[0]
+    # the first on the stored loads' movement frames (what eq. 5.16 reads), as the engine's serial optimiser
+    stored_loads_ = KneeLoads.from_dict(json.loads(load_cases(loads_job_id)[0]))
+    movement = stored_loads_.frames(np.flatnonzero(movement_mask(stored_loads_)))
+    assert batch_loads[0] == json.dumps(movement.to_dict(), sort_keys=True)
+    assert movement.n_frames < stored_loads_.n_frames
 
     # per-iteration progress is checked in tests/engine/knee/test_knee_optimise_batch.py; a poll here
     # sees only some of the messages (the next gradient's replace them within milliseconds)
@@ -115,9 +124,8 @@ def test_a_placement_fans_out_its_gradients_and_equals_the_serial_optimum(live, 
 
     # the first round, serial, in this process, on the same stored loads and warm start
     prepared = stored_case(uuid.UUID(loads_job_id), "dm", job_implant(None, None))
-    # the fan-out solves every frame of the loads; the serial default solves the movement's only (issue 22)
-    serial = optimise(prepared.case, PRESETS[4], bounds_mm=1.5, max_iterations=2, movement_only=False,
-                      initial=prepared.initial_unknowns)
+    # the fan-out solves the movement's frames, as the serial default does
+    serial = optimise(prepared.case, PRESETS[4], bounds_mm=1.5, max_iterations=2, initial=prepared.initial_unknowns)
     for component, dofs in serial.placement.to_dict().items():
         assert record["rounds"][0]["displacement"][component] == pytest.approx(dofs, abs=1e-6), component
     assert result["fixed_load_cost_after"] == pytest.approx(serial.cost_after, rel=1e-9)

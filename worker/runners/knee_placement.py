@@ -8,8 +8,8 @@ optimum on the reference placement's loads (what this job reported before re-co-
 
 On a knee_evaluation's stored loads (``loads_job_id``) the first round uses them; the prediction a
 re-co-simulation starts from is not stored, so it is re-run once here (``recosimulation_base``).
-Each round's gradients (12 forward-difference solves) are fanned out as sub-tasks over every live
-worker (``worker.runners.knee.fanout``; the parent works on them too); the current point of each
+Each round's gradients (12 forward-difference solves of the movement's frames, as the engine's serial
+optimiser solves them) are fanned out as sub-tasks over every live worker (``worker.runners.knee.fanout``; the parent works on them too); the current point of each
 iteration and the re-co-simulations are solved by the parent. Progress names the round and the
 iteration and never goes back; cancellation is observed at every solve of the parent, at every
 poll of a batch (which then cancels the batch's sub-tasks) and between a re-co-simulation's passes."""
