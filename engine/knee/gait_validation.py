@@ -105,12 +105,19 @@ class GaitLoads:
     reserve_Nm: np.ndarray  # (n, k) SO reserve torques about SO_COORDINATES
     so_converged: np.ndarray  # (n,)
     exponent: float = 2.0
+    so_coordinates: tuple[str, ...] = SO_COORDINATES
 
 
-def static_optimisation(cycle: JWCycle, strengths_N: np.ndarray, exponent: float = 2.0):
-    """Per-frame SO of the 44 muscles about ``SO_COORDINATES`` (Σ activation^exponent, activation <= 1)."""
-    arms = np.stack([cycle.moment_arms[c] for c in SO_COORDINATES], axis=2)  # (n, 44, k)
-    tau = np.stack([cycle.net_load[c] for c in SO_COORDINATES], axis=1)
+def static_optimisation(cycle: JWCycle, strengths_N: np.ndarray, exponent: float = 2.0,
+                        coordinates: tuple[str, ...] = SO_COORDINATES):
+    """Per-frame SO of the 44 muscles about ``coordinates`` (Σ activation^exponent, activation <= 1).
+    ``SO_COORDINATES + ("knee_adduction",)`` puts the whole knee adduction moment on the muscles
+    (JW's adduction moment arms), leaving none of it to the contacts and ligaments."""
+    unknown = [c for c in coordinates if c not in cycle.net_load or c not in cycle.moment_arms]
+    if unknown:
+        raise ValueError(f"{cycle.name}: no net load or moment arms for {unknown}")
+    arms = np.stack([cycle.moment_arms[c] for c in coordinates], axis=2)  # (n, 44, k)
+    tau = np.stack([cycle.net_load[c] for c in coordinates], axis=1)
     return solve_static_optimisation(arms, strengths_N, tau, exponent=exponent)
 
 
@@ -128,9 +135,11 @@ def _moment_from_generalised(model: KneeModel, flexion_rad: np.ndarray, g_dm: np
     return np.linalg.solve(a, g_dm[..., None])[..., 0]
 
 
-def gait_loads(cycle: JWCycle, model: KneeModel, strengths_N: np.ndarray, exponent: float = 2.0) -> GaitLoads:
+def gait_loads(cycle: JWCycle, model: KneeModel, strengths_N: np.ndarray, exponent: float = 2.0,
+               so_coordinates: tuple[str, ...] = SO_COORDINATES) -> GaitLoads:
     """KneeLoads of one cycle (module docstring, steps 1–2)."""
-    so = static_optimisation(cycle, strengths_N, exponent)
+    so_coordinates = tuple(so_coordinates)
+    so = static_optimisation(cycle, strengths_N, exponent, so_coordinates)
     forces = np.maximum(so.muscle_forces_N, 0.0)
     muscles = list(cycle.muscles)
     shank_side = np.array([m not in QUADRICEPS for m in muscles])
@@ -148,7 +157,7 @@ def gait_loads(cycle: JWCycle, model: KneeModel, strengths_N: np.ndarray, expone
             tensions[:, i] = np.maximum(forces[:, muscles.index(name[:-2])], tone_N)
     loads = KneeLoads(cycle.time_s, flexion_deg, KNEE_MUSCLES, tensions, force, moment, JW_MASS_KG,
                       f"JW gait {cycle.name}: inverse dynamics from force plates, static optimisation of 44 muscles")
-    return GaitLoads(cycle, loads, forces, so.reserve_torques_Nm, so.converged, float(exponent))
+    return GaitLoads(cycle, loads, forces, so.reserve_torques_Nm, so.converged, float(exponent), so_coordinates)
 
 
 def gait_model(dm, implant, ligaments, placement=None) -> KneeModel:
@@ -229,6 +238,37 @@ def determination(predicted, measured) -> float:
     """1 − SS_res / SS_tot."""
     p, m = np.asarray(predicted, float), np.asarray(measured, float)
     return float(1.0 - np.sum((p - m) ** 2) / np.sum((m - m.mean()) ** 2))
+
+
+#: phases of JW's cycles as fractions of the cycle from heel strike (Perry's; his toe-off is at ~62 %)
+GAIT_PHASES = (("loading_response", 0.0, 0.12), ("mid_stance", 0.12, 0.31), ("terminal_stance", 0.31, 0.50),
+               ("pre_swing", 0.50, 0.62), ("swing", 0.62, 1.0 + 1e-9))
+
+
+def phase_residuals(predicted_N, measured_N) -> dict:
+    """Where in the cycle a compartment's error lies: per ``GAIT_PHASES`` phase the mean and RMS of
+    predicted − measured (N), the phase's share of the cycle's sum of squared residuals, and the R²
+    (squared Pearson r) the cycle would reach were that phase predicted exactly; plus the cycle
+    fraction of the first (< 31 %) and second (31–62 %) stance peak, measured and predicted."""
+    p, m = np.asarray(predicted_N, float), np.asarray(measured_N, float)
+    fraction = np.linspace(0.0, 1.0, p.size)
+    residual = p - m
+    total = float(np.sum(residual ** 2))
+    out = {"r2": pearson_r(p, m) ** 2, "phases": {}}
+    for name, start, end in GAIT_PHASES:
+        inside = (fraction >= start) & (fraction < end)
+        exact = np.where(inside, m, p)
+        out["phases"][name] = {
+            "mean_N": float(residual[inside].mean()), "rms_N": rms(p[inside], m[inside]),
+            "share_of_ss_res": float(np.sum(residual[inside] ** 2) / total) if total > 0 else 0.0,
+            "r2_if_exact": pearson_r(exact, m) ** 2,
+        }
+    for label, start, end in (("first_peak", 0.0, 0.31), ("second_peak", 0.31, 0.62)):
+        inside = np.flatnonzero((fraction >= start) & (fraction < end))
+        out[label] = {"measured_fraction": float(fraction[inside[np.argmax(m[inside])]]),
+                      "predicted_fraction": float(fraction[inside[np.argmax(p[inside])]]),
+                      "measured_N": float(m[inside].max()), "predicted_N": float(p[inside].max())}
+    return out
 
 
 #: (label, JW coordinate, DM secondary key, sign of DM relative to JW, scale JW -> interface unit)
@@ -323,7 +363,7 @@ class CycleResult:
         out["secondary"] = secondary_scores(c, self.frames)
         reserve = np.abs(self.gait.reserve_Nm).max(axis=1)
         out["static_optimisation"] = {
-            "coordinates": list(SO_COORDINATES), "exponent": self.gait.exponent,
+            "coordinates": list(self.gait.so_coordinates), "exponent": self.gait.exponent,
             "max_reserve_Nm": round(float(reserve.max()), 4),
             "frames_with_reserve_over_1Nm": int(np.sum(reserve > 1.0)),
             "all_converged": bool(np.all(self.gait.so_converged)),
@@ -376,7 +416,8 @@ class GaitValidation:
 def validate_gait(ligaments: str = "dm", calibrate_on=DEFAULT_CALIBRATION_CYCLES, cycles=CYCLES, *,
                   implant=None, dm=None, data=None, max_calibration_iterations: int = 20,
                   calibration_bundles=CALIBRATION_BUNDLES, calibration_stride: int = CALIBRATION_STRIDE,
-                  so_exponent: float = 2.0, options: SolverOptions | None = None,
+                  so_exponent: float = 2.0, so_coordinates: tuple[str, ...] = SO_COORDINATES,
+                  options: SolverOptions | None = None,
                   on_progress=None) -> GaitValidation:
     """Predict JW's medial/lateral contact forces in ``cycles``; calibrate the ligaments (eq. 5.10)
     on ``calibrate_on`` first when it is non-empty (those cycles then have role "calibration")."""
@@ -399,7 +440,7 @@ def validate_gait(ligaments: str = "dm", calibrate_on=DEFAULT_CALIBRATION_CYCLES
     read = {n: read_cycle(n, data) for n in names}
     strengths = dm_strengths_N(read[names[0]].muscles)
     base_model = gait_model(dm, implant, ligament_set)
-    gait = {n: gait_loads(read[n], base_model, strengths, so_exponent) for n in names}
+    gait = {n: gait_loads(read[n], base_model, strengths, so_exponent, so_coordinates) for n in names}
     calibration = None
     if calibrate_on:
         every = slice(None, None, calibration_stride)

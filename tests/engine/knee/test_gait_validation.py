@@ -26,6 +26,7 @@ from engine.knee.gait_validation import (
     gait_loads,
     gait_model,
     load_calibrated_ligaments,
+    phase_residuals,
     static_optimisation,
 )
 from engine.knee.implant import default_implant
@@ -168,6 +169,55 @@ def test_stated_gait_validation_is_measured(calibrated_validation):
     assert np.mean([s["ie_rotation_deg"]["rms"] for s in secondary]) == pytest.approx(
         stated.FLUOROSCOPY_IE_RMS_DEG, abs=0.05)
     assert GRAND_CHALLENGE is stated.GRAND_CHALLENGE
+
+
+@pytest.mark.xfail(strict=True, reason="issue 22 goal: validation-mean lateral R² >= 0.8; measured 0.743 "
+                   "(docs/validation.md: the loading-response lateral peak)")
+def test_validation_lateral_r2_meets_the_goal(calibrated_validation):
+    from engine.knee.gait_validation import GOAL_R2_LATERAL
+
+    r2 = np.mean([calibrated_validation[name].scores()["r2_lateral"] for name in VALIDATION_CYCLES])
+    assert r2 >= GOAL_R2_LATERAL
+
+
+def test_phase_residuals_locate_an_error():
+    t = np.linspace(0, 1, 101)
+    measured = 400 + 300 * np.sin(np.pi * t / 0.62) * (t < 0.62)
+    predicted = measured.copy()
+    predicted[(t >= 0.02) & (t < 0.10)] += 200.0  # an error in the loading response only
+    out = phase_residuals(predicted, measured)
+    lr = out["phases"]["loading_response"]
+    assert lr["share_of_ss_res"] == pytest.approx(1.0) and lr["mean_N"] > 100
+    assert lr["r2_if_exact"] == pytest.approx(1.0) and out["r2"] < 0.9
+    assert out["phases"]["mid_stance"]["share_of_ss_res"] == 0.0
+    assert sum(p["share_of_ss_res"] for p in out["phases"].values()) == pytest.approx(1.0)
+    assert out["first_peak"]["predicted_fraction"] < 0.12 < out["first_peak"]["measured_fraction"]
+
+
+def test_lateral_error_lies_in_the_loading_response(calibrated_validation):
+    """docs/validation.md (2026-12-25): in every validation cycle the loading response (0–12 % of the
+    cycle) holds the largest share of the lateral squared residual, the model's first lateral peak
+    comes there (measured: at ~30 %), and predicting that phase exactly would lift the lateral R²
+    over the goal's 0.8 in every validation cycle."""
+    for name in VALIDATION_CYCLES:
+        result = calibrated_validation[name]
+        out = phase_residuals(result.lateral_N, result.gait.cycle.measured_lateral_N)
+        shares = {k: v["share_of_ss_res"] for k, v in out["phases"].items()}
+        assert max(shares, key=shares.get) == "loading_response", (name, shares)
+        assert out["phases"]["loading_response"]["mean_N"] > 100  # too much on the lateral side
+        assert out["first_peak"]["predicted_fraction"] < 0.12 and out["first_peak"]["measured_fraction"] > 0.25
+        assert out["phases"]["loading_response"]["r2_if_exact"] > 0.8
+
+
+def test_so_with_the_knee_adduction_moment_balances_it(og5):
+    strengths = dm_strengths_N(og5.muscles)
+    coordinates = SO_COORDINATES + ("knee_adduction",)
+    so = static_optimisation(og5, strengths, coordinates=coordinates)
+    produced = np.sum(og5.moment_arms["knee_adduction"] * so.muscle_forces_N, axis=1)
+    np.testing.assert_allclose(produced, og5.net_load["knee_adduction"], atol=0.05)
+    assert np.abs(so.reserve_torques_Nm).max() < 0.05
+    with pytest.raises(ValueError):
+        static_optimisation(og5, strengths, coordinates=("knee_nothing",))
 
 
 def test_calibrated_set_is_within_eq_5_10_bounds(dm):
