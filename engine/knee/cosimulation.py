@@ -24,8 +24,14 @@ OpenSim JAM's COMAK, where the muscles balance the primary coordinate with the s
 equilibrium, each frame's tensions (their SO sharing kept) are scaled by s so that the femur's
 net flexion moment vanishes: with the moment of the thigh's load on the shank about the axis, a,
 and the rest (tensions, contacts, ligaments, taken to scale with s), b, s <- -a s / b. Frames whose
-knee moment is below ``ACTIVE_MOMENT_NM_PER_KG`` keep s = 1 (there the ligaments' and contacts'
-own moment, not the muscles', dominates, and a scale on near-zero tensions cannot balance it).
+knee moment is below ``ACTIVE_MOMENT_NM_PER_KG`` keep s = 1: there the ligaments' and contacts'
+own moment, not the muscles', dominates (in quiet standing 5.3 N m, the contacts' forces passing
+anterior of the flexion axis), and a scale on near-zero tensions cannot balance it. Their muscles
+balance it instead by a moment dM added to the knee moment the static optimisation shares
+(``balance_moment_Nm``), dM <- dM + m, m the frame's unbalanced moment: for one knee moment
+the SO's sum of cubed activations gives tensions proportional to the moment, so a scale s is the
+moment s M, and dM is the same balance where M is near zero (COMAK's muscles balance the primary
+coordinate whatever its moment: Smith et al. 2016, J Biomech Eng 138:021017).
 
 The loop starts from a passive flexion sweep of the same 12-DoF knee (``SEKJoint.passive``).
 What Psi changes here: the patella's pose in the femur, which moves the rectus femoris's line
@@ -188,16 +194,16 @@ def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years:
                 solve_knee: Callable[[KneeLoads, KneeModel, np.ndarray | None], KneeFrames] | None = None,
                 stance: Stance | None = DEFAULT_STANCE, balance_flexion: bool = True,
                 tension_scale: np.ndarray | None = None, initial: np.ndarray | None = None,
-                ) -> CoSimulationResult:
+                balance_moment_Nm: np.ndarray | None = None) -> CoSimulationResult:
     """Fig. 5.5's loop for ``body`` (module docstring). ``solution``: a converged prediction to reuse
     (its body/condition are then the caller's responsibility); ``sek``: the starting Psi (a passive
     flexion sweep of the 12-DoF knee otherwise, ``SEKJoint.passive``); ``solve_knee(loads, model, initial)``: the 12-DoF solver
     (``equilibrium.solve_frames``; replaceable for tests); ``stance``: the feet's placement for the
     frontal-plane knee load (``frontal.Stance``; None: the planar load, no adduction moment);
-    ``balance_flexion``: step 5 (False: the SO tensions as they are); ``tension_scale`` (n,) and
-    ``initial`` (n, 11): the flexion balance's scale and the 12-DoF unknowns to start from (a
-    converged neighbouring co-simulation's: ``recosimulator``; None: scale 1 and the first pass
-    continued frame by frame)."""
+    ``balance_flexion``: step 5 (False: the SO tensions as they are); ``tension_scale`` (n,),
+    ``balance_moment_Nm`` (n,) and ``initial`` (n, 11): the flexion balance's scale and moment and
+    the 12-DoF unknowns to start from (a converged neighbouring co-simulation's: ``recosimulator``;
+    None: scale 1, moment 0 and the first pass continued frame by frame)."""
     started = time.perf_counter()
     dm = load_dm_model() if dm is None else dm
     implant = default_implant() if implant is None else implant
@@ -222,28 +228,29 @@ def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years:
 
     psi = SEKJoint.passive(model, solution.body.mass_kg, solve_knee) if sek is None else sek
 
-    def loads_for(psi: SEKJoint, scale) -> MotionKneeLoads:
+    def loads_for(psi: SEKJoint, scale, moment=None) -> MotionKneeLoads:
         return knee_loads_from_solution(solution, age_years=age_years, sek=psi, dm=dm, stance=stance,
-                                        tension_scale=scale)
+                                        tension_scale=scale, balance_moment_Nm=moment)
 
     status, iterations, history, motion_loads, frames, psi = iterate_knee(
         model, psi, loads_for, solution.body, solve_knee, tolerance_mm=tolerance_mm, tolerance_deg=tolerance_deg,
         max_iterations=max_iterations, balance_flexion=balance_flexion, tension_scale=tension_scale,
-        initial=initial, on_progress=on_progress, should_cancel=cancelled)
+        balance_moment_Nm=balance_moment_Nm, initial=initial, on_progress=on_progress, should_cancel=cancelled)
     return result(status, iterations, history, solution, motion_loads, frames, psi)
 
 
-def iterate_knee(model: KneeModel, psi: SEKJoint, loads_for: Callable[[SEKJoint, np.ndarray | None], MotionKneeLoads],
+def iterate_knee(model: KneeModel, psi: SEKJoint, loads_for: Callable[..., MotionKneeLoads],
                  body: PatientBody, solve_knee: Callable[[KneeLoads, KneeModel, np.ndarray | None], KneeFrames], *,
                  tolerance_mm: float = TOLERANCE_MM, tolerance_deg: float = TOLERANCE_DEG,
                  max_iterations: int = MAX_ITERATIONS, balance_flexion: bool = True,
                  tension_scale: np.ndarray | None = None, initial: np.ndarray | None = None,
                  on_progress: CoSimulationProgressFn | None = None,
-                 should_cancel: Callable[[], bool] = lambda: False):
-    """Steps 2–6 of the loop (module docstring) from the SEK joint ``psi``: ``loads_for(psi, scale)``
-    gives the knee loads of the motion (a prediction's, or a recorded one's) for a Psi and a tension
-    scale. Returns (status, iterations, history, motion loads, frames, psi) of the last pass; status
-    ``converged``, ``frames-not-converged``, ``sek-not-converged`` or ``cancelled``."""
+                 should_cancel: Callable[[], bool] = lambda: False,
+                 balance_moment_Nm: np.ndarray | None = None):
+    """Steps 2–6 of the loop (module docstring) from the SEK joint ``psi``: ``loads_for(psi, scale,
+    moment)`` gives the knee loads of the motion (a prediction's, or a recorded one's) for a Psi, a
+    tension scale and a balance moment. Returns (status, iterations, history, motion loads, frames,
+    psi) of the last pass; status ``converged``, ``frames-not-converged``, ``sek-not-converged`` or ``cancelled``."""
     history: list[CoSimulationIteration] = []
     # the first 12-DoF pass continues frame by frame from the least-flexed one (solve_frames'
     # own start): started at every frame from a poor Psi (DM's extended-knee defaults at 100 deg
@@ -252,12 +259,12 @@ def iterate_knee(model: KneeModel, psi: SEKJoint, loads_for: Callable[[SEKJoint,
     # first from ``initial`` when given: a neighbouring co-simulation's frames)
     motion_loads = frames = None
     flexion_range = None
-    scale = tension_scale
+    scale, extra = tension_scale, balance_moment_Nm
     for iteration in range(1, max_iterations + 1):
         if should_cancel():
             return "cancelled", iteration - 1, history, motion_loads, frames, psi
         knee_started = time.perf_counter()
-        motion_loads = loads_for(psi, scale)
+        motion_loads = loads_for(psi, scale, extra)
         frames = solve_knee(motion_loads.loads, model, initial)
         usable = np.asarray(frames.converged, bool)
         flexion = np.asarray(frames.knee_flexion_deg, float)
@@ -269,7 +276,8 @@ def iterate_knee(model: KneeModel, psi: SEKJoint, loads_for: Callable[[SEKJoint,
             change = new_psi.change_from(psi, flexion_range)
         else:
             new_psi = psi
-        balanced_by, new_scale, unbalanced = _flexion_balance(motion_loads, frames, model, usable, balance_flexion)
+        balanced_by, new_scale, new_extra, unbalanced = _flexion_balance(motion_loads, frames, model, usable,
+                                                                         balance_flexion)
         weight = body.weight_N
         total = np.linalg.norm(frames.medial_force_N + frames.lateral_force_N, axis=1) / weight
         history.append(CoSimulationIteration(iteration, change, int(usable.sum()), int(usable.size),
@@ -287,27 +295,33 @@ def iterate_knee(model: KneeModel, psi: SEKJoint, loads_for: Callable[[SEKJoint,
             status = "converged" if usable.all() else "frames-not-converged"
             return status, iteration, history, motion_loads, frames, psi
         psi = new_psi
-        scale = new_scale
+        scale, extra = new_scale, new_extra
         initial = frames.unknowns
     return "sek-not-converged", max_iterations, history, motion_loads, frames, psi
 
 
 def _flexion_balance(motion_loads: MotionKneeLoads, frames: KneeFrames, model: KneeModel, usable: np.ndarray,
-                     enabled: bool) -> tuple[np.ndarray, np.ndarray | None, float]:
-    """Step 5 (module docstring): (the frames it applies to (n,), the next tension scale (n,) or None
-    when disabled, the largest |unbalanced flexion moment| over those frames in N m)."""
+                     enabled: bool) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, float]:
+    """Step 5 (module docstring): (the frames it applies to (n,), the next tension scale (n,) and
+    balance moment (n,) N m, or None when disabled, the largest |unbalanced flexion moment| over those
+    frames in N m). Frames of little knee moment keep s = 1 and get the moment dM."""
     n = usable.size
     unbalanced = getattr(frames, "unbalanced_flexion_moment_Nm", None)
     if not enabled or unbalanced is None:
-        return np.zeros(n, bool), None, float("nan")
+        return np.zeros(n, bool), None, None, float("nan")
     mass = motion_loads.loads.body_mass_kg
     scale = motion_loads.tension_scale if motion_loads.tension_scale is not None else np.ones(n)
     shank = motion_loads.shank_moment_femur_Nm @ model.flexion_axis_femur  # a: the thigh's load on the shank
     rest = unbalanced - shank  # b: tensions (with the rectus's share of the reaction), contacts, ligaments
     active = usable & (np.abs(motion_loads.knee_flexion_moment_Nm) > ACTIVE_MOMENT_NM_PER_KG * mass) & (shank * rest < 0)
     new_scale = np.where(active, -shank * scale / np.where(active, rest, 1.0), 1.0)
-    worst = float(np.abs(unbalanced[active]).max()) if active.any() else 0.0
-    return active, new_scale, worst
+    extra = motion_loads.balance_moment_Nm if motion_loads.balance_moment_Nm is not None else np.zeros(n)
+    passive = usable & ~active
+    # an unconverged frame keeps its moment; a frame the scale balances has none
+    new_extra = np.where(active, 0.0, extra + np.where(passive, unbalanced, 0.0))
+    balanced = active | passive
+    worst = float(np.abs(unbalanced[balanced]).max()) if balanced.any() else 0.0
+    return balanced, new_scale, new_extra, worst
 
 
 def recosimulator(base: CoSimulationResult, body: PatientBody, condition: Condition = HEALTHY, *,
@@ -325,12 +339,14 @@ def recosimulator(base: CoSimulationResult, body: PatientBody, condition: Condit
         raise UnconvergedCoSimulationError(f"co-simulation {base.status}: nothing to re-co-simulate from")
     dm = load_dm_model() if dm is None else dm
     scale = None if base.motion_loads is None else base.motion_loads.tension_scale
+    moment = None if base.motion_loads is None else base.motion_loads.balance_moment_Nm
     unknowns = None if base.frames is None else base.frames.unknowns
 
     def run(placement: Placement):
         result = co_simulate(body, condition, age_years=age_years, implant=implant, ligaments=ligaments,
                              placement=placement, sek=base.sek, solution=base.prediction, dm=dm, stance=stance,
-                             max_iterations=max_iterations, tension_scale=scale, initial=unknowns,
+                             max_iterations=max_iterations, tension_scale=scale, balance_moment_Nm=moment,
+                             initial=unknowns,
                              on_progress=on_progress, should_cancel=should_cancel)
         if result.status == "cancelled" and result.loads is None:
             return None, None, result.status

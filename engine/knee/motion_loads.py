@@ -234,7 +234,9 @@ class MotionKneeLoads:
     origin (the inverse dynamics that ``loads`` must reproduce); ``strength_scale`` the age factor;
     ``motion`` the planar motion they came from; ``world_from_femur`` (n, 3, 3) the femur's
     orientation used; ``frontal`` the leg's frontal geometry (None for a planar load);
-    ``tension_scale`` (n,) the factor applied to the SO tensions; ``strengths_N`` (6,) the muscles'.
+    ``tension_scale`` (n,) the factor applied to the SO tensions; ``balance_moment_Nm`` (n,) the moment
+    added to the knee moment the SO shares (the flexion balance of frames with little knee moment,
+    ``cosimulation``); ``strengths_N`` (6,) the muscles'.
     """
 
     loads: KneeLoads
@@ -248,6 +250,7 @@ class MotionKneeLoads:
     frontal: FrontalLeg | None = None
     tension_scale: np.ndarray | None = None
     strengths_N: np.ndarray | None = None
+    balance_moment_Nm: np.ndarray | None = None
 
     @property
     def within_strength(self) -> np.ndarray:
@@ -294,11 +297,12 @@ def shank_load_world(motion: PlanarLegMotion, sek: SEKJoint, dm: DMKnee, stance:
 def knee_loads_from_motion(motion: PlanarLegMotion, *, age_years: float | None = None,
                            sek: SEKJoint | None = None, dm: DMKnee | None = None,
                            source: str = "planar motion", stance: Stance | None = DEFAULT_STANCE,
-                           tension_scale=None) -> MotionKneeLoads:
+                           tension_scale=None, balance_moment_Nm=None) -> MotionKneeLoads:
     """The six muscles' tensions and the distal-femur reaction for each frame of ``motion``; with the
     frontal-plane load of ``stance`` (``frontal``; None: planar, no adduction moment).
-    ``tension_scale`` (n,): each frame's static-optimisation tensions times this (the co-simulation's
-    flexion balance in the 12-DoF knee's own geometry, ``cosimulation``); None = 1."""
+    ``tension_scale`` (n,): each frame's static-optimisation tensions times this; ``balance_moment_Nm``
+    (n,): a knee moment (N m, the SO's sign) added to the one the SO shares. Both are the
+    co-simulation's flexion balance in the 12-DoF knee's own geometry (``cosimulation``); None = 1 / 0."""
     dm = load_dm_model() if dm is None else dm
     sek = SEKJoint.default(dm) if sek is None else sek
     body = motion.body
@@ -306,7 +310,8 @@ def knee_loads_from_motion(motion: PlanarLegMotion, *, age_years: float | None =
                                      motion.ankle_dorsiflexion_rad, body.height_m)
     strengths = knee_muscle_strengths_N(body, age_years)
     moment = motion.knee_flexion_moment_Nm
-    so = solve_static_optimisation(arms[:, :, None], strengths, moment[:, None])
+    extra = np.zeros(motion.time_s.size) if balance_moment_Nm is None else np.asarray(balance_moment_Nm, float)
+    so = solve_static_optimisation(arms[:, :, None], strengths, (moment + extra)[:, None])
     scale = np.ones(motion.time_s.size) if tension_scale is None else np.asarray(tension_scale, float)
     tensions = np.maximum(so.muscle_forces_N, 0.0) * scale[:, None]
 
@@ -331,16 +336,16 @@ def knee_loads_from_motion(motion: PlanarLegMotion, *, age_years: float | None =
     )
     return MotionKneeLoads(loads, so, moment, force_femur, moment_femur,
                            strength_for_age(age_years) if age_years is not None else 1.0, motion,
-                           world_from_femur, leg, scale, strengths)
+                           world_from_femur, leg, scale, strengths, extra)
 
 
 def knee_loads_from_solution(solution, *, age_years: float | None = None, sek: SEKJoint | None = None,
                              dm: DMKnee | None = None, stance: Stance | None = DEFAULT_STANCE,
-                             tension_scale=None) -> MotionKneeLoads:
+                             tension_scale=None, balance_moment_Nm=None) -> MotionKneeLoads:
     """``knee_loads_from_motion`` of a converged predicted sit-to-stand (raises if it did not converge)."""
     motion = leg_motion_from_solution(solution)
     out = knee_loads_from_motion(motion, age_years=age_years, sek=sek, dm=dm, stance=stance,
-                                 tension_scale=tension_scale,
+                                 tension_scale=tension_scale, balance_moment_Nm=balance_moment_Nm,
                                  source=f"predicted {solution.activity} ({solution.condition.name})")
     window = movement_window_s(solution, out.loads.time_s)
     return replace(out, loads=replace(out.loads, movement_window_s=window))

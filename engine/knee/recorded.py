@@ -129,8 +129,9 @@ def recorded_knee(motion: PlanarLegMotion, body: PatientBody, *, implant: Implan
 
     psi = SEKJoint.passive(model, body.mass_kg, solve_knee)
 
-    def loads_for(psi: SEKJoint, scale) -> MotionKneeLoads:
+    def loads_for(psi: SEKJoint, scale, moment=None) -> MotionKneeLoads:
         return knee_loads_from_motion(motion, sek=psi, dm=dm, stance=None, tension_scale=scale,
+                                      balance_moment_Nm=moment,
                                       source="recorded motion, measured ground reactions")
 
     status, iterations, history, motion_loads, frames, psi = iterate_knee(

@@ -36,16 +36,18 @@ PEAK_FORCE_FLEXION_DEG = 95
 SEAT_OFF_KNEE_MOMENT_NM_PER_KG = 1.10
 #: posterior rollback of each compartment's centre of pressure from extension to the rise's deepest
 #: flexion (DM's ligaments), mm, and that flexion, degrees
-ROLLBACK_MEDIAL_MM = 12.7
-ROLLBACK_LATERAL_MM = 20.3
+ROLLBACK_MEDIAL_MM = 11.5
+ROLLBACK_LATERAL_MM = 19.5
 ROLLBACK_FLEXION_DEG = 97
 #: front-to-back shear over the axial force at the rise's peak (DM's ligaments)
 SHEAR_TO_AXIAL_AT_PEAK = 0.20
-#: flexion moment left unbalanced in quiet standing after the rise (DM's ligaments), N·m
-STANDING_UNBALANCED_MOMENT_NM = 5
+#: flexion moment left unbalanced in quiet standing after the rise (DM's ligaments), N·m, once the quadriceps
+#: balance it (the co-simulation's flexion balance), and the quadriceps' largest activation doing so, %
+STANDING_UNBALANCED_MOMENT_NM = 0.1
+STANDING_QUADRICEPS_ACTIVATION_PERCENT = 2
 #: medial share of the tibiofemoral force near extension (knee < 10°): DM's ligaments, the thesis's bundles
-MEDIAL_SHARE_EXTENDED_DM = (0.69, 0.74)
-MEDIAL_SHARE_EXTENDED_THESIS = (0.57, 0.70)
+MEDIAL_SHARE_EXTENDED_DM = (0.64, 0.72)
+MEDIAL_SHARE_EXTENDED_THESIS = (0.53, 0.66)
 
 # --- measured: JW's gait (three validation cycles, ligaments calibrated on three others) ---------------
 GAIT_RMS_MEDIAL_N = 86
@@ -59,7 +61,7 @@ FLUOROSCOPY_IE_RMS_DEG = 7.4
 # --- measured: one adult's recorded rises with a force plate under each foot ----------------------------
 #: peak total tibiofemoral force after each seat-off (OpenCap LabValidation subject 4, STS1, five rises,
 #: right and left knee; DM implant and ligaments), body weights: lowest, highest
-RECORDED_RISE_PEAK_FORCE_BW = (2.82, 3.16)
+RECORDED_RISE_PEAK_FORCE_BW = (2.81, 3.14)
 
 # --- measured: the implant, the ligaments, the thesis's sensitivity study -----------------------------
 #: RMS residuals of the seven contact spheres fitted to DM's component meshes, mm
@@ -127,7 +129,8 @@ def limitations() -> list[str]:
         "(a use across activities), and the figures stated here were measured with the DM model's ligaments."),
         ("Loads: a predicted sit-to-stand of a sagittal, symmetric model (thesis chapter 4) co-simulated with a "
         "knee model free in 12 directions (tibia and kneecap, 6 each), with the frontal-plane knee load of a "
-        "symmetric stance added and the muscle tensions scaled so that this knee carries the knee moment. For a "
+        "symmetric stance added and the muscle tensions set so that this knee balances its flexion moment (in "
+        "quiet standing too). For a "
         f"patient like the thesis's ({JW_HEIGHT_M:.2f} m, {JW_MASS_KG:.1f} kg, {JW_AGE_YEARS} years): peak "
         f"tibiofemoral force {PEAK_FORCE_DM_BW:.2f} body weights with the DM model's ligaments "
         f"({PEAK_FORCE_THESIS_BW:.2f} with the thesis's ligament bundles) at seat-off, {PEAK_FORCE_FLEXION_DEG}° "
@@ -153,8 +156,9 @@ def limitations() -> list[str]:
         f"to {ROLLBACK_FLEXION_DEG}° is {ROLLBACK_MEDIAL_MM:.1f} mm medially and {ROLLBACK_LATERAL_MM:.1f} mm "
         "laterally, against 3–4 mm ± 3 mm in fluoroscopy of cruciate-retaining knees (Scott 2016); front-to-back "
         f"shear is {SHEAR_TO_AXIAL_AT_PEAK:.2f} of the axial force at the rise's peak (instrumented knees: below "
-        f"0.1–{SHEAR_TO_AXIAL_MAX:.1f}, Kutzner 2010); {STANDING_UNBALANCED_MOMENT_NM} N·m of flexion moment is "
-        "left unbalanced in quiet standing. Medial share of the tibiofemoral force near extension: "
+        f"0.1–{SHEAR_TO_AXIAL_MAX:.1f}, Kutzner 2010). In quiet standing the quadriceps, at up to "
+        f"{STANDING_QUADRICEPS_ACTIVATION_PERCENT} % of their strength, balance the knee's flexion moment to "
+        f"{STANDING_UNBALANCED_MOMENT_NM} N·m. Medial share of the tibiofemoral force near extension: "
         f"{_range(MEDIAL_SHARE_EXTENDED_DM)} with the DM ligaments, {_range(MEDIAL_SHARE_EXTENDED_THESIS)} with the "
         "thesis's bundles (their slack lengths re-referenced to the DM knee's geometry), against "
         f"{JW_GAIT_MEDIAL_SHARE_PERCENT[0]}–{JW_GAIT_MEDIAL_SHARE_PERCENT[1]} % measured at the peaks of the "

@@ -51,7 +51,8 @@ def test_the_peaks_come_just_after_seat_off_in_deep_flexion(knees):
 
 def test_stated_recorded_rise_figures_are_measured(knees):
     """The figures the knee page and the PDF state (``validation_statements``), and their distance to
-    Kutzner 2010's mean standing-up peak of instrumented knees (2.46 BW): every rise 15–29 % above it."""
+    Kutzner 2010's mean standing-up peak of instrumented knees (2.46 BW): every rise 14–28 % above it
+    (15–28 % before the co-simulation's standing balance, 2026-12-25)."""
     peaks = np.array([p for knee in knees.values() for _, p, _, _ in knee.rises])
     assert (round(peaks.min(), 2), round(peaks.max(), 2)) == RECORDED_RISE_PEAK_FORCE_BW
     above = peaks / KUTZNER_STANDING_UP_BW - 1

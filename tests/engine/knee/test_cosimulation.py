@@ -403,10 +403,12 @@ def test_jw_shear_is_small_against_the_axial_force_at_the_peak(jw, jw_thesis, li
     assert shear_to_axial_at_peak(result) <= SHEAR_TO_AXIAL_MAX
 
 
-@pytest.mark.xfail(strict=True, reason="measured rollback 1.9 -> 97.0 deg: dm medial 12.7 / lateral 20.3 mm, "
-                                       "thesis 11.2 / 18.3 mm, 5-14 mm beyond the published band: the femur "
-                                       "rides up the posterior slope of DM's shallow dishes in flexion "
-                                       "(docs/validation.md, 'Contact plausibility')")
+@pytest.mark.xfail(strict=True, reason="measured rollback 1.9 -> 97.0 deg: dm medial 11.5 / lateral 19.5 mm, "
+                                       "thesis 9.2 / 17.3 mm, 3-13 mm beyond the published band: the PCL and a "
+                                       "patellar tendon still inclined 15 deg anteriorly at 97 deg pull the femur "
+                                       "up the posterior slope of DM's shallow dishes "
+                                       "(test_jw_what_holds_the_femur_at_the_deepest_flexion; docs/validation.md, "
+                                       "'Contact plausibility')")
 @pytest.mark.parametrize("ligaments", ["dm", "thesis"])
 def test_jw_condylar_rollback_within_fluoroscopy(jw, jw_thesis, ligaments):
     result = jw[0] if ligaments == "dm" else jw_thesis
@@ -415,14 +417,68 @@ def test_jw_condylar_rollback_within_fluoroscopy(jw, jw_thesis, ligaments):
         assert low <= travel[side] <= high, (side, travel)
 
 
-@pytest.mark.xfail(strict=True, reason="measured 5.3 N m (0.079 N m/kg) dm, 6.8 N m (0.102 N m/kg) thesis: "
-                                       "in quiet standing the knee moment is ~0, so the flexion balance has no "
-                                       "tension to scale; the ligaments' and contacts' own flexion moment at "
-                                       "0 deg is left to muscles the loads do not have")
 @pytest.mark.parametrize("ligaments", ["dm", "thesis"])
 def test_jw_standing_leaves_no_flexion_moment_unbalanced(jw, jw_thesis, ligaments):
+    """Before the balance moment (2026-12-25) 5.3 N m (dm) / 6.8 N m (thesis) were left in quiet standing,
+    the contacts' forces passing anterior of the flexion axis; now the quadriceps carry it, at a few per
+    cent of their strength (measured 0.12 / 0.14 N m left, vasti at 1.4-2.0 %)."""
     result = jw[0] if ligaments == "dm" else jw_thesis
     assert standing_flexion_moment_Nm_per_kg(result) <= STANDING_FLEXION_MOMENT_MAX_NM_PER_KG
+    loads = result.motion_loads
+    t = result.frames.time_s
+    standing = (t >= loads.loads.movement_window_s[1] - 1e-9) & (result.frames.knee_flexion_deg < 5.0)
+    activation = loads.loads.muscle_force_N[standing] / loads.strengths_N
+    quadriceps = [loads.loads.muscle_names.index(m) for m in ("recfem_r", "vasmed_r", "vasint_r", "vaslat_r")]
+    # the quadriceps hold the knee (its unbalanced moment needed extension), at quiet-standing levels
+    assert np.all(activation[:, quadriceps].max(axis=1) > 0.005)
+    assert activation.max() <= 0.05
+    assert np.all(loads.balance_moment_Nm[standing] < 0.0)
+
+
+def test_jw_what_holds_the_femur_at_the_deepest_flexion(jw, dm):
+    """The A/P balance of femur+patella at the rise's deepest flexion (97 deg, dm): the breakdown closes
+    on the residual and the unbalanced moment; the posterior pull is the PCL and a patellar tendon that
+    is still inclined anteriorly on the tibia (in vivo it turns posterior past ~60-90 deg: Stagni et al.
+    2010, Knee Surg Sports Traumatol Arthrosc 18:949; PMC1945121 Fig. 4), the thigh's own load is
+    nearly along the tibia, and the dishes' posterior slope (the contacts) holds the femur. Measured
+    2026-12-25: PCLal -135 N, PT -102 N (15 deg), rectus + reaction +34 N, contacts +231 N on 794 N."""
+    from engine.knee.femur_balance import femur_load_breakdown
+
+    result = jw[0]
+    model = KneeModel.build(dm, default_implant(), load_ligaments("dm", dm=dm))
+    moving = _movement(result)
+    k = moving[np.argmax(result.frames.knee_flexion_deg[moving])]
+    parts = femur_load_breakdown(model, result.frames, result.loads, k)
+    force = sum(f for f, _ in parts.values())
+    moment = sum(m for _, m in parts.values())
+    assert np.linalg.norm(force) < 1.0  # N: the breakdown is the whole balance
+    assert abs(moment - result.frames.unbalanced_flexion_moment_Nm[k]) < 0.05
+    ap = {name: f[0] for name, (f, _) in parts.items()}
+    contacts = ap["contact_medial"] + ap["contact_lateral"]
+    axial = parts["contact_medial"][0][1] + parts["contact_lateral"][0][1]
+    thigh = ap["reaction"] + ap["muscle:recfem_r"]
+    assert contacts > 0.2 * axial  # the dishes hold the femur from sliding posterior
+    assert ap["ligament:PCLal"] < -0.3 * contacts and ap["ligament:PT"] < -0.3 * contacts
+    assert abs(thigh) < 0.25 * contacts
+    tendon = parts["ligament:PT"][0]
+    assert np.degrees(np.arctan2(-tendon[0], -tendon[1])) > 10.0  # on the tibia, anterior, at 97 deg
+
+
+def test_jw_rollback_without_the_pcl_stays_beyond_fluoroscopy(jw, dm):
+    """Releasing DM's PCL (slack lengths x 1.5: no PCL tension at 97 deg) takes the medial rollback
+    12.7 -> 6.9 mm but leaves the lateral at 17.0 mm (measured 2026-12-25 before the balance moment):
+    the PCL is not the whole cause (the patellar tendon's anterior inclination, the test above)."""
+    ligaments = load_ligaments("dm", dm=dm)
+    pcl = np.isin([n.rstrip("0123456789") for n in ligaments.names], ["PCLal", "PCLpm"])
+    released = co_simulate(JW, age_years=JW_AGE, dm=dm, solution=jw[0].prediction,
+                           ligaments=ligaments.with_slack_scale(np.where(pcl, 1.5, 1.0)))
+    assert released.converged
+    moving = _movement(released)
+    bent = moving[np.argmax(released.frames.knee_flexion_deg[moving])]
+    assert released.frames.ligament_force_N[bent][pcl].sum() < 1.0
+    travel = rollback_mm(released)
+    assert travel["medial"] < rollback_mm(jw[0])["medial"] - 3.0
+    assert travel["lateral"] > ROLLBACK_MM["lateral"][1] + 5.0
 
 
 # --- what the page and the PDF state (engine.knee.validation_statements) ----------------------------
@@ -456,8 +512,12 @@ def test_jw_stated_figures_are_measured(jw, jw_thesis):
     moving = _movement(dm)
     assert_stated(stated.ROLLBACK_FLEXION_DEG, dm.frames.knee_flexion_deg[moving].max(), 0, "rollback's flexion")
     assert_stated(stated.SHEAR_TO_AXIAL_AT_PEAK, shear_to_axial_at_peak(dm), 2, "shear / axial at the peak")
-    assert_stated(stated.STANDING_UNBALANCED_MOMENT_NM, standing_flexion_moment_Nm_per_kg(dm) * JW.mass_kg, 0,
+    assert_stated(stated.STANDING_UNBALANCED_MOMENT_NM, standing_flexion_moment_Nm_per_kg(dm) * JW.mass_kg, 1,
                   "flexion moment unbalanced in standing, N m")
+    standing = (dm.frames.time_s >= dm.loads.movement_window_s[1] - 1e-9) & (dm.frames.knee_flexion_deg < 5.0)
+    activation = dm.motion_loads.loads.muscle_force_N[standing] / dm.motion_loads.strengths_N
+    assert_stated(stated.STANDING_QUADRICEPS_ACTIVATION_PERCENT, 100.0 * activation.max(), 0,
+                  "quadriceps activation in standing, %")
     for result, (low, high) in ((dm, stated.MEDIAL_SHARE_EXTENDED_DM), (thesis, stated.MEDIAL_SHARE_EXTENDED_THESIS)):
         share = result.medial_fraction()[result.frames.knee_flexion_deg < 10.0]
         assert_stated(low, share.min(), 2, "lowest medial share near extension")
