@@ -74,8 +74,17 @@ def evaluate_phase(spec: PhaseSpec, node: NodeFunctions, blocks: dict[str, np.nd
                        hip, knee, muscles, torques, hand, com, terms, duration)
 
 
+def _trunk_lean_deg(q_deg: np.ndarray) -> np.ndarray:
+    """Forward lean of the trunk (L4-L5 -> shoulder) from the vertical, deg, from (6, n) angles in deg."""
+    ankle, knee, hip, lumbar = (q_deg[JOINTS.index(j)] for j in ("ankle", "knee", "hip", "lumbar"))
+    return ankle - knee + hip + lumbar
+
+
 def _join(parts: list[np.ndarray]) -> np.ndarray:
-    """Concatenate phases along time, dropping each later phase's first (shared) node."""
+    """Concatenate phases along time, dropping each later phase's first (shared) node: the series
+    have one value per instant, so their time increases strictly. The dropped node is a second,
+    equally real value at the join wherever the NLP does not tie the phases (activations, q̈, the
+    seat's and the hip's forces; q and q̇ are continuous), so statistics read ``_every_node``."""
     return np.concatenate([parts[0]] + [p[..., 1:] for p in parts[1:]], axis=-1)
 
 
@@ -135,6 +144,12 @@ class Solution:
         self._check()
         return _join([getattr(p, attr) for p in self.phases])
 
+    def _every_node(self, attr: str) -> np.ndarray:
+        """Every phase's nodes in time order, both sides of each join included (the same instant
+        twice): what a peak or any other statistic is taken over."""
+        self._check()
+        return np.concatenate([getattr(p, attr) for p in self.phases], axis=-1)
+
     # --- the motion ---------------------------------------------------------------------------------
     @property
     def time_s(self) -> np.ndarray:
@@ -192,14 +207,28 @@ class Solution:
     @property
     def trunk_lean_deg(self) -> np.ndarray:
         """Forward lean of the trunk (L4-L5 -> shoulder) from the vertical, deg."""
-        ang = self.joint_angles_deg
-        return ang["ankle"] - ang["knee"] + ang["hip"] + ang["lumbar"]
+        return _trunk_lean_deg(np.degrees(self._series("q_rad")))
 
     @property
     def pelvic_tilt_deg(self) -> np.ndarray:
         """Anterior tilt of the pelvis segment from the upright standing pelvis, deg
         (``pelvis``; HIP-CONVENTIONS sign, positive anterior)."""
         return pelvis_tilt_deg(self._series("q_rad"))
+
+    @property
+    def peak_hip_contact_force_bw(self) -> float:
+        """Largest resultant force on one femoral head over every node, both sides of a join
+        included, body weights. Without activation dynamics the optimum switches at a join (the
+        stoop's pick-up, the sit-to-stand's lift-off), and the later phase's first node can carry
+        the larger force (docs/validation.md, "Activation dynamics at the turn")."""
+        hip = np.linalg.norm(self._every_node("hip_force_head_femur_N"), axis=0)
+        return float(hip.max() / self.body.weight_N)
+
+    @property
+    def peak_hip_contact_force_time_s(self) -> float:
+        """When ``peak_hip_contact_force_bw`` occurs, s (a join's instant when it is at a join)."""
+        hip = np.linalg.norm(self._every_node("hip_force_head_femur_N"), axis=0)
+        return float(self._every_node("time_s")[int(np.argmax(hip))])
 
     @property
     def lift_off_s(self) -> float | None:
@@ -294,20 +323,23 @@ class Solution:
         if self.sealed:
             return base
         ang = self.joint_angles_deg
-        hip = np.linalg.norm(self.hip_force_on_head_femur_N, axis=1)
+        # peaks over every node, both sides of a join (q is continuous there, the hip force is not)
+        q_deg = np.degrees(self._every_node("q_rad"))
+        peak = {j: float(q_deg[i].max()) for i, j in enumerate(JOINTS)}
+        peak_hip_bw = self.peak_hip_contact_force_bw
         weight = self.body.weight_N
         base.update(
             duration_s=self.duration_s,
             settling_time_s=self.settling_time_s,
             lift_off_s=self.lift_off_s,
-            peak_hip_flexion_deg=float(ang["hip"].max()),
-            peak_knee_flexion_deg=float(ang["knee"].max()),
-            peak_lumbar_flexion_deg=float(ang["lumbar"].max()),
-            peak_trunk_lean_deg=float(self.trunk_lean_deg.max()),
-            peak_hip_contact_force_bw=float(hip.max() / weight),
+            peak_hip_flexion_deg=peak["hip"],
+            peak_knee_flexion_deg=peak["knee"],
+            peak_lumbar_flexion_deg=peak["lumbar"],
+            peak_trunk_lean_deg=float(_trunk_lean_deg(q_deg).max()),
+            peak_hip_contact_force_bw=peak_hip_bw,
             movement_end_s=self.movement_end_s,
             simulated_until_s=self.end_time_s,
-            hip_load_check=HipLoadCheck(float(hip.max() / weight)).to_json(),
+            hip_load_check=HipLoadCheck(peak_hip_bw).to_json(),
             chair_force_start_bw=float(self.chair_force_N[0, 1] / weight),
             start_hip_flexion_deg=float(ang["hip"][0]),
             start_pelvic_tilt_deg=float(self.pelvic_tilt_deg[0]),

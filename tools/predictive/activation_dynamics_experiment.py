@@ -64,7 +64,8 @@ def main(argv: list[str]) -> int:
         "status": sol.ipopt_status, "iterations": sol.iterations, "objective": round(sol.objective, 6),
         "solve_s": round(sol.solve_time_s, 1), "build_s": round(sol.build_time_s, 1),
         "loadavg": os.getloadavg(),
-        "peak_hip_bw": round(float(hip_bw.max()), 3), "peak_t_s": round(float(t[k]), 3),
+        # the series' largest (one value per instant: what the summary reported before 2026-12-25)
+        "peak_hip_bw_series": round(float(hip_bw.max()), 3), "peak_t_s": round(float(t[k]), 3),
         "at_peak_deg": {j: round(float(ang[j][k]), 1) for j in ("ankle", "knee", "hip", "lumbar")},
         "hip_moment_at_peak_Nm": round(float(hip_moment[k]), 1),
         "max_activation_rate_1_s": round(float(rate_a.max()), 1),
@@ -89,9 +90,10 @@ def main(argv: list[str]) -> int:
     out["join_activation_jump_max"] = round(float(np.abs(first.activations[:, -1] - second.activations[:, 0]).max()), 3)
     out["join_hip_moment_jump_Nm"] = round(float(second.torques_Nm[2, 0] - first.torques_Nm[2, -1]), 1)
     out["join_hip_qdd_jump_deg_s2"] = round(float(np.degrees(second.qdd_rad_s2[2, 0] - first.qdd_rad_s2[2, -1])), 0)
-    # Solution's series drop each later phase's first node (the join repeated): the peak over every node
-    out["peak_hip_bw_every_node"] = round(max(float(np.linalg.norm(ph.hip_force_head_femur_N, axis=0).max())
-                                              for ph in sol.phases) / sol.body.weight_N, 3)
+    # Solution's series drop each later phase's first node (the join repeated): the peak over every node,
+    # what the summary reports
+    out["peak_hip_bw_every_node"] = round(sol.peak_hip_contact_force_bw, 3)
+    out["peak_every_node_t_s"] = round(sol.peak_hip_contact_force_time_s, 3)
     out["join_hip_bw"] = [round(float(np.linalg.norm(ph.hip_force_head_femur_N[:, i]) / sol.body.weight_N), 3)
                           for ph, i in ((first, -1), (second, 0))]
     out["first_interval_s"] = [round(float(np.diff(ph.time_s)[i]), 4) for ph, i in ((first, -1), (second, 0))]

@@ -133,13 +133,24 @@ def test_a_stoop_with_activation_dynamics_keeps_every_excitation_in_range():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 23: Solution's series drop each later phase's first node; without "
-                   "activation dynamics the activations jump there, and the default stoop's reported peak 4.97 BW "
-                   "leaves out 5.53 BW at the same instant (measured 2026-12-25, docs/validation.md 'Activation "
-                   "dynamics at the turn')")
 def test_the_reported_peak_hip_force_is_the_largest_at_any_node():
+    """Issue 23: the series drop each later phase's first node (the join's instant twice); without
+    activation dynamics the optimum switches there, and the default stoop's largest hip force is that
+    dropped node's (measured 2026-12-25: 5.53 BW where the series' largest is 4.97; docs/validation.md
+    'Activation dynamics at the turn'). The summary's peak and its hip load check read every node."""
     solution = solve(prepare(STOOP), warm_start=False)
     assert solution.converged
+    weight = solution.body.weight_N
     every_node = max(float(np.linalg.norm(ph.hip_force_head_femur_N, axis=0).max()) for ph in solution.phases)
-    reported = solution.summary()["peak_hip_contact_force_bw"] * solution.body.weight_N
-    assert reported == pytest.approx(every_node, rel=1e-3)
+    summary = solution.summary()
+    assert summary["peak_hip_contact_force_bw"] * weight == pytest.approx(every_node, rel=1e-12)
+    assert summary["hip_load_check"]["peak_bw"] == summary["peak_hip_contact_force_bw"]
+    assert summary["hip_load_check"]["above_measured"]
+    # the peak is the pick-up's second value, which the series (one value per instant) leave out
+    pick_up_s = float(solution.phases[0].time_s[-1])
+    assert solution.peak_hip_contact_force_time_s == pick_up_s
+    second = float(np.linalg.norm(solution.phases[1].hip_force_head_femur_N[:, 0])) / weight
+    assert summary["peak_hip_contact_force_bw"] == second
+    series_largest = float(np.linalg.norm(solution.hip_force_on_head_femur_N, axis=1).max()) / weight
+    assert series_largest < second - 0.3
+    assert np.all(np.diff(solution.time_s) > 0)

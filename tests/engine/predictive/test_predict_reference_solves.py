@@ -5,7 +5,10 @@ tests/engine/predictive/test_predict_reference_solves.py --write``) with the cod
 before ``problems.ProblemSpec``; the problem as data must build the same NLP, so IPOPT takes the
 same iterations to the same optimum. Rewritten deliberately for issue 23 (model version 3: the
 hamstrings' passive curves recalibrated in deep hip flexion, the stoop's hamstring range, the guess
-library solved again): the old and new figures are in docs/validation.md, "Predictive problems". One case per branch of the problem code: both activities,
+library solved again): the old and new figures are in docs/validation.md, "Predictive problems". Re-recorded
+2026-12-25 with the same NLP (every other number bit for bit the same) when the peak hip force came to be
+taken over every node, both sides of a phase join (``Solution.peak_hip_contact_force_bw``): five peaks moved,
+old -> new in the same section. One case per branch of the problem code: both activities,
 the library and the cold guess, a locked joint, each pain term, the patient's pelvic tilts, the
 chair friction cone and the expanded (body as a parameter) solver.
 """

@@ -186,8 +186,8 @@ def test_stoop_hands_are_at_rest_where_they_take_the_load(stoop):
 
 def test_stoop_hip_contact_force(stoop):
     """A straight-knee stoop to 15 % of body height with 5 kg per hand. Measured (1.75 m, 75 kg):
-    peak 5.0 BW (5.8 before the hamstrings' deep-flexion calibration) at the turn from bending to
-    rising, where the hip moment of both legs is about 300 N m against about 150 N m on the way down
+    peak 5.5 BW over every node (5.0 BW before the join's second node was counted, 5.8 before the
+    hamstrings' deep-flexion calibration) at the turn from bending to rising, where the hip moment of both legs is about 300 N m against about 150 N m on the way down
     at the same hip angle. Model studies of lifting report 2.5-6.4 BW (Varady et al. 2015, AnyBody,
     25-50 kg); in vivo data for lifting are sparse (docs/validation.md)."""
     s = stoop("healthy")
