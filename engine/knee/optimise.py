@@ -256,11 +256,18 @@ class OptimisationResult:
         elif "still moving" in message:
             reasons.append(message)
         if self.recosimulation is not None:
-            stuck = [i for i, _ in self.unconverged_rounds()]
+            # a round whose L-BFGS-B met its convergence test still fails ``optimiser_converged`` when a
+            # trial solve or its optimum's frames did not converge or an index was undefined there
+            unconverged = self.unconverged_rounds()
+            met = [i for i, m in unconverged if m.startswith("CONVERGENCE")]
+            stuck = [i for i, m in unconverged if not m.startswith("CONVERGENCE")]
             if stuck:
                 reasons.append(f"the optimisation of round(s) {', '.join(map(str, stuck))} did not converge ("
                                + "; ".join(sorted({self.recosimulation['rounds'][i - 1]['optimiser_message']
                                                    for i in stuck})) + ")")
+            if met:
+                reasons.append(f"the optimiser met its convergence test in round(s) {', '.join(map(str, met))}, but "
+                               "at that round's optimum an index was undefined or a 12-DoF solve did not converge")
             failed = [s for s in self.recosimulation["co_simulation_statuses"] if s != "converged"]
             if failed:
                 reasons.append(f"{len(failed)} of {len(self.recosimulation['co_simulation_statuses'])} "
