@@ -7,10 +7,13 @@ import uuid
 from collections.abc import AsyncIterator, Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
+from functools import lru_cache
 from typing import Annotated
 
+import psycopg
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import APIKeyHeader, OAuth2PasswordBearer
+from fastapi.security.utils import get_authorization_scheme_param
 from sqlalchemy import Row, bindparam, select, update
 from sqlalchemy.exc import DBAPIError
 from sqlalchemy.ext.asyncio import AsyncConnection, AsyncEngine
@@ -162,35 +165,149 @@ def _is_uuid(value: str) -> bool:
 CurrentPrincipal = Annotated[Principal, Depends(get_principal)]
 
 
-@dataclass(frozen=True)
+#: the signed-in user's organisation, or no row when the bearer token's user is gone, deactivated or on
+#: another token version (``_user_principal``'s refusals): a read statement that filters by it checks the
+#: sign-in in its own round trip (``ReadAccess``); its bind parameters are ``ReadAccess.scope``'s
+SIGNED_IN_ORGANISATION = (select(User.organisation_id)
+                          .where(User.id == bindparam("signed_in_user_id"), User.is_active.is_(True),
+                                 User.token_version == bindparam("signed_in_token_version"))
+                          .scalar_subquery())
+
+
+@dataclass
 class ReadAccess:
     """A read-only request's principal and where its statements run: an autocommit connection of the
-    read engine on PostgreSQL (on the event loop, no thread hand-offs), else a session (in the thread pool)."""
+    read engine on PostgreSQL (on the event loop, no thread hand-offs), else a session (in the thread pool).
 
-    principal: Principal
+    With a bearer token on PostgreSQL the sign-in is not checked by a statement of its own: ``principal``
+    is None and ``claims`` holds the token's (user id, token version) until the endpoint's first statement,
+    which filters by ``SIGNED_IN_ORGANISATION`` (``scope``), checks it: a row proves the user active on
+    the token's version; no row is followed by ``get_principal``'s full check (``check``), which is also
+    run when the endpoint ends without a statement, with an error (a 422 included) or not, so a refused
+    sign-in is a 401 whatever else the request did wrong."""
+
+    principal: Principal | None
     connection: AsyncConnection | None = None
     session: Session | None = None
+    engine: AsyncEngine | None = None
+    claims: tuple[uuid.UUID, int | None] | None = None
+    #: the connection came from the pool unchecked: its first statement replaces it once if it is dead
+    reused: bool = False
 
-    async def execute(self, statement, params: dict) -> tuple[list[str], list[Row]]:  # noqa: ANN001
-        """(column names, rows) of ``statement``."""
-        if self.connection is not None:
-            result = await self.connection.execute(statement, params)
-            return list(result.keys()), result.all()
-        return await run_in_threadpool(_execute_sync, self.session, statement, params)
+    @property
+    def checked(self) -> bool:
+        return self.claims is None
+
+    @property
+    def scope(self) -> dict:
+        """The organisation's bind parameters: ``organisation_id``, or ``SIGNED_IN_ORGANISATION``'s."""
+        if self.claims is None:
+            return {"organisation_id": self.principal.organisation_id}  # type: ignore[union-attr]
+        return {"signed_in_user_id": self.claims[0], "signed_in_token_version": self.claims[1]}
+
+    async def execute(self, statement, params: dict) -> tuple[list[str], list[Row]]:
+        """(column names, rows) of ``statement``. On the read engine the statement's SQL, compiled once,
+        runs on the driver's connection: SQLAlchemy's execution layer cost more CPU than the statement
+        (``driver_sql``; its rows are the driver's values, as SQLAlchemy passes them on for columns without
+        a result processor). A failure that left the connection dead goes through SQLAlchemy's own
+        execution instead, so that it handles the disconnection as before (``_run``)."""
+        if self.connection is None:
+            return await run_in_threadpool(_execute_sync, self.session, statement, params)
+        sql, processors = driver_sql(statement, self.engine.dialect)  # type: ignore[union-attr]
+        if processors:
+            params = {name: processors[name](value) if name in processors else value
+                      for name, value in params.items()}
+        driver = self.connection.sync_connection.connection.driver_connection
+        try:
+            cursor = driver.cursor()
+            await cursor.execute(sql, params)
+            rows = await cursor.fetchall()
+            self.reused = False
+            names = _COLUMN_NAMES.get(sql)
+            if names is None:  # the driver builds a description's columns anew on each call
+                names = _COLUMN_NAMES[sql] = [column.name for column in cursor.description]
+            return names, rows
+        except psycopg.Error as exc:
+            if not (driver.broken or driver.closed):
+                raise DBAPIError.instance(sql, params, exc, psycopg.Error) from exc
+        result = await self._run(statement, params)
+        return list(result.keys()), result.all()
+
+    async def signed_in(self, found_rows: bool) -> None:
+        """After a statement filtered by ``SIGNED_IN_ORGANISATION``: rows prove the sign-in; without any,
+        ``check`` says whether there are none or the sign-in is refused (401)."""
+        if self.claims is not None:
+            if found_rows:
+                self.claims = None
+            else:
+                await self.check()
+
+    async def check(self) -> None:
+        """``get_principal``'s check of the bearer token's user (401 when refused); sets ``principal``."""
+        if self.claims is not None:
+            user = (await self._run(_SIGNED_IN_USER, {"user_id": self.claims[0]})).first()
+            self.principal = _user_principal(user, self.claims[1])
+            self.claims = None
+
+    async def _run(self, statement, params: dict):
+        """``statement`` on the connection; the first one on a connection from the pool is the pool's
+        pre-ping too: a dead connection (the server restarted, or did not answer: a disconnection, which
+        invalidates the pool's older connections) is replaced once by a new one, whose failure is the
+        request's (503)."""
+        try:
+            return await self.connection.execute(statement, params)  # type: ignore[union-attr]
+        except DBAPIError as exc:
+            if not (self.reused and exc.connection_invalidated):
+                raise
+            await self.connection.close()  # type: ignore[union-attr]
+            self.connection = None
+            self.connection = await self.engine.connect()  # type: ignore[union-attr]
+            self.connection.sync_connection.connection.info.pop(FRESH_CONNECTION, None)
+            return await self.connection.execute(statement, params)
+        finally:
+            self.reused = False
 
 
-def _execute_sync(session: Session, statement, params: dict) -> tuple[list[str], list[Row]]:  # noqa: ANN001
+#: the column names of ``driver_sql``'s statements, by their SQL
+_COLUMN_NAMES: dict[str, list[str]] = {}
+
+
+@lru_cache(maxsize=64)
+def driver_sql(statement, dialect) -> tuple[str, dict]:
+    """``statement``'s SQL for the driver, with named placeholders, and its bind parameters' processors
+    by name (SQLAlchemy's, e.g. ``UTCDateTime``'s); ``statement`` by identity (a module constant), whose
+    bind parameters all have names and no values of their own."""
+    compiled = statement.compile(dialect=dialect)
+    if any(bind.value is not None or bind.callable is not None for bind in compiled.binds.values()):
+        raise ValueError(f"a bind parameter with a value of its own: {compiled.string}")
+    return compiled.string, dict(compiled._bind_processors)
+
+
+def _execute_sync(session: Session, statement, params: dict) -> tuple[list[str], list[Row]]:
     result = session.connection().execute(statement, params)
     return list(result.keys()), result.all()
 
 
-async def read_access(
-    token: Annotated[str | None, Depends(oauth2_scheme)],
-    api_key: Annotated[str | None, Depends(api_key_scheme)],
-) -> AsyncIterator[ReadAccess]:
+#: the OpenAPI security of a route with ``ReadAccessDep`` (``openapi_extra``), which reads the two
+#: schemes' headers itself: as dependencies of their own they cost FastAPI's solving of two more
+READ_ACCESS_SECURITY = {"security": [{oauth2_scheme.scheme_name: []}, {api_key_scheme.scheme_name: []}]}
+
+
+def _credentials(request: Request) -> tuple[str | None, str | None]:
+    """(bearer token, API key) as ``oauth2_scheme`` and ``api_key_scheme`` read them."""
+    authorization = request.headers.get("Authorization")
+    scheme, token = get_authorization_scheme_param(authorization)
+    return (token if authorization and scheme.lower() == "bearer" else None,
+            request.headers.get(api_key_scheme.model.name) or None)
+
+
+async def read_access(request: Request) -> AsyncIterator[ReadAccess]:
     """``get_principal``'s checks (read anew on every request, so a revoked key or a deactivated user is
     refused on the next request in every process) for an endpoint that only reads: on PostgreSQL on the
-    event loop, with the read engine; on SQLite in the thread pool, in one transaction like ``get_session``."""
+    event loop, with the read engine (a bearer token's user checked by the endpoint's first statement:
+    ``ReadAccess``); on SQLite in the thread pool, in one transaction like ``get_session``. Its route
+    states ``READ_ACCESS_SECURITY``."""
+    token, api_key = _credentials(request)
     engine = get_read_engine()
     if engine is None:
         session = new_session()
@@ -202,11 +319,26 @@ async def read_access(
             raise
         await run_in_threadpool(_end_session, session, True)
         return
-    connection, principal = await _checked_connection(engine, token, api_key)
+    claims = _token_claims(token) if token and not api_key else (None, None)
+    if claims[0] is None:
+        connection, principal = await _checked_connection(engine, token, api_key)
+        access = ReadAccess(principal, connection=connection, engine=engine)
+    else:
+        connection = await engine.connect()
+        reused = not connection.sync_connection.connection.info.pop(FRESH_CONNECTION, False)
+        access = ReadAccess(None, connection=connection, engine=engine, claims=claims, reused=reused)
     try:
-        yield ReadAccess(principal, connection=connection)
+        try:
+            yield access
+        except DBAPIError:  # the database failed: 503 whoever asks, as when the check ran first
+            raise
+        except Exception:
+            await access.check()
+            raise
+        await access.check()
     finally:
-        await connection.close()
+        if access.connection is not None:
+            await access.connection.close()
 
 
 async def _checked_connection(engine: AsyncEngine, token: str | None,

@@ -58,15 +58,19 @@ async def paginate_rows(access: ReadAccess, stmt: Select, model: Any, limit: int
     once (only a page with no rows, a cursor past the end, needs a second statement for the count).
 
     ``stmt`` is built once (a module constant) with its filter values as ``bindparam``s, given here as
-    ``params``: the page statement is then built once per process too, since building a statement and
-    its cache key costs more than running it. Runs where ``access`` runs its statements (the event
+    ``params`` and ``access.scope`` (the organisation's: with an unchecked sign-in, ``stmt`` filters by
+    ``SIGNED_IN_ORGANISATION`` and its page checks the sign-in, ``ReadAccess.signed_in``): the page
+    statement is then built once per process too, since building a statement and its cache key costs
+    more than running it. Runs where ``access`` runs its statements (the event
     loop on PostgreSQL), without the ORM's per-row work."""
     page, counted = _page_statements(stmt, model, bool(cursor), access.connection is not None)
+    params = {**params, **access.scope}
     values = {**params, "page_limit": limit + 1}
     if cursor:
         values["after_created_at"], values["after_id"] = decode_cursor(cursor)
     names, result = await access.execute(page, values)
     rows = [dict(zip(names, row)) for row in result]
+    await access.signed_in(bool(rows))
     count = rows[0]["page_count"] if rows else (await access.execute(counted, params))[1][0][0]
     for row in rows:
         del row["page_count"]

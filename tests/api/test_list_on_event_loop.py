@@ -96,3 +96,43 @@ def test_the_list_is_answered_after_the_database_dropped_the_pooled_connections(
         assert client.get(URL, headers=headers).status_code == status
         assert _drop_the_api_connections() >= 1
         assert client.get(URL, headers=headers).status_code == status
+
+
+def test_a_refused_bearer_token_is_401_whatever_the_parameters_and_the_page(client, tenant):
+    """On PostgreSQL the list's page is the bearer token's check (its statement filters by the signed-in
+    user's organisation, active and on the token's version): a page with rows proves the sign-in, one
+    without any, a refused sign-in or a 422 is followed by the full check, so the answers are those of a
+    check run first."""
+    from datetime import UTC, datetime
+
+    from backend.api.pagination import encode_cursor
+    from backend.db.models import User
+    from backend.db.session import session_scope
+
+    past_the_end = encode_cursor(datetime(2000, 1, 1, tzinfo=UTC), uuid.uuid4())
+    empty = client.get(URL, headers=tenant.surgeon)
+    assert empty.status_code == 200 and empty.json() == {"data": [], "count": 0, "next_cursor": None}
+    assert client.post(URL, json=patient_body(external_id="TOK-1"), headers=tenant.surgeon).status_code == 201
+    assert client.get(URL, headers=tenant.surgeon).json()["count"] == 1
+    beyond = client.get(URL, params={"cursor": past_the_end}, headers=tenant.surgeon)
+    assert beyond.status_code == 200 and beyond.json() == {"data": [], "count": 1, "next_cursor": None}
+    assert client.get(URL, params={"q": "nothing-like-it"}, headers=tenant.surgeon).json()["count"] == 0
+    assert client.get(URL, params={"cursor": "abc"}, headers=tenant.surgeon).status_code == 422
+    assert client.get(URL, params={"limit": 0}, headers=tenant.surgeon).status_code == 422
+
+    cases = [{}, {"limit": 0}, {"cursor": "!!"}, {"cursor": "abc"}, {"cursor": past_the_end}, {"q": "TOK"},
+             {"q": "nothing-like-it"}]
+    with session_scope() as session:  # a password reset: the token's version is no longer the user's
+        user = session.query(User).filter_by(email=tenant.surgeon_email).one()
+        user.token_version += 1
+    for params in cases:
+        refused = client.get(URL, params=params, headers=tenant.surgeon)
+        assert refused.status_code == 401 and refused.headers["www-authenticate"] == "Bearer", params
+    with session_scope() as session:  # the version back, the user deactivated
+        user = session.query(User).filter_by(email=tenant.surgeon_email).one()
+        user.token_version -= 1
+    assert client.get(URL, headers=tenant.surgeon).status_code == 200
+    with session_scope() as session:
+        session.query(User).filter_by(email=tenant.surgeon_email).one().is_active = False
+    for params in cases:
+        assert client.get(URL, params=params, headers=tenant.surgeon).status_code == 401, params

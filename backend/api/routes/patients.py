@@ -7,11 +7,17 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.exceptions import RequestValidationError
-from sqlalchemy import bindparam, or_, select
+from sqlalchemy import Select, bindparam, or_, select
 
 from backend.api.audit import audit
 from backend.api.crud import apply_update, flush_or_conflict, get_owned
-from backend.api.deps import CurrentPrincipal, ReadAccessDep, SessionDep
+from backend.api.deps import (
+    READ_ACCESS_SECURITY,
+    SIGNED_IN_ORGANISATION,
+    CurrentPrincipal,
+    ReadAccessDep,
+    SessionDep,
+)
 from backend.api.pagination import Cursor, Limit, paginate_rows
 from backend.core.errors import FieldError
 from backend.db.models import Patient, Plan
@@ -30,27 +36,35 @@ def _duplicate(external_id: str) -> FieldError:
 #: the list's page serialised from its rows by pydantic's core (``stored_page``); FastAPI would validate
 #: each row with ``PatientPublic``'s Python checks, then once more, and serialise on another thread
 PATIENT_PAGE = stored_page(PatientPublic)
-#: the list's statements, built once (``paginate_rows``): the organisation's patients, and those whose
-#: MRN or notes contain a ``pattern``; the columns in ``PatientPublic``'s order, the JSON's
-_MINE = (select(*(Patient.__table__.c[name] for name in PatientPublic.model_fields))
-         .where(Patient.organisation_id == bindparam("organisation_id")))
-_MINE_MATCHING = _MINE.where(or_(Patient.external_id.ilike(bindparam("pattern")),
-                                 Patient.notes.ilike(bindparam("pattern"))))
 
 
-@router.get("", response_model=Page[PatientPublic])
+def _patients_of(organisation) -> tuple[Select, Select]:
+    """The organisation's patients, and those whose MRN or notes contain a ``pattern``; the columns in
+    ``PatientPublic``'s order, the JSON's."""
+    mine = select(*(Patient.__table__.c[name] for name in PatientPublic.model_fields)).where(
+        Patient.organisation_id == organisation)
+    return mine, mine.where(or_(Patient.external_id.ilike(bindparam("pattern")),
+                                Patient.notes.ilike(bindparam("pattern"))))
+
+
+#: the list's statements, built once (``paginate_rows``): of the principal's organisation, and of the
+#: signed-in user's, whose page is also the sign-in's check (``ReadAccess``)
+_OF_ORGANISATION = _patients_of(bindparam("organisation_id"))
+_OF_SIGNED_IN_USER = _patients_of(SIGNED_IN_ORGANISATION)
+
+
+@router.get("", response_model=Page[PatientPublic], openapi_extra=READ_ACCESS_SECURITY)
 async def list_patients(
     *, access: ReadAccessDep, limit: Limit = 50, cursor: Cursor = None,
     q: Annotated[str | None, Query(max_length=200, description="Searches the MRN and the notes")] = None,
 ) -> Response:
     """Patients, newest first; ``q`` searches the MRN and the notes."""
-    organisation_id = access.principal.organisation_id
+    mine, matching = _OF_ORGANISATION if access.checked else _OF_SIGNED_IN_USER
     if q:
-        rows, count, next_cursor = await paginate_rows(access, _MINE_MATCHING, Patient, limit, cursor,
-                                                       organisation_id=organisation_id, pattern=f"%{q.strip()}%")
+        rows, count, next_cursor = await paginate_rows(access, matching, Patient, limit, cursor,
+                                                       pattern=f"%{q.strip()}%")
     else:
-        rows, count, next_cursor = await paginate_rows(access, _MINE, Patient, limit, cursor,
-                                                       organisation_id=organisation_id)
+        rows, count, next_cursor = await paginate_rows(access, mine, Patient, limit, cursor)
     page = {"data": rows, "count": count, "next_cursor": next_cursor}
     return Response(PATIENT_PAGE.dump_json(page), media_type="application/json")
 
