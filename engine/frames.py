@@ -45,6 +45,17 @@ def frames_lists(columns: Mapping[str, np.ndarray]) -> dict[str, list[float]]:
     return {name: np.asarray(columns[name], float).tolist() for name in COLUMNS if name in columns}
 
 
+def merge_frames(columns: Mapping[str, np.ndarray], extra: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``columns`` with the frames of ``extra`` (the same columns) put in time order, each after
+    the frames of its own time (a phase join's second value after its first): time no longer
+    increases strictly there. The columns present in both are kept."""
+    names = [name for name in COLUMNS if name in columns and name in extra]
+    time_s = np.concatenate([np.asarray(columns[TIME_COLUMN], float), np.asarray(extra[TIME_COLUMN], float)])
+    order = np.argsort(time_s, kind="stable")
+    return {name: np.concatenate([np.asarray(columns[name], float), np.asarray(extra[name], float)])[order]
+            for name in names}
+
+
 def frames_csv_text(columns: Mapping[str, np.ndarray], decimals: int = 6) -> str:
     """The frames CSV: a header row of the contract's names, then one row per frame."""
     names = [name for name in COLUMNS if name in columns]

@@ -408,6 +408,23 @@ class Solution:
         return frames_columns(self.time_s[:n], self.joint_angles_deg["hip"][:n], self.hip_adduction_deg,
                               self.hip_rotation_deg, self.hip_force_on_head_femur_N[:n], self.body.weight_N)
 
+    def join_frames_columns(self, movement_only: bool = False) -> dict[str, np.ndarray]:
+        """The frames columns of each phase join's second node (the later phase's first), which the
+        series and ``frames_columns`` leave out (``_join``): the same instant as the previous frame,
+        q continuous, but the hip force of the later phase (no activation dynamics: it can jump).
+        A cup search over every node takes ``engine.frames.merge_frames`` of both;
+        ``movement_only``: the joins up to ``movement_end_s``."""
+        from engine.frames import frames_columns
+
+        self._check()
+        end_s = self.movement_end_s if movement_only else self.end_time_s
+        joins = [p for p in self.phases[1:] if p.time_s[0] <= end_s + 1e-12]
+        time_s = np.array([p.time_s[0] for p in joins], float)
+        flexion = np.array([np.degrees(p.q_rad[JOINTS.index("hip"), 0]) for p in joins], float)
+        force = np.array([p.hip_force_head_femur_N[:, 0] for p in joins], float).reshape(len(joins), 3)
+        return frames_columns(time_s, flexion, self.hip_adduction_deg, self.hip_rotation_deg, force,
+                              self.body.weight_N)
+
     def to_frames_csv(self, path: str | Path) -> None:
         """The frames CSV (docs/conventions.md): time, hip angles (deg), force on the head (N), body weight."""
         from engine.frames import frames_csv_text

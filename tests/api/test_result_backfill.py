@@ -230,3 +230,41 @@ def test_an_old_sensitivity_effect_keeps_what_was_said_of_it(old_database):
     assert effects[2] == new
     for effect in effects:
         SensitivityEffect.model_validate(effect)
+
+
+def test_an_old_prediction_says_its_join_frames_were_not_kept(old_database):
+    """Migration 0014: a prediction stored before the joins' second nodes were kept gets ``join_frames``
+    null ("not kept": that value is a decision of the solve, not in the stored result), and the cup
+    search reads its frames as before; one that has them is left as it is."""
+    from sqlalchemy import text
+
+    from backend.jobs.kinds.cup_optimisation import job_frames_fetcher
+    from backend.jobs.kinds.predictive_simulation import PredictiveSimulationResult
+
+    upgrade, engine, org = old_database
+    upgrade("0013")
+    frames = {"time": [0.0, 0.5], "hip_flexion": [90.0, 10.0], "hip_adduction": [0.0, 0.0],
+              "hip_rotation": [0.0, 0.0], "force_x": [1.0, 2.0], "force_y": [-700.0, -800.0], "force_z": [3.0, 4.0]}
+    joins = {**{k: v[1:] for k, v in frames.items()}, "force_y": [-1500.0]}
+    old, new = uuid.uuid4().hex, uuid.uuid4().hex
+    insert = SENSITIVITY_JOB.replace("'knee_sensitivity'", "'predictive_simulation'")
+    with engine.begin() as conn:
+        conn.execute(text(ORGANISATION), {"id": org})
+        conn.execute(text(insert), {"id": old, "org": org, "result": json.dumps({"frames": frames})})
+        conn.execute(text(insert), {"id": new, "org": org, "result": json.dumps({"frames": frames,
+                                                                                   "join_frames": joins})})
+    upgrade("0014")
+    with engine.connect() as conn:
+        stored = {row[0].replace("-", ""): json.loads(row[1]) for row in conn.execute(text("SELECT id, result FROM jobs"))}
+    assert stored[old] == {"frames": frames, "join_frames": None}
+    assert stored[new] == {"frames": frames, "join_frames": joins}
+    assert PredictiveSimulationResult.model_fields["join_frames"].is_required()  # present in every stored result
+
+    from sqlalchemy.orm import Session
+
+    with Session(engine) as session:
+        fetch = job_frames_fetcher(session, uuid.UUID(org))
+        assert fetch(uuid.UUID(old)) == frames  # one value per instant, as before
+        merged = fetch(uuid.UUID(new))
+        assert merged["time"] == [0.0, 0.5, 0.5]  # the join's second node after its first
+        assert merged["force_y"] == [-700.0, -800.0, -1500.0]

@@ -39,6 +39,9 @@ def test_plan_with_a_predicted_sit_to_stand(live, tenant):
     assert motion["converged"] is True and 1.0 < motion["duration_s"] < 3.5
     assert len(motion["series"]["time_s"]) == len(motion["series"]["joint_angles_deg"]["hip"])
     assert {r["activity"] for r in result["optima_table"]} == {"sit-to-stand"}
+    # the cup searched every node: the frames and the lift-off's second node (the job's join_frames)
+    assert "frames" not in motion and "join_frames" not in motion
+    assert result["cup"]["frames"] == {"sit-to-stand": len(motion["series"]["time_s"]) + 1}
     # the series end with the movement, so every limiting instant of the cup lies inside it
     assert motion["series"]["time_s"][-1] == motion["movement_end_s"] == motion["series_until_s"]
     assert motion["duration_s"] < motion["movement_end_s"] < motion["simulated_until_s"] == pytest.approx(6.0)

@@ -160,6 +160,16 @@ def _predicted_sit_to_stands(params: CupOptimisationParameters,
     return found
 
 
+def predicted_motion(name: str, solution, body_weight_N: float | None):  # noqa: ANN001
+    """A converged prediction's movement as the cup searches it, what its job hands on (``frames``
+    and ``join_frames``): every node, each phase join's second value after its first."""
+    from engine.frames import frames_lists, merge_frames
+
+    every_node = merge_frames(solution.frames_columns(movement_only=True),
+                              solution.join_frames_columns(movement_only=True))
+    return motion_from_frames(name, frames_lists(every_node), body_weight_N)
+
+
 def mobility_comparison(params: CupOptimisationParameters, ctx: JobContext, spinopelvic, motions, implant,  # noqa: ANN001
                         thresholds, grid, body_weight_N, optimum: CupOptimum | None) -> MobilityEffect | None:
     """For a stiff or hypermobile patient whose sit-to-stand the plan predicted: the same cup search
@@ -167,7 +177,6 @@ def mobility_comparison(params: CupOptimisationParameters, ctx: JobContext, spin
     tilt ``REFERENCE_MOBILITY_DEG`` below it), and how far the patient's mobility moved the
     criterion's optimum (``engine.hip.recommendation.mobility_effect``). None for a normally mobile
     patient, without a profile or without a predicted sit-to-stand (a stoop does not sit)."""
-    from engine.frames import frames_lists
     from engine.hip import optimise
     from engine.hip.recommendation import mobility_effect
     from engine.spinopelvic import PELVIC_TILT_LIMIT_DEG, REFERENCE_MOBILITY_DEG
@@ -207,8 +216,7 @@ def mobility_comparison(params: CupOptimisationParameters, ctx: JobContext, spin
             raise JobCancelled(str(ctx.job_id))
         if not solution.converged:
             return not_made(f"its {name} simulation did not converge")
-        by_name[name] = motion_from_frames(name, frames_lists(solution.frames_columns(movement_only=True)),
-                                           body_weight_N)
+        by_name[name] = predicted_motion(name, solution, body_weight_N)
     ctx.progress(0.55, "Searching the cup orientation for the normally mobile pelvis, for comparison", force=True)
     searched = optimise([by_name[m.name] for m in motions], implant, thresholds, params.pelvic_tilt_deg, grid,
                         body_weight_N)

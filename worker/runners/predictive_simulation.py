@@ -148,6 +148,8 @@ def run(params: PredictiveSimulationParameters, ctx: JobContext) -> PredictiveSi
     data = json.loads(solution.to_json(movement_only=True))
     movement = solution.frames_columns(movement_only=True)
     data["frames"] = frames_lists(movement)
+    # the joins' second nodes, which the frames (one per instant) leave out: the cup searches both
+    data["join_frames"] = frames_lists(solution.join_frames_columns(movement_only=True))
     data["stick_figure"] = stick_figure(solution, len(data["series"]["time_s"]))
     data["hip_load_limitation"] = hip_load_limitation(solution.activity, data["peak_hip_contact_force_bw"])
     data["motion_comparison"] = motion_comparison(solution.activity)

@@ -211,7 +211,7 @@ def plan_result(session, plan: Plan, jobs: list[Job]) -> PlanResult:
     for job in jobs:
         if job.plan_step and job.plan_step.startswith(flow.PREDICT_PREFIX) and job.result:
             predicted[job.plan_step.removeprefix(flow.PREDICT_PREFIX)] = {
-                "job_id": job.id, **{k: v for k, v in job.result.items() if k != "frames"}}
+                "job_id": job.id, **{k: v for k, v in job.result.items() if k not in ("frames", "join_frames")}}
         elif job.plan_step and job.plan_step.startswith(flow.INVERSE_PREFIX) and job.result:
             recorded[job.plan_step.removeprefix(flow.INVERSE_PREFIX)] = recorded_motion(job)
     names = [] if cup is None else session.scalars(select(JobArtifact.name).where(JobArtifact.job_id == cup.id)).all()

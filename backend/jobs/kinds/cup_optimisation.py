@@ -319,7 +319,12 @@ def job_frames_fetcher(session: Session, organisation_id: uuid.UUID):
             raise LookupError(f"no {' or '.join(FRAME_KINDS)} job {job_id}")
         if job.status != JobStatus.succeeded or not job.result:
             raise LookupError(f"{job.kind} job {job_id} is {job.status.value}, not succeeded")
-        return job.result["frames"]
+        joins = job.result.get("join_frames")
+        if not joins:  # a hip_inverse_dynamics job, or a prediction stored before the joins were kept
+            return job.result["frames"]
+        from engine.frames import frames_lists, merge_frames
+
+        return frames_lists(merge_frames(job.result["frames"], joins))
 
     return fetch
 

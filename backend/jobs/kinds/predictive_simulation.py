@@ -198,6 +198,13 @@ class PredictiveSimulationResult(PredictedMotionFields):
 
     converged: Literal[True]
     frames: FramesColumns
+    join_frames: FramesColumns | None = Field(
+        description="Each phase join's second node inside the movement (the later phase's first: the "
+                    "instant of the frame before it, the hip force of the later phase, which can jump "
+                    "there), in time order; the cup optimisation searches them with the frames. Null: "
+                    "stored before these were kept (migration 0014), so a cup search of this result "
+                    "sees one force per instant, the joins' first, and may miss the worst instant "
+                    "(docs/validation.md, \"The cup search over every node\")")
 
 
 def check(params: PredictiveSimulationParameters, ctx: CheckContext) -> None:

@@ -18,6 +18,7 @@ from engine.predictive import (
     solve_sit_to_stand,
     solve_stoop,
 )
+from engine.predictive.body import JOINTS
 from engine.predictive.problems import STOOP_HAND_HEIGHT_FRACTION
 
 pytestmark = pytest.mark.slow
@@ -156,6 +157,54 @@ def test_movement_only_series_end_with_the_movement(sts):
     assert np.abs(angles[:, n - 1:] - angles[:, -1:]).max() < 5.0
     full = json.loads(s.to_json())
     assert len(full["series"]["time_s"]) == s.time_s.size and full["series_until_s"] == s.end_time_s
+
+
+@pytest.mark.parametrize("activity", ["sit-to-stand", "stoop"])
+def test_join_frames_are_the_later_phases_first_nodes(sts, stoop, activity):
+    """The frames keep one value per instant (the join's first); ``join_frames_columns`` gives each
+    join's second node: the later phase's first, at the same instant, same hip flexion (q is
+    continuous), its own hip force. Merged, time is non-decreasing with the join twice."""
+    from engine.frames import COLUMNS, FORCE_COLUMNS, TIME_COLUMN, merge_frames
+
+    s = (sts if activity == "sit-to-stand" else stoop)("healthy")
+    joins = s.join_frames_columns()
+    later = s.phases[1:]
+    assert joins[TIME_COLUMN].tolist() == [float(p.time_s[0]) for p in later]
+    force = np.column_stack([joins[c] for c in FORCE_COLUMNS])
+    np.testing.assert_array_equal(force, np.array([p.hip_force_head_femur_N[:, 0] for p in later]))
+    np.testing.assert_allclose(joins["hip_flexion"], [np.degrees(p.q_rad[JOINTS.index("hip"), 0]) for p in later], rtol=0, atol=1e-9)
+    assert set(joins) == set(s.frames_columns())
+    assert s.join_frames_columns(movement_only=True)[TIME_COLUMN].tolist() == joins[TIME_COLUMN].tolist()
+    frames = s.frames_columns(movement_only=True)
+    merged = merge_frames(frames, s.join_frames_columns(movement_only=True))
+    assert merged[TIME_COLUMN].size == frames[TIME_COLUMN].size + len(later) and set(merged) <= set(COLUMNS)
+    k = int(np.searchsorted(frames[TIME_COLUMN], later[0].time_s[0]))
+    assert merged[TIME_COLUMN][k] == merged[TIME_COLUMN][k + 1]  # the join twice, first value first
+    assert merged["force_y"][k] == frames["force_y"][k] and merged["force_y"][k + 1] == joins["force_y"][0]
+    assert np.all(np.diff(merged[TIME_COLUMN]) >= 0)
+
+
+def test_the_cup_indices_see_the_worst_instant_at_the_join(sts, stoop):
+    """At the Lewinnek centre (RA 15, RI 40), default implant: the join's second hip force gives the
+    movement's smallest AED, which the frames alone (one value per instant) miss. Measured 2026-12-25
+    (1.75 m, 75 kg): sit-to-stand 47.32 -> 44.09 deg, now at lift-off; stoop 36.76 -> 36.53 deg; AID
+    unchanged (docs/validation.md, "The cup search over every node"). Through the service's path:
+    ``frames_lists`` -> ``motion_from_frames``, which takes the repeated instant."""
+    from backend.jobs.motions import motion_from_frames
+    from engine.frames import frames_lists, merge_frames
+
+    for s, series_aed, every_aed in ((sts("healthy"), 47.32, 44.09), (stoop("healthy"), 36.76, 36.53)):
+        frames = s.frames_columns(movement_only=True)
+        merged = merge_frames(frames, s.join_frames_columns(movement_only=True))
+        found = {}
+        for label, columns in (("series", frames), ("every", merged)):
+            frame = indices(motion_from_frames(s.activity, frames_lists(columns), None), Implant(), 15.0, 40.0)
+            aed = np.where(np.isfinite(frame.aed_deg), frame.aed_deg, np.inf)
+            found[label] = (float(aed.min()), float(frame.time_s[int(np.argmin(aed))]), float(frame.aid_deg.min()))
+        assert found["series"][0] == pytest.approx(series_aed, abs=0.01)
+        assert found["every"][0] == pytest.approx(every_aed, abs=0.01)
+        assert found["every"][1] == float(s.phases[0].time_s[-1])  # at the join: lift-off, pick-up
+        assert found["every"][2] == found["series"][2]
 
 
 def test_sit_to_stand_hip_load_is_within_the_in_vivo_range(sts):
