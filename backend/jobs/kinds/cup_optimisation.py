@@ -270,7 +270,8 @@ class CupOptimisationResult(JobResultModel):
                                                                      "predicted sit-to-stand: how the mobility moved "
                                                                      "the recommended cup; null otherwise")
     body_weight_N: float | None
-    frames: dict[str, int] = Field(description="Frames read per activity")
+    frames: dict[str, int] = Field(description="Frames searched per activity (a prediction's: its frames and "
+                                                "its join_frames, the phase joins' second nodes)")
     artifacts: list[str]
 
 

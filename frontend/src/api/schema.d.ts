@@ -1749,7 +1749,7 @@ export interface components {
             combined: components["schemas"]["CupGrids"];
             /**
              * Frames
-             * @description Frames read per activity
+             * @description Frames searched per activity (a prediction's: its frames and its join_frames, the phase joins' second nodes)
              */
             frames: {
                 [key: string]: number;
@@ -4396,7 +4396,7 @@ export interface components {
             combined: components["schemas"]["CupGrids"];
             /**
              * Frames
-             * @description Frames read per activity
+             * @description Frames searched per activity (a prediction's: its frames and its join_frames, the phase joins' second nodes)
              */
             frames: {
                 [key: string]: number;
@@ -5026,6 +5026,8 @@ export interface components {
             ipopt_status: string;
             /** Iterations */
             iterations: number;
+            /** @description Each phase join's second node inside the movement (the later phase's first: the instant of the frame before it, the hip force of the later phase, which can jump there), in time order; the cup optimisation searches them with the frames. Null: stored before these were kept (migration 0014), so a cup search of this result sees one force per instant, the joins' first, and may miss the worst instant (docs/validation.md, "The cup search over every node") */
+            join_frames: components["schemas"]["FramesColumns"] | null;
             /**
              * Lift Off S
              * @description End of the seated phase, s; null: the motion has no lift-off phase
