@@ -385,17 +385,21 @@ class Solution:
 
     def to_hip_motion(self, name: str | None = None):
         """The predicted hip kinematics and contact force as a ``engine.hip.motion.Motion``
-        (right hip), ready for the AID/AED and cup optimisation of ``engine.hip``."""
+        (right hip), ready for the AID/AED and cup optimisation of ``engine.hip``: every node, each
+        phase join's second value after its first (``frames_columns`` merged with
+        ``join_frames_columns``), so the search sees the join's worst instant."""
+        from engine.frames import ANGLE_COLUMNS, FORCE_COLUMNS, TIME_COLUMN, merge_frames
         from engine.hip.motion import Motion
 
-        n = self.time_s.size
+        every = merge_frames(self.frames_columns(), self.join_frames_columns())
+        flexion, adduction, rotation = (every[c] for c in ANGLE_COLUMNS)
         return Motion(
             name=name or f"{self.activity}:{self.condition.name}",
-            time_s=self.time_s,
-            hip_flexion_deg=self.joint_angles_deg["hip"],
-            hip_adduction_deg=np.full(n, self.hip_adduction_deg),
-            hip_rotation_deg=np.full(n, self.hip_rotation_deg),
-            force_on_head_femur_N=self.hip_force_on_head_femur_N,
+            time_s=every[TIME_COLUMN],
+            hip_flexion_deg=flexion,
+            hip_adduction_deg=adduction,
+            hip_rotation_deg=rotation,
+            force_on_head_femur_N=np.column_stack([every[c] for c in FORCE_COLUMNS]),
             body_weight_N=self.body.weight_N,
         )
 

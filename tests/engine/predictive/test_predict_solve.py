@@ -321,8 +321,13 @@ def test_exports(sts, tmp_path):
     frames = tmp_path / "sts.csv"
     s.to_frames_csv(frames)
     motion = read_frames_csv(frames)
-    direct = s.to_hip_motion()
-    assert direct.hip_flexion_deg == pytest.approx(motion.hip_flexion_deg, abs=1e-5)
+    direct = s.to_hip_motion()  # every node: the frames and the lift-off's second value after its first
+    k = int(np.searchsorted(s.time_s, s.lift_off_s)) + 1
+    keep = np.r_[0:k, k + 1:direct.time_s.size]
+    assert direct.time_s.size == s.time_s.size + 1 and direct.time_s[k] == direct.time_s[k - 1] == s.lift_off_s
+    assert direct.hip_flexion_deg[keep] == pytest.approx(motion.hip_flexion_deg, abs=1e-5)
+    assert direct.force_on_head_femur_N[keep] == pytest.approx(motion.force_on_head_femur_N, abs=1e-5)
+    assert direct.force_on_head_femur_N[k] == pytest.approx(s.phases[1].hip_force_head_femur_N[:, 0], abs=0)
     assert motion.body_weight_N == pytest.approx(s.body.weight_N)
     assert motion.force_on_head_femur_N == pytest.approx(s.hip_force_on_head_femur_N, abs=1e-5)
     data = s.summary()
