@@ -104,8 +104,9 @@ def test_a_knee_plan_calibrated_to_measured_forces(live, tenant, stack, shared_d
     if "ITERATIONS" in calibration["optimiser_message"]:  # the surgeon reads plain words, not L-BFGS-B's
         assert calibration["status"].startswith("stopped at its iteration limit")
     assert knee["sensitivity"]["calibration"] == calibration and knee["placement"]["calibration"] == calibration
-    # the placement's re-co-simulations start from the prediction re-run with the calibrated ligaments
-    assert knee["placement"]["recosimulation"]["base"].startswith("stored loads")
+    # the placement's re-co-simulations start from the loop re-run with the calibrated ligaments on the
+    # evaluation's stored prediction
+    assert knee["placement"]["recosimulation"]["base"] == "stored loads and prediction, knee loop re-run"
     # the placement's "before" (reference placement, calibrated set, cold start) is the evaluation's
     before = [f["medial_force_N"] for f in knee["placement"]["frames_before"]]
     assert before == pytest.approx([f["medial_force_N"] for f in knee["evaluation"]["frames"]], abs=5.0)

@@ -4,7 +4,7 @@ them, in every round of re-co-simulation (§5.7); the first round's optimum equa
 serial optimisation of the same stored loads, the reported cost is the re-co-simulated one,
 progress names the round and the iteration and never goes back, and a cancelled placement job
 cancels its sub-tasks. The loads are a knee_evaluation job's (``loads_job_id``), so the full
-co-simulation runs once per test (the placement job re-runs its prediction once)."""
+co-simulation runs once per test (the placement job re-runs its loop once, on the stored prediction)."""
 
 from __future__ import annotations
 
@@ -100,7 +100,9 @@ def test_a_placement_fans_out_its_gradients_and_equals_the_serial_optimum(live, 
     # the rounds (§5.7): the first on the stored loads, one re-co-simulation at its optimum, a second
     # round on those loads, and (the placement not settled) one at the final placement to price it
     record = result["recosimulation"]
-    assert record["max_recosimulations"] == 1 and record["base"].startswith("stored loads")
+    # the loop re-run on the evaluation's stored prediction (it is what predicting again gives, to the
+    # bit: tests/integration/test_knee_prediction_store.py)
+    assert record["max_recosimulations"] == 1 and record["base"] == "stored loads and prediction, knee loop re-run"
     assert len(record["co_simulation_statuses"]) in (1, 2) and len(record["rounds"]) == 2
     assert result["cost_after"] == pytest.approx(record["rounds"][-1]["cost_recosimulated"], rel=1e-12)
     assert result["fixed_load_cost_after"] == record["rounds"][0]["cost_fixed_loads"] != result["cost_after"]

@@ -6,8 +6,9 @@ than 0.05 mm / 0.05° or ``max_recosimulations`` is reached. ``cost_after`` / ``
 the final placement's on loads co-simulated there; ``fixed_load_cost_after`` is the first round's
 optimum on the reference placement's loads (what this job reported before re-co-simulation).
 
-On a knee_evaluation's stored loads (``loads_job_id``) the first round uses them; the prediction a
-re-co-simulation starts from is not stored, so it is re-run once here (``recosimulation_base``).
+On a knee_evaluation's stored loads (``loads_job_id``) the first round uses them; the co-simulation a
+re-co-simulation starts from is re-run once here on the evaluation's stored prediction
+(``recosimulation_base``; the prediction too when the evaluation kept none).
 Each round's gradients (12 forward-difference solves of the movement's frames, as the engine's serial
 optimiser solves them) are fanned out as sub-tasks over every live worker (``worker.runners.knee.fanout``; the parent works on them too); the current point of each
 iteration and the re-co-simulations are solved by the parent. Progress names the round and the
@@ -27,7 +28,7 @@ from backend.jobs.kinds.knee_placement import (
 )
 from worker.runners.context import JobCancelled, JobContext
 
-#: progress: co-simulation (or, on stored loads, the prediction re-run), then the rounds up to
+#: progress: co-simulation (or, on stored loads, its loop re-run), then the rounds up to
 SPANS = ((0.02, 0.3), 0.98)
 #: share of a later round's progress slot taken by its re-co-simulation
 RECOSIMULATION_SHARE = 0.3
@@ -41,7 +42,7 @@ def run(params: KneePlacementParameters, ctx: JobContext) -> KneePlacementResult
                                           index_plots_png, prepare_case, provenance, recosimulation_base)
 
     prepared = prepare_case(params, ctx, SPANS[0])
-    base = recosimulation_base(ctx, prepared, SPANS[0])
+    base, base_words = recosimulation_base(ctx, prepared, SPANS[0], params.loads_job_id)
     low, high = SPANS[0][1], SPANS[1]
     max_rounds = params.max_recosimulations
     slots = max_rounds + 1  # progress: the first optimisation, then one re-co-simulation + optimisation each
@@ -162,8 +163,7 @@ def run(params: KneePlacementParameters, ctx: JobContext) -> KneePlacementResult
         "fixed_load_cost_after": record["rounds"][0]["cost_fixed_loads"],
         "recosimulation": record | {"max_recosimulations": max_rounds,
                                     "wall_time_s": recosimulation_wall_s["total"],
-                                    "base": "stored loads, prediction re-run" if prepared.co_simulation_result is None
-                                    else "this job's co-simulation"},
+                                    "base": base_words},
         "weights": dict(zip(("w_LD", "w_LB", "w_VV"), weights)),
         "targets": params.targets.model_dump(),
         "bounds_mm": params.bounds_mm, "bounds_deg": params.bounds_deg,

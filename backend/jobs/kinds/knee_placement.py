@@ -108,7 +108,8 @@ class Recosimulation(JobResultModel):
     max_recosimulations: int = Field(description="The job's limit on re-co-simulations")
     wall_time_s: float = Field(description="Wall time of the re-co-simulations, s")
     base: str = Field(description="What the re-co-simulations started from: this job's co-simulation, or "
-                                  "(stored loads) the prediction re-run here")
+                                  "(stored loads) the co-simulation's loop re-run here on the evaluation's stored "
+                                  "prediction (the prediction re-run too when none was stored)")
 
 
 class AtBound(JobResultModel):

@@ -5232,7 +5232,7 @@ export interface components {
         Recosimulation: {
             /**
              * Base
-             * @description What the re-co-simulations started from: this job's co-simulation, or (stored loads) the prediction re-run here
+             * @description What the re-co-simulations started from: this job's co-simulation, or (stored loads) the co-simulation's loop re-run here on the evaluation's stored prediction (the prediction re-run too when none was stored)
              */
             base: string;
             /**

@@ -74,9 +74,8 @@ class PreparedCase:
     #: (``worker.runners.knee.calibration``), else None
     calibration: KneeCalibrationSummary | None = None
     #: what a re-co-simulation at another placement needs (``cosimulation.recosimulator``): the
-    #: ``CoSimulationResult`` (None for a stored case: its prediction is not stored,
-    #: ``recosimulation_base``), the ``PatientBody``, the ``Condition`` (age folded in by
-    #: ``co_simulate``) and the age, years
+    #: ``CoSimulationResult`` (None for a stored case: ``recosimulation_base`` re-runs its loop), the
+    #: ``PatientBody``, the ``Condition`` (age folded in by ``co_simulate``) and the age, years
     co_simulation_result: CoSimulationResult | None = None
     body: PatientBody | None = None
     condition: Condition | None = None
@@ -199,9 +198,11 @@ def prepare_case(params: KneeCaseFields, ctx: JobContext, span: tuple[float, flo
 
 
 def observed_co_simulation(ctx: JobContext, span: tuple[float, float], body, condition, age, implant, ligaments, dm,
-                           placement: Placement | None = None, initial: np.ndarray | None = None):
+                           placement: Placement | None = None, initial: np.ndarray | None = None,
+                           solution=None):
     """``co_simulate`` (Fig. 5.5) with progress within ``span`` and cancellation (``CancelPoll``);
-    ``JobCancelled`` when cancelled, ``JobFailed`` when it gives no loads."""
+    ``JobCancelled`` when cancelled, ``JobFailed`` when it gives no loads. ``solution``: the
+    prediction to reuse (``co_simulate``'s; None: predicted here)."""
     from engine.knee.cosimulation import co_simulate
 
     low, high = span
@@ -218,7 +219,8 @@ def observed_co_simulation(ctx: JobContext, span: tuple[float, float], body, con
 
     should_cancel = CancelPoll(ctx)
     result = co_simulate(body, condition, age_years=age, implant=implant, ligaments=ligaments, placement=placement,
-                         dm=dm, on_progress=on_progress, should_cancel=should_cancel, initial=initial)
+                         dm=dm, on_progress=on_progress, should_cancel=should_cancel, initial=initial,
+                         solution=solution)
     if result.status == "cancelled" or should_cancel.cancelled:
         raise JobCancelled(str(ctx.job_id))
     if result.loads is None or result.frames is None:
@@ -237,27 +239,94 @@ def co_simulation_summary(result, body, age, condition) -> CoSimulationSummary:
         peak_total_force_bw=float(np.max(result.total_force_bw())))
 
 
-def recosimulation_base(ctx: JobContext, prepared: PreparedCase, span: tuple[float, float]):
+def recosimulation_base(ctx: JobContext, prepared: PreparedCase, span: tuple[float, float],
+                        loads_job_id=None) -> tuple[CoSimulationResult, str]:
     """The co-simulation a re-co-simulation starts from (``cosimulation.recosimulator``: its prediction,
-    SEK joint, flexion-balance scale and 12-DoF frames). A fresh case has it. A stored case (a
-    knee_evaluation's loads) does not keep its prediction, so it is re-run here once, for the same
-    body, condition, age, implant and ligaments (calibrated ones included), its first 12-DoF pass
-    warm-started from the stored solution; the stored loads stay those of the first optimisation
-    round (the evaluation's, so the placement's "before" is the plan's). ``JobFailed`` when the
-    patient's body, age or conditions differ from those the stored loads were made for."""
+    SEK joint, flexion-balance scale and 12-DoF frames), and where it came from in words. A fresh
+    case has it. For a stored case (a knee_evaluation's loads, job ``loads_job_id``) Fig. 5.5's loop
+    is re-run here once, for the same body, condition, age, implant and ligaments (calibrated ones
+    included), its first 12-DoF pass warm-started from the stored solution, on the evaluation's
+    stored prediction when it was kept for this body, condition and age (``stored_prediction``;
+    else the prediction is re-run too: the same motion, the predictive solve is deterministic); the
+    stored loads stay those of the first optimisation round (the evaluation's, so the placement's
+    "before" is the plan's). ``JobFailed`` when the patient's body, age or conditions differ from
+    those the stored loads were made for."""
     if prepared.co_simulation_result is not None:
-        return prepared.co_simulation_result
+        return prepared.co_simulation_result, "this job's co-simulation"
     stored = prepared.co_simulation
     for key, now in (("body_mass_kg", prepared.body.mass_kg), ("age_years", prepared.age_years),
                      ("condition", prepared.condition.name)):
         if getattr(stored, key) != now:
             raise JobFailed(f"The patient's {key.replace('_', ' ')} is {now} now, the stored knee loads were made for "
                             f"{getattr(stored, key)}: evaluate the knee again before optimising its placement")
-    ctx.progress(span[0], "Simulating the sit-to-stand again (its prediction is not stored with the knee loads), "
-                          "to re-simulate it at the placements found", force=True)
+    solution = None if loads_job_id is None else stored_prediction(loads_job_id, prepared)
+    if solution is None:
+        ctx.progress(span[0], "Simulating the sit-to-stand again (its prediction is not stored with the knee loads), "
+                              "to re-simulate it at the placements found", force=True)
+    else:
+        ctx.progress(span[0], "Fitting the knee's contact to the stored sit-to-stand again, to re-simulate it at "
+                              "the placements found", force=True)
     case = prepared.case
-    return observed_co_simulation(ctx, span, prepared.body, prepared.condition, prepared.age_years, case.implant,
-                                  case.ligaments, case.dm, initial=prepared.initial_unknowns)
+    result = observed_co_simulation(ctx, span, prepared.body, prepared.condition, prepared.age_years, case.implant,
+                                    case.ligaments, case.dm, initial=prepared.initial_unknowns, solution=solution)
+    return result, ("stored loads, prediction re-run" if solution is None
+                    else "stored loads and prediction, knee loop re-run")
+
+
+def prediction_bytes(solution) -> bytes:
+    """A co-simulation's prediction (the engine's ``Solution``) as ``KneeLoadCase.prediction`` keeps it:
+    pickled (every array to the bit) and compressed. Only this service's workers write and read it."""
+    import pickle
+    import zlib
+
+    return zlib.compress(pickle.dumps(solution, protocol=pickle.HIGHEST_PROTOCOL), 6)
+
+
+def prediction_of_bytes(content: bytes):
+    """``prediction_bytes`` read back."""
+    import pickle
+    import zlib
+
+    return pickle.loads(zlib.decompress(content))  # noqa: S301 - written by this service's worker (prediction_bytes)
+
+
+def prediction_fits(solution, prepared: PreparedCase) -> bool:
+    """Whether ``solution`` is the prediction ``co_simulate`` would make for ``prepared``'s patient
+    (body; condition with the age's strength folded in, as ``co_simulate`` folds it; the seat's
+    friction; this engine version): then reusing it changes nothing."""
+    from engine import __version__ as engine_version
+    from engine.knee.cosimulation import CHAIR_FRICTION_COEFFICIENT
+    from engine.predictive import strength_for_age
+
+    condition, age = prepared.condition, prepared.age_years
+    strength = condition.strength_scale * (1.0 if age is None else strength_for_age(age))
+    aged = condition if strength == condition.strength_scale else condition.with_(strength_scale=strength)
+    return (solution.converged and solution.body == prepared.body and solution.condition == aged
+            and solution.chair_friction_coefficient == CHAIR_FRICTION_COEFFICIENT
+            and solution.code_version == engine_version)
+
+
+def stored_prediction(job_id, prepared: PreparedCase):
+    """The prediction a knee_evaluation job kept with its loads, if it fits ``prepared``'s patient
+    (``prediction_fits``); None when none was kept (an older row) or it does not fit."""
+    import logging
+
+    from sqlalchemy import select
+
+    from backend.db.models import KneeLoadCase
+    from backend.db.session import session_scope
+
+    with session_scope() as session:
+        content = session.scalars(select(KneeLoadCase.prediction).where(KneeLoadCase.job_id == job_id)
+                                  .order_by(KneeLoadCase.created_at)).first()
+    if content is None:
+        return None
+    try:
+        solution = prediction_of_bytes(content)
+    except Exception:  # noqa: BLE001 - e.g. a row pickled by another engine version's classes: predict again
+        logging.getLogger(__name__).exception("the stored prediction of knee job %s could not be read", job_id)
+        return None
+    return solution if prediction_fits(solution, prepared) else None
 
 
 def stored_case(job_id, ligaments: str, chosen: JobImplant) -> PreparedCase:
@@ -298,7 +367,8 @@ def calibrated_ligaments(ligaments, calibration: KneeCalibrationSummary):
 
 
 def store_case(ctx: JobContext, prepared: PreparedCase, initial_unknowns) -> None:
-    """Keep a job's loads (``KneeLoadCase``) so later knee steps reuse them by the job's id."""
+    """Keep a job's loads (``KneeLoadCase``) so later knee steps reuse them by the job's id, with the
+    prediction they were co-simulated on (a placement's re-co-simulations start from it)."""
     from sqlalchemy import delete
 
     from backend.db.models import KneeLoadCase
@@ -306,10 +376,13 @@ def store_case(ctx: JobContext, prepared: PreparedCase, initial_unknowns) -> Non
 
     with session_scope() as session:
         session.execute(delete(KneeLoadCase).where(KneeLoadCase.job_id == ctx.job_id))  # a run after a lost worker
+        result = prepared.co_simulation_result
+        prediction = None if result is None or result.prediction is None else prediction_bytes(result.prediction)
         session.add(KneeLoadCase(job_id=ctx.job_id, organisation_id=ctx.organisation_id,
                                  loads=prepared.case.loads.to_dict(), ligaments=prepared.ligaments,
                                  implant=prepared.case.implant.to_json_dict(),
-                                 initial_unknowns={"values": np.asarray(initial_unknowns).tolist()}))
+                                 initial_unknowns={"values": np.asarray(initial_unknowns).tolist()},
+                                 prediction=prediction))
 
 
 def evaluation_json(evaluation: KneeEvaluation, prepared: PreparedCase) -> dict:
