@@ -21,6 +21,7 @@ the batch's rows are replaced by position.
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 import traceback
@@ -55,26 +56,37 @@ POLL_S = 0.05
 @lru_cache(maxsize=4)
 @retrying_database_writes
 def _load_case(load_case_id: uuid.UUID):
-    """(KneeCase, warm start) of a stored load case, built once per worker process (with the
-    calibrated ligaments of the evaluation whose loads the parent reused, if it calibrated)."""
-    from dataclasses import replace
-
-    from engine.knee.dm_model import load_dm_model
+    """(KneeCase, warm start) of a stored load case, built once per worker process. What does not
+    change between a job's load cases (its batches: the optimiser stores one per gradient) is built
+    once per job (``_job_knee``); only the loads and the warm start are read per load case."""
     from engine.knee.evaluate import KneeCase
-    from engine.knee.ligaments import load_ligaments
     from engine.knee.loads import KneeLoads
-    from worker.runners.knee.calibration import loads_calibration
-    from worker.runners.knee.jobs import calibrated_ligaments, implant_of_stored
 
     with session_scope() as session:
         row = session.get(KneeLoadCase, load_case_id)
         loads, ligaments, initial, implant = row.loads, row.ligaments, row.initial_unknowns["values"], row.implant
-        calibration = loads_calibration(session, row.job_id)
+        job_id = row.job_id
+    dm, knee_implant, ligament_set = _job_knee(job_id, ligaments, json.dumps(implant, sort_keys=True))
+    return KneeCase(KneeLoads.from_dict(loads), knee_implant, ligament_set, dm), np.asarray(initial, dtype=float)
+
+
+@lru_cache(maxsize=4)
+@retrying_database_writes
+def _job_knee(job_id: uuid.UUID, ligaments: str, implant_json: str):
+    """(DM model, implant, ligament set) of a parent job's load cases: the named set, with the
+    calibrated slack lengths of the evaluation whose loads the parent reused, if it calibrated."""
+    from engine.knee.dm_model import load_dm_model
+    from engine.knee.ligaments import load_ligaments
+    from worker.runners.knee.calibration import loads_calibration
+    from worker.runners.knee.jobs import calibrated_ligaments, implant_of_stored
+
+    with session_scope() as session:
+        calibration = loads_calibration(session, job_id)
     dm = load_dm_model()
-    case = KneeCase(KneeLoads.from_dict(loads), implant_of_stored(implant), load_ligaments(ligaments, dm=dm), dm)
+    ligament_set = load_ligaments(ligaments, dm=dm)
     if calibration is not None:  # the parent's loads came from a calibrated evaluation: its ligaments
-        case = replace(case, ligaments=calibrated_ligaments(case.ligaments, calibration))
-    return case, np.asarray(initial, dtype=float)
+        ligament_set = calibrated_ligaments(ligament_set, calibration)
+    return dm, implant_of_stored(json.loads(implant_json)), ligament_set
 
 
 def _finite_or_none(values) -> list:
@@ -255,9 +267,15 @@ def evaluate_placements(ctx: JobContext, case, initial_unknowns: np.ndarray, lig
             if done == len(ids):
                 break
             queued = [i for i in ids if statuses[i] == JobStatus.queued]
-            if queued:  # help rather than wait: the parent's process is a worker too
-                run_subtask(queued[-1], host)  # from the end: the other workers take from the front
-            else:
+            # help rather than wait: the parent's process is a worker too. From the end (the other
+            # workers take from the front), on until a row is no longer queued (another worker has
+            # reached it, or the job stopped), then poll again; progress (and a cancellation) after each
+            for subtask_id in reversed(queued):
+                if run_subtask(subtask_id, host) == "skipped":
+                    break
+                done += 1
+                report(min(done, len(ids) - 1), len(ids))
+            if not queued:
                 time.sleep(POLL_S)
     except JobCancelled:
         cancel_subtasks(ctx.job_id)
