@@ -13,7 +13,8 @@ process (FastAPI's TestClient). The patient is JW-like (1.68 m, 66.7 kg, 88 year
   ``PLACEMENT_ITERATIONS`` L-BFGS-B iterations per round) on the stored loads of a knee_evaluation job run
   just before (not timed; one per worker, so no worker process is cold), submit -> succeeded, s;
   its gradients' solves are fanned out; since 2026-12-25 with its re-co-simulations (§5.7, the job's
-  default of at most 4, its prediction re-run once; the figures before were on fixed loads);
+  default of at most 4, its knee loop re-run once on the evaluation's stored prediction; the figures
+  before were on fixed loads);
 - ``knee.placement.fan_out.1worker`` / ``2worker``: the fanned-out part alone (the result's
   ``fan_out.wall_time_s``, summed over the gradients), s.
 
