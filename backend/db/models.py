@@ -389,7 +389,7 @@ class KneeLoadCase(Base):
     implant: Mapped[dict[str, Any]] = mapped_column()
     #: a knee_evaluation's co-simulation's prediction (the engine's ``Solution``, pickled and
     #: compressed by the worker, ``worker.runners.knee.jobs.prediction_bytes``), which a placement's
-    #: re-co-simulations start from; null for a fan-out batch's rows and rows stored before (0014)
+    #: re-co-simulations start from; null for a fan-out batch's rows and rows stored before (0015)
     prediction: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 

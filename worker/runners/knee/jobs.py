@@ -273,21 +273,38 @@ def recosimulation_base(ctx: JobContext, prepared: PreparedCase, span: tuple[flo
                     else "stored loads and prediction, knee loop re-run")
 
 
+def _prediction_mac(content: bytes) -> bytes:
+    """HMAC-SHA256 of a stored prediction under the service's secret key (``ARTHROPLAN_SECRET_KEY``)."""
+    import hashlib
+    import hmac
+
+    from backend.core.config import get_settings
+
+    return hmac.new(get_settings().secret_key.encode(), content, hashlib.sha256).digest()
+
+
 def prediction_bytes(solution) -> bytes:
     """A co-simulation's prediction (the engine's ``Solution``) as ``KneeLoadCase.prediction`` keeps it:
-    pickled (every array to the bit) and compressed. Only this service's workers write and read it."""
+    pickled (every array to the bit), compressed and signed (``_prediction_mac`` first, 32 bytes), so
+    that only what this service's workers wrote is ever unpickled: a row changed by anyone without the
+    secret key is refused (``prediction_of_bytes``) and the prediction is made again."""
     import pickle
     import zlib
 
-    return zlib.compress(pickle.dumps(solution, protocol=pickle.HIGHEST_PROTOCOL), 6)
+    content = zlib.compress(pickle.dumps(solution, protocol=pickle.HIGHEST_PROTOCOL), 6)
+    return _prediction_mac(content) + content
 
 
 def prediction_of_bytes(content: bytes):
-    """``prediction_bytes`` read back."""
+    """``prediction_bytes`` read back; ValueError when its signature does not match (not unpickled)."""
+    import hmac
     import pickle
     import zlib
 
-    return pickle.loads(zlib.decompress(content))  # noqa: S301 - written by this service's worker (prediction_bytes)
+    mac, body = content[:32], content[32:]
+    if not hmac.compare_digest(mac, _prediction_mac(body)):
+        raise ValueError("the stored prediction's signature does not match: not read")
+    return pickle.loads(zlib.decompress(body))  # noqa: S301 - signed by this service's worker (prediction_bytes)
 
 
 def prediction_fits(solution, prepared: PreparedCase) -> bool:

@@ -6,14 +6,14 @@ stored it re-ran the predictive simulation first. The column holds the engine's 
 pickled and compressed by the worker that made it (``worker.runners.knee.jobs.prediction_bytes``);
 rows written before, and the fan-out's per-batch rows, have none (null: the prediction is re-run).
 
-Revision ID: 0014
-Revises: 0013
+Revision ID: 0015
+Revises: 0014
 """
 import sqlalchemy as sa
 from alembic import op
 
-revision = '0014'
-down_revision = '0013'
+revision = '0015'
+down_revision = '0014'
 branch_labels = None
 depends_on = None
 
