@@ -94,6 +94,10 @@ def _range(bounds: tuple[float, float], digits: int = 2) -> str:
     return f"{bounds[0]:.{digits}f}–{bounds[1]:.{digits}f}"
 
 
+def _percent_range(fractions: tuple[float, float]) -> str:
+    return f"{100 * fractions[0]:.0f}–{100 * fractions[1]:.0f}"
+
+
 def _percent_above(value: float, reference: float) -> str:
     return f"{100 * (value / reference - 1):.0f}"
 
@@ -156,14 +160,16 @@ def limitations() -> list[str]:
         f"to {ROLLBACK_FLEXION_DEG}° is {ROLLBACK_MEDIAL_MM:.1f} mm medially and {ROLLBACK_LATERAL_MM:.1f} mm "
         "laterally, against 3–4 mm ± 3 mm in fluoroscopy of cruciate-retaining knees (Scott 2016); front-to-back "
         f"shear is {SHEAR_TO_AXIAL_AT_PEAK:.2f} of the axial force at the rise's peak (instrumented knees: below "
-        f"0.1–{SHEAR_TO_AXIAL_MAX:.1f}, Kutzner 2010). In quiet standing the quadriceps, at up to "
-        f"{STANDING_QUADRICEPS_ACTIVATION_PERCENT} % of their strength, balance the knee's flexion moment to "
-        f"{STANDING_UNBALANCED_MOMENT_NM} N·m. Medial share of the tibiofemoral force near extension: "
-        f"{_range(MEDIAL_SHARE_EXTENDED_DM)} with the DM ligaments, {_range(MEDIAL_SHARE_EXTENDED_THESIS)} with the "
-        "thesis's bundles (their slack lengths re-referenced to the DM knee's geometry), against "
+        f"0.1–{SHEAR_TO_AXIAL_MAX:.1f}, Kutzner 2010). Inside them: the medial share of the tibiofemoral force "
+        f"near extension is {_percent_range(MEDIAL_SHARE_EXTENDED_DM)} % with the DM ligaments and "
+        f"{_percent_range(MEDIAL_SHARE_EXTENDED_THESIS)} % with the thesis's bundles (their slack lengths "
+        "re-referenced to the DM knee's geometry), against "
         f"{JW_GAIT_MEDIAL_SHARE_PERCENT[0]}–{JW_GAIT_MEDIAL_SHARE_PERCENT[1]} % measured at the peaks of the "
-        "thesis's patient walking."),
+        "thesis's patient walking; in quiet standing the quadriceps, at up to "
+        f"{STANDING_QUADRICEPS_ACTIVATION_PERCENT} % of their strength, balance the knee's flexion moment (to "
+        f"{STANDING_UNBALANCED_MOMENT_NM} N·m)."),
         sensitivity_note(),
-        ("The optimiser of the placement may stop at its iteration limit; the report says whether it "
-        "converged. A planning aid, not a prescription: the surgeon remains responsible for the implant position."),
+        ("The optimiser of the placement may stop at its iteration limit, or at a placement where an index is "
+        "undefined (one side's ligaments all slack); the report says whether it converged and, if not, why. "
+        "A planning aid, not a prescription: the surgeon remains responsible for the implant position."),
     ]
