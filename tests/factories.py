@@ -53,3 +53,26 @@ def pdf_words(pdf: bytes) -> str:
     text = " ".join(re.sub(r"\\(\d{3})", lambda m: bytes([int(m[1], 8)]).decode("cp1252"), line) for line in lines)
     return re.sub(r"\s+", " ", text)
 
+
+
+#: L-BFGS-B's message when it met its convergence test
+LBFGSB_CONVERGED = "CONVERGENCE: RELATIVE REDUCTION OF F <= FACTR*EPSMCH"
+
+
+def recosimulated_placement(round_messages: list[str]):
+    """An ``optimise_recosimulated`` result that did not converge: settled, every re-co-simulation
+    converged, each round's optimiser message as given and none of the rounds ``optimiser_converged``,
+    and an index undefined at its optimum (preset 3 re-co-simulated, 2026-12-25)."""
+    from types import SimpleNamespace
+
+    from engine.knee.optimise import OptimisationResult
+    from engine.knee.placement import Placement
+
+    undefined = SimpleNamespace(solver_converged=True, indices_defined=False)
+    rounds = [{"displacement": {}, "optimiser_message": m, "optimiser_converged": False, "cost_fixed_loads": 1.0,
+               "cost_recosimulated": 1.0, "co_simulation_status": "converged"} for m in round_messages]
+    return OptimisationResult(
+        placement=Placement(), cost_before=2.0, cost_after=1.0, before=undefined, after=undefined, converged=False,
+        optimiser_message=round_messages[0], iterations=3, evaluations=10, solve_time_s=1.0,
+        recosimulation={"settled": True, "tolerance": 0.05, "co_simulation_statuses": ["converged"] * 2,
+                        "rounds": rounds})

@@ -387,8 +387,8 @@ class KneeLoadCase(Base):
     #: the implant the loads were co-simulated with (``Implant.to_json_dict``; migration 0012 gave older
     #: rows DM's default, the only geometry then)
     implant: Mapped[dict[str, Any]] = mapped_column()
-    #: a knee_evaluation's co-simulation's prediction (the engine's ``Solution``, pickled and
-    #: compressed by the worker, ``worker.runners.knee.jobs.prediction_bytes``), which a placement's
+    #: a knee_evaluation's co-simulation's prediction (the engine's ``Solution``, pickled,
+    #: compressed and signed by the worker, ``worker.runners.knee.jobs.prediction_bytes``), which a placement's
     #: re-co-simulations start from; null for a fan-out batch's rows and rows stored before (0015)
     prediction: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)

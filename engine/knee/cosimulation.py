@@ -183,6 +183,13 @@ class CoSimulationResult:
         return self.frames
 
 
+def aged_condition(condition: Condition, age_years: float | None) -> Condition:
+    """``condition`` with the age's strength (§5.3, ``strength_for_age``) folded into its strength scale:
+    the condition ``co_simulate`` predicts the sit-to-stand with."""
+    strength = condition.strength_scale * (1.0 if age_years is None else strength_for_age(age_years))
+    return condition if strength == condition.strength_scale else condition.with_(strength_scale=strength)
+
+
 def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years: float | None = None,
                 implant: Implant | None = None, ligaments: LigamentSet | str = DEFAULT_LIGAMENT_SET,
                 placement: Placement | None = None, sek: SEKJoint | None = None,
@@ -217,8 +224,7 @@ def co_simulate(body: PatientBody, condition: Condition = HEALTHY, *, age_years:
                                   tolerance_mm, tolerance_deg, time.perf_counter() - started)
 
     if solution is None:
-        strength = condition.strength_scale * (1.0 if age_years is None else strength_for_age(age_years))
-        aged = condition if strength == condition.strength_scale else condition.with_(strength_scale=strength)
+        aged = aged_condition(condition, age_years)
         forward = (lambda i, objective, _inf: on_progress("predict", i, objective)) if on_progress else None
         solution = solve_sit_to_stand(body, aged, on_progress=forward, should_cancel=should_cancel,
                                       chair_friction_coefficient=chair_friction_coefficient)

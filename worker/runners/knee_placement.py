@@ -183,9 +183,7 @@ def placement_status(best, max_rounds: int, co_simulation_words: dict) -> str:
     reasons = []
     by_words: dict[str, list[int]] = {}
     for n, message in best.unconverged_rounds():
-        # L-BFGS-B met its test, yet the round failed: its optimum (or a trial solve) did not hold
-        words = ("the optimiser met its convergence test, but at that optimum an index was undefined or a knee "
-                 "solve did not converge") if message.startswith("CONVERGENCE") else status_words(False, True, message)
+        words = status_words(False, True, message, "an index was undefined or a knee solve did not converge")
         by_words.setdefault(words, []).append(n)
     reasons += [f"{words} (round {', '.join(map(str, rounds))})" for words, rounds in by_words.items()]
     if not record["settled"]:

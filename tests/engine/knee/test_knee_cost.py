@@ -123,22 +123,9 @@ def test_the_status_separates_rounds_the_optimiser_converged_in_from_those_it_di
     """Preset 3 re-co-simulated (measured 2026-12-25): every round's L-BFGS-B met its convergence test
     but I_LB was undefined at each optimum; the status said those rounds 'did not converge (CONVERGENCE:
     ...)'. Now it says what failed; a round whose line search failed is still named as not converged."""
-    from types import SimpleNamespace
+    from tests.factories import LBFGSB_CONVERGED, recosimulated_placement
 
-    from engine.knee.optimise import OptimisationResult
-
-    def round_(message, ok):
-        return {"displacement": {}, "optimiser_message": message, "optimiser_converged": ok,
-                "cost_fixed_loads": 1.0, "cost_recosimulated": 1.0, "co_simulation_status": "converged"}
-
-    converged_message = "CONVERGENCE: RELATIVE REDUCTION OF F <= FACTR*EPSMCH"
-    undefined = SimpleNamespace(solver_converged=True, indices_defined=False)
-    result = OptimisationResult(
-        placement=Placement(), cost_before=2.0, cost_after=1.0, before=undefined, after=undefined, converged=False,
-        optimiser_message=converged_message, iterations=3, evaluations=10, solve_time_s=1.0,
-        recosimulation={"settled": True, "tolerance": 0.05, "co_simulation_statuses": ["converged"] * 2,
-                        "rounds": [round_(converged_message, False), round_("ABNORMAL: ", False),
-                                   round_(converged_message, False), round_("ABNORMAL: ", False)]})
+    result = recosimulated_placement([LBFGSB_CONVERGED, "ABNORMAL: ", LBFGSB_CONVERGED, "ABNORMAL: "])
     words = result.status_words()
     assert "did not converge (CONVERGENCE" not in words
     assert "met its convergence test in round(s) 1, 3" in words

@@ -50,10 +50,14 @@ BUNDLE_NAMES = {
 }
 
 
-def status_words(converged: bool, all_solves_converged: bool, message: str) -> str:
-    """The optimiser's outcome in plain words (its own message stays in ``optimiser_message``)."""
+def status_words(converged: bool, all_solves_converged: bool, message: str,
+                 failed_check: str = "not every knee solve converged") -> str:
+    """The optimiser's outcome in plain words (its own message stays in ``optimiser_message``).
+    ``failed_check``: what can fail at an optimum L-BFGS-B met its convergence test at, in words."""
     if converged:
         words = "converged"
+    elif message.startswith("CONVERGENCE"):  # its test met, yet not converged: a check of the optimum failed
+        return f"the optimiser met its convergence test, but at that optimum {failed_check}"
     elif "ITERATIONS" in message:
         words = "stopped at its iteration limit"
     elif "EVALUATIONS" in message:

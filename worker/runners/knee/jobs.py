@@ -312,13 +312,10 @@ def prediction_fits(solution, prepared: PreparedCase) -> bool:
     (body; condition with the age's strength folded in, as ``co_simulate`` folds it; the seat's
     friction; this engine version): then reusing it changes nothing."""
     from engine import __version__ as engine_version
-    from engine.knee.cosimulation import CHAIR_FRICTION_COEFFICIENT
-    from engine.predictive import strength_for_age
+    from engine.knee.cosimulation import CHAIR_FRICTION_COEFFICIENT, aged_condition
 
-    condition, age = prepared.condition, prepared.age_years
-    strength = condition.strength_scale * (1.0 if age is None else strength_for_age(age))
-    aged = condition if strength == condition.strength_scale else condition.with_(strength_scale=strength)
-    return (solution.converged and solution.body == prepared.body and solution.condition == aged
+    return (solution.converged and solution.body == prepared.body
+            and solution.condition == aged_condition(prepared.condition, prepared.age_years)
             and solution.chair_friction_coefficient == CHAIR_FRICTION_COEFFICIENT
             and solution.code_version == engine_version)
 
